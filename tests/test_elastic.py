@@ -1,0 +1,141 @@
+"""Elastic force and tangent: invariants, finite differences, locking, beam theory."""
+import numpy as np
+import pytest
+from scipy.linalg import eigh
+from scipy.spatial.transform import Rotation
+
+from yarn_env.model import build_model
+from yarn_env.static import solve_static
+
+from .conftest import make_scene
+
+
+def _elastic(model):
+    return next(t for t in model.terms if t.name == "elastic")
+
+
+@pytest.mark.parametrize("formulation", ["ecm", "continuum"])
+def test_rigid_motion_gives_zero_force(formulation):
+    scene = make_scene(model={"elements": 3, "formulation": formulation},
+                       yarn={"nu_LT": 0.3, "nu_TT": 0.3})
+    m = build_model(scene)
+    el = _elastic(m)
+    for rotvec in ([0, 0, 0], [0.3, 1.0, -0.5], [np.pi / 2, 0, 0], [2.0, -2.5, 1.0]):
+        R = Rotation.from_rotvec(rotvec).as_matrix()
+        q = (m.q0.reshape(-1, 4, 3) @ R.T).reshape(-1)
+        q.reshape(-1, 4, 3)[:, 0, :] += [1.0, -2.0, 0.5]
+        Q = np.zeros(m.n_dof)
+        el.add_force(q, q * 0, 0.0, Q)
+        # a strain of 1e-12 would give |Q| ~ E A 1e-12 ~ 7e-11 N: demand round-off only
+        assert np.max(np.abs(Q)) < 1e-9
+        assert abs(el.potential_energy(q)) < 1e-15
+
+
+@pytest.mark.parametrize("formulation", ["ecm", "continuum"])
+def test_force_and_tangent_against_finite_differences(formulation, rng):
+    scene = make_scene(model={"elements": 2, "formulation": formulation},
+                       yarn={"nu_LT": 0.3, "nu_TT": 0.25, "E_T": 5e7})
+    m = build_model(scene)
+    el = _elastic(m)
+    q = m.q0 + 1e-2 * rng.standard_normal(m.n_dof)
+    Q = np.zeros(m.n_dof)
+    el.add_force(q, 0 * q, 0, Q)
+    h = 1e-7
+    grad = np.zeros(m.n_dof)
+    Kfd = np.zeros((m.n_dof, m.n_dof))
+    for i in range(m.n_dof):
+        e = np.zeros(m.n_dof)
+        e[i] = h
+        grad[i] = -(el.potential_energy(q + e) - el.potential_energy(q - e)) / (2 * h)
+        Qp, Qm = np.zeros(m.n_dof), np.zeros(m.n_dof)
+        el.add_force(q + e, 0 * q, 0, Qp)
+        el.add_force(q - e, 0 * q, 0, Qm)
+        Kfd[:, i] = -(Qp - Qm) / (2 * h)
+    assert np.max(np.abs(grad - Q)) < 1e-6 * np.max(np.abs(Q))
+    K = np.zeros_like(Kfd)
+    for e_, ke in enumerate(el.element_tangents(q)):
+        K[12 * e_:12 * e_ + 24, 12 * e_:12 * e_ + 24] += ke
+    assert np.max(np.abs(K - Kfd)) < 1e-6 * np.max(np.abs(K))
+    np.testing.assert_allclose(K, K.T, atol=1e-9 * np.max(np.abs(K)))
+
+
+def _cantilever(elements, formulation="ecm", E=1e11, nu=0.0, **extra):
+    return make_scene(yarn={"E_L": E, "nu_LT": nu, "nu_TT": nu, **extra.get("yarn", {})},
+                      model={"elements": elements, "formulation": formulation},
+                      effects={"gravity": {"g": [0, 0, -9.81]}},
+                      ends={"start": "clamped", "end": "free"}, static={"load_steps": 1})
+
+
+def _beam_tip(scene):
+    y = scene.yarn
+    EI = y.E_L * np.pi * y.diameter**4 / 64
+    return y.linear_density * 9.81 * y.length**4 / (8 * EI)   # Euler-Bernoulli, uniform load
+
+
+def test_cantilever_tip_deflection_converges_to_beam_theory():
+    """Small deflection (E = 1e11 Pa: w/L = 1.4e-2) under self-weight: w = q L^4 / (8 E I)."""
+    errors = []
+    for n in (2, 4, 8, 16):
+        sc = _cantilever(n)
+        w = -solve_static(sc).positions[-1, 2]
+        errors.append(abs(w / _beam_tip(sc) - 1))
+    # monotone convergence, and within 0.5 % at 16 elements
+    assert all(b < a for a, b in zip(errors, errors[1:]))
+    assert errors[-1] < 5e-3
+
+
+def test_poisson_locking_of_continuum_and_ecm_cure():
+    """nu = 0.3: the continuum law bends stiffer by (1-nu)/((1+nu)(1-2nu)) = 1.346; ECM does not."""
+    nu = 0.3
+    factor = (1 - nu) / ((1 + nu) * (1 - 2 * nu))
+    w_cont = -solve_static(_cantilever(16, "continuum", nu=nu)).positions[-1, 2]
+    w_ecm = -solve_static(_cantilever(16, "ecm", nu=nu)).positions[-1, 2]
+    w_beam = _beam_tip(_cantilever(16, nu=nu))
+    assert abs(w_ecm / w_beam - 1) < 5e-3
+    # 16-element discretization error (see above) is < 0.5 %: the locking factor stands out
+    assert abs(w_beam / w_cont - factor) < 0.01
+
+
+def test_first_clamped_free_frequency():
+    """omega_1 = 1.8751^2 sqrt(E I / (lambda L^4)) (Euler-Bernoulli), with mesh convergence.
+
+    The bending strain of this element comes from the derivative of the
+    linearly interpolated section vectors r_y, r_z, so the frequency converges
+    at second order (the error quarters with each mesh doubling: 5.1 %, 1.2 %,
+    0.30 % at 2, 4, 8 elements).
+    """
+    errs = []
+    for n in (2, 4, 8):
+        sc = _cantilever(n, E=1.03e8)
+        m = build_model(sc)
+        band = m.new_band()
+        m.newton_matrix(band, m.q0, 0 * m.q0, 0.0, 0.0, 1.0, 0.0)
+        K = band.to_dense()
+        M = m.mass.to_dense()
+        w2 = eigh(K, M, eigvals_only=True, subset_by_index=[0, 0])[0]
+        y = sc.yarn
+        EI = y.E_L * np.pi * y.diameter**4 / 64
+        w_beam = 1.875104068711961**2 * np.sqrt(EI / (y.linear_density * y.length**4))
+        errs.append(abs(np.sqrt(w2) / w_beam - 1))
+    rates = [np.log2(a / b) for a, b in zip(errs, errs[1:])]
+    assert all(1.8 < r < 2.3 for r in rates), rates
+    assert errs[-1] < 5e-3
+
+
+def test_large_deflection_approaches_elastica():
+    """Floppy yarn (E = 1.03e8 Pa, q L^3 / EI = 54.5): the tip sags like the elastica.
+
+    Reference tip (0.0742, -0.2920) m from scipy's solve_bvp on
+    EI theta'' = -q (L - s) cos(theta), theta(0) = 0, theta'(L) = 0.
+    The element converges slowly in large deflection (membrane locking of the
+    cubic axial field): the error halves roughly with each mesh doubling.
+    """
+    tips = []
+    for n in (8, 16):
+        sc = _cantilever(n, E=1.03e8)
+        sc = type(sc)(**{**sc.__dict__, "static": type(sc.static)(20, 1e-10, 30, 12)})
+        tips.append(solve_static(sc).positions[-1])
+    ref = np.array([0.0742, -0.2920])
+    err = [np.linalg.norm(t[[0, 2]] - ref) for t in tips]
+    assert err[1] < 0.6 * err[0]
+    assert err[1] < 0.07

@@ -1,0 +1,101 @@
+"""Time integrators: measured order, energy behaviour, step control, blow-ups."""
+import numpy as np
+import pytest
+from scipy.linalg import eigh
+
+from yarn_env.errors import BlowUpError
+from yarn_env.integrators import RK45, GeneralizedAlpha
+from yarn_env.model import build_model
+
+from .conftest import make_scene
+
+
+@pytest.fixture(scope="module")
+def modal_cantilever():
+    """Clamped-free yarn set swinging in its first bending mode (0.2 m/s peak)."""
+    sc = make_scene(model={"elements": 4}, ends={"start": "clamped", "end": "free"})
+    m = build_model(sc)
+    band = m.new_band()
+    m.newton_matrix(band, m.q0, 0 * m.q0, 0.0, 0.0, 1.0, 0.0)
+    _, V = eigh(band.to_dense(), m.mass.to_dense(), subset_by_index=[0, 0])
+    v0 = np.zeros(m.n_dof)
+    v0[m.free] = V[:, 0]
+    v0 *= 0.2 / np.abs(v0.reshape(-1, 12)[:, :3]).max()
+    return m, v0
+
+
+def _run(m, v0, integrator, T, on_step=None):
+    s = m.initial_state()
+    s.v[:] = v0
+    integrator.prepare(m, s)
+    integrator.advance(m, s, T, on_step)
+    return s
+
+
+@pytest.mark.parametrize("rho", [1.0, 0.8, 0.5])
+def test_generalized_alpha_second_order(modal_cantilever, rho):
+    """Fit of log error over log step: the declared order 2 (diffrax-style order test)."""
+    m, v0 = modal_cantilever
+    ref = _run(m, v0, GeneralizedAlpha(dt=1.25e-4, rho_inf=rho, newton_tol=1e-13, jacobian_reuse=1), 0.2)
+    dts = np.array([8e-3, 4e-3, 2e-3, 1e-3])
+    errs = [np.max(np.abs(m.positions(_run(m, v0, GeneralizedAlpha(dt=dt, rho_inf=rho, newton_tol=1e-13,
+                                                                    jacobian_reuse=1), 0.2).q)
+                          - m.positions(ref.q))) for dt in dts]
+    order = np.polyfit(np.log(dts), np.log(errs), 1)[0]
+    assert abs(order - GeneralizedAlpha.order) < 0.25, (order, errs)
+
+
+def test_energy_conserved_without_damping(modal_cantilever):
+    """rho_inf = 1, no dissipative term: energy does not grow over one period (0.1 %),
+    and dips by less than 1 % (the trapezoidal-like scheme conserves a nearby
+    discrete energy, not the exact one, in a nonlinear problem)."""
+    m, v0 = modal_cantilever
+    energies = []
+    _run(m, v0, GeneralizedAlpha(dt=2e-3, rho_inf=1.0, newton_tol=1e-11), 2.4,
+         lambda s: energies.append(m.energy(s)))
+    E0 = 0.5 * v0 @ (m.M @ v0)
+    assert max(energies) <= E0 * (1 + 1e-3)
+    assert min(energies) >= E0 * (1 - 1e-2)
+
+
+def test_numerical_damping_never_adds_energy(modal_cantilever):
+    m, v0 = modal_cantilever
+    energies = []
+    _run(m, v0, GeneralizedAlpha(dt=4e-3, rho_inf=0.3, newton_tol=1e-12), 4.0,
+         lambda s: energies.append(m.energy(s)))
+    E0 = 0.5 * v0 @ (m.M @ v0)
+    assert max(energies) <= E0 * (1 + 1e-6)
+    assert energies[-1] < energies[0]
+
+
+def test_rk45_agrees_with_generalized_alpha(modal_cantilever):
+    """Short horizon: the explicit baseline and the implicit default give the same motion."""
+    m, v0 = modal_cantilever
+    a = _run(m, v0, GeneralizedAlpha(dt=1e-4, rho_inf=1.0, newton_tol=1e-13, jacobian_reuse=1), 0.002)
+    b = _run(m, v0, RK45(rtol=1e-8, atol=1e-11), 0.002)
+    assert np.max(np.abs(m.positions(a.q) - m.positions(b.q))) < 1e-8
+
+
+def test_blow_up_is_a_typed_error(modal_cantilever):
+    m, v0 = modal_cantilever
+    s = m.initial_state()
+    s.v[:] = v0 * 1e6          # 2e5 m/s: beyond any physical yarn speed
+    with pytest.raises(BlowUpError) as info:
+        GeneralizedAlpha(dt=1e-3).advance(m, s, 0.01)
+    assert info.value.t >= 0.0 and info.value.q is not None
+    assert np.all(np.isfinite(s.q))      # the caller's state is the last accepted one
+
+
+def test_gripper_motion_met_to_round_off():
+    sc = make_scene(model={"elements": 4}, ends={"start": "free", "end": "gripper"},
+                    effects={"gravity": {"g": [0, 0, -9.81]}},
+                    gripper={"schedule": [{"velocity": [0.5, 0.2, -0.1], "duration": 0.05},
+                                          {"velocity": [-1.0, 0.0, 0.3], "duration": 0.03}]},
+                    run={"t_end": 0.1, "report_times": [0.05, 0.08, 0.1]})
+    from yarn_env.simulate import simulate
+    tr = simulate(sc)
+    p0 = np.array([0.32, 0.0, 0.0])
+    expect = [p0 + 0.05 * np.array([0.5, 0.2, -0.1])]
+    expect.append(expect[0] + 0.03 * np.array([-1.0, 0.0, 0.3]))
+    expect.append(expect[1])
+    np.testing.assert_allclose(tr.snapshots[:, -1], expect, atol=1e-14)

@@ -1,0 +1,135 @@
+"""Viscosity models: Jacobians, dissipation, relaxation law, effect selection."""
+import numpy as np
+import pytest
+
+from yarn_env.model import build_model
+from yarn_env.simulate import simulate
+
+from .conftest import make_scene
+
+ETA = 3.7e8   # Table 1, N s/m^2
+
+
+def _visc_model(model, ends=("free", "free"), elements=2):
+    sc = make_scene(model={"elements": elements},
+                    effects={"viscosity": {"eta": ETA, "model": model}},
+                    ends={"start": ends[0], "end": ends[1]})
+    m = build_model(sc)
+    return m, next(t for t in m.terms if t.name == "viscosity")
+
+
+@pytest.mark.parametrize("model", ["continuum", "axial", "relaxation"])
+def test_jacobians_against_finite_differences(model, rng):
+    m, term = _visc_model(model)
+    if model == "relaxation":
+        term.begin_step(m.q0, 1e-3 * rng.standard_normal(term.aux_size), 1e-3)
+    q = m.q0 + 1e-2 * rng.standard_normal(m.n_dof)
+    v = rng.standard_normal(m.n_dof)
+
+    def Q(q, v):
+        out = np.zeros(m.n_dof)
+        term.add_force(q, v, 0.0, out)
+        return out
+
+    h = 1e-6
+    Kfd, Cfd = np.zeros((m.n_dof, m.n_dof)), np.zeros((m.n_dof, m.n_dof))
+    for i in range(m.n_dof):
+        e = np.zeros(m.n_dof)
+        e[i] = h
+        Kfd[:, i] = -(Q(q + e, v) - Q(q - e, v)) / (2 * h)
+        Cfd[:, i] = -(Q(q, v + e) - Q(q, v - e)) / (2 * h)
+    band = m.new_band()
+    band.zero()
+    term.add_jacobian(q, v, 0.0, 1.0, 0.0, band)
+    assert np.max(np.abs(band.to_dense() - Kfd)) < 1e-6 * np.max(np.abs(Kfd))
+    band.zero()
+    term.add_jacobian(q, v, 0.0, 0.0, 1.0, band)
+    scale = max(np.max(np.abs(Cfd)), 1e-300)
+    assert np.max(np.abs(band.to_dense() - Cfd)) <= 1e-6 * scale
+
+
+@pytest.mark.parametrize("model", ["continuum", "axial"])
+def test_kelvin_voigt_dissipation_never_negative(model, rng):
+    m, term = _visc_model(model)
+    for _ in range(20):
+        q = m.q0 + 0.05 * rng.standard_normal(m.n_dof)
+        v = rng.standard_normal(m.n_dof)
+        assert term.dissipation(q, v, 0.0) >= 0.0
+
+
+def test_axial_model_does_not_damp_bending():
+    """A pure bending rate of a straight yarn has zero centre-line strain rate."""
+    m, axial = _visc_model("axial")
+    _, cont = _visc_model("continuum")
+    v = np.zeros(m.n_dof)
+    v[12 * 1 + 3 + 2] = 1.0      # rotate r_x of the middle node about y (bending rate)
+    v[12 * 1 + 9 + 0] = -1.0     # with r_z, as a rigid section rotation
+    assert axial.dissipation(m.q0, v, 0.0) < 1e-20
+    assert cont.dissipation(m.q0, v, 0.0) > 0.0
+
+
+def test_relaxation_is_a_maxwell_branch():
+    """Stretch held constant: the viscous stress relaxes as exp(-t / tau), tau = eta / E_L."""
+    m, term = _visc_model("relaxation")
+    q = m.q0.copy()
+    stretch = 1e-3
+    q.reshape(-1, 12)[:, 0] *= 1 + stretch
+    q.reshape(-1, 12)[:, 3] *= 1 + stretch
+    aux = term.initial_aux(m.q0)
+    e = term.strain(q)
+    h = 0.05
+    tau = ETA / 1.03e8
+    term.begin_step(q, aux, h)
+    aux = term.end_step(q)      # step onto the constant stretch: e_v follows from 0
+    sig0 = term.stress(q, aux)
+    for _ in range(20):
+        term.begin_step(q, aux, h)
+        aux = term.end_step(q)
+    sig = term.stress(q, aux)
+    np.testing.assert_allclose(sig / sig0, np.exp(-20 * h / tau), rtol=1e-12)
+    assert np.all(sig0 > 0) and np.allclose(e, e[0])
+
+
+def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
+    """No drag or viscosity object is built, and their kernels are never called."""
+    import yarn_env.drag_kernels as dk
+    import yarn_env.kernels as k
+
+    def boom(*a, **kw):
+        raise AssertionError("kernel of an absent effect was called")
+
+    for name in ("kv_force", "kv_jacobian", "fibre_force", "fibre_tangent"):
+        monkeypatch.setattr(k, name, boom)
+    for name in dir(dk):
+        if not name.startswith("_") and callable(getattr(dk, name)) and name not in ("njit", "np"):
+            monkeypatch.setattr(dk, name, boom)
+    sc = make_scene(effects={"gravity": {"g": [0, 0, -9.81]}},
+                    ends={"start": "free", "end": "gripper"},
+                    gripper={"schedule": [{"velocity": [0.1, 0, 0], "duration": 0.01}]},
+                    run={"t_end": 0.01})
+    m = build_model(sc)
+    assert [t.name for t in m.terms] == ["elastic", "gravity"]
+    tr = simulate(sc, model=m)
+    assert tr.steps >= 10
+
+
+@pytest.mark.parametrize("drag", ["paper", "crossflow"])
+def test_paper_drop_continuum_viscosity_without_step_failures(drag):
+    """Table 1 viscosity (the scene's "continuum" model) at dt = 1e-3: no step is cut."""
+    from yarn_env.scene import load_scene
+    sc = load_scene("scenes/paper_drop.toml", [f'effects.drag.model="{drag}"'])
+    tr = simulate(sc, record=False)
+    assert tr.steps == 600 and tr.rejected == 0
+    assert np.all(np.isfinite(tr.snapshots))
+
+
+@pytest.mark.parametrize("model", ["axial", "relaxation"])
+def test_paper_drop_other_viscosity_models_complete(model):
+    """The readings that leave bending undamped let the free end whip (about 3 m/s);
+    the step control cuts steps there, and the run completes with finite states."""
+    from yarn_env.scene import load_scene
+    sc = load_scene("scenes/paper_drop.toml", [f'effects.viscosity.model="{model}"', "run.t_end=0.1",
+                                               "run.report_times=[0.1]"])
+    tr = simulate(sc, record=False)
+    assert tr.steps >= 100
+    assert np.all(np.isfinite(tr.snapshots))

@@ -1,0 +1,100 @@
+"""Band matrices on the free coordinates, factorized with LAPACK's ``gbtrf``.
+
+The ANCF mesh couples only the 24 coordinates of each element, so every
+matrix of the model (mass, stiffness, damping, Newton matrix) is banded with a
+half bandwidth of at most 23 coordinates. Storage follows LAPACK's general band
+layout with room for the fill-in of partial pivoting: ``A[i, j]`` sits at
+``ab[kl + ku + i - j, j]`` in an array of shape ``(2 kl + ku + 1, n)``.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+from . import kernels
+
+
+class BandMatrix:
+    """A square band matrix over the free coordinates.
+
+    Parameters
+    ----------
+    free_index : (n_dof,) int
+        Free-coordinate index of each full coordinate, ``-1`` if prescribed.
+    half : int
+        Half bandwidth ``kl = ku``.
+    """
+
+    def __init__(self, free_index: np.ndarray, half: int):
+        self.free_index = np.ascontiguousarray(free_index, dtype=np.int64)
+        self.n = int(np.count_nonzero(self.free_index >= 0))
+        self.kl = self.ku = int(half)
+        self.off = self.kl + self.ku
+        self.ab = np.zeros((2 * self.kl + self.ku + 1, self.n))
+        self._lu = None
+        self._piv = None
+
+    def zero(self) -> None:
+        self.ab[:] = 0.0
+
+    def copy_scaled_from(self, other: "BandMatrix", scale: float) -> None:
+        """``self = scale * other`` (same layout)."""
+        np.multiply(other.ab, scale, out=self.ab)
+
+    def to_dense(self) -> np.ndarray:
+        """Dense ``(n, n)`` copy (for tests and small problems)."""
+        A = np.zeros((self.n, self.n))
+        for j in range(self.n):
+            lo, hi = max(0, j - self.ku), min(self.n, j + self.kl + 1)
+            for i in range(lo, hi):
+                A[i, j] = self.ab[self.off + i - j, j]
+        return A
+
+    def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        out = np.empty(self.n) if out is None else out
+        kernels.band_matvec(self.ab, self.off, x, out)
+        return out
+
+    def factor(self) -> bool:
+        """LU-factorize a copy (with symmetric diagonal equilibration); False if singular.
+
+        The Newton matrices of a slender yarn mix entries that differ by many
+        orders of magnitude (stiff stretching, soft torsion of the section);
+        scaling rows and columns by ``1 / sqrt(|A_ii|)`` before the pivoted LU
+        keeps the soft directions from drowning in round-off.
+        """
+        d = np.abs(self.ab[self.off])
+        if not np.all(d > 0) or not np.all(np.isfinite(d)):
+            self._lu = None
+            return False
+        s = 1.0 / np.sqrt(d)
+        scaled = np.empty_like(self.ab)
+        kernels.band_scale(self.ab, self.off, self.kl, s, scaled)
+        lu, piv, info = lapack.dgbtrf(scaled, self.kl, self.ku, overwrite_ab=1)
+        if info != 0:
+            self._lu = None
+            return False
+        self._lu, self._piv, self._scale = lu, piv, s
+        return True
+
+    @property
+    def factored(self) -> bool:
+        return self._lu is not None
+
+    def solve(self, b: np.ndarray) -> np.ndarray:
+        """Solve ``A x = b`` with the last factorization."""
+        x, info = lapack.dgbtrs(self._lu, self.kl, self.ku, b * self._scale, self._piv)
+        if info != 0:  # pragma: no cover - LAPACK argument error
+            raise RuntimeError(f"dgbtrs failed with info={info}")
+        return x * self._scale
+
+
+def half_bandwidth(free_index: np.ndarray, n_el: int) -> int:
+    """Largest ``|i - j|`` between free coordinates that share an element."""
+    h = 0
+    for e in range(n_el):
+        idx = free_index[12 * e: 12 * e + 24]
+        idx = idx[idx >= 0]
+        if idx.size:
+            h = max(h, int(idx.max() - idx.min()))
+    return h

@@ -1,0 +1,178 @@
+"""Command line: ``yarn-env`` (also ``python -m yarn_env``).
+
+Sub-commands::
+
+    yarn-env simulate SCENE [--set section.key=value ...] [--json] [--out FILE] [--force]
+    yarn-env static   SCENE [--set ...] [--json]
+    yarn-env plot     SCENE [--set ...] [--out PNG] [--force]
+    yarn-env replay   SCENE --agent NAME [--set ...] [--json] [--gif FILE]
+    yarn-env bench    accuracy [--quick] ...
+
+Errors a user can cause (a bad scene value, a missing file, a numerical
+blow-up) print one line on stderr and exit with status 2; no traceback.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from .errors import YarnEnvError
+
+log = logging.getLogger("yarn_env")
+
+
+def _add_scene_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scene", help="scene file (TOML)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a scene value; the value in TOML syntax (repeatable)")
+
+
+def _check_out(path: str | None, force: bool) -> Path | None:
+    if path is None:
+        return None
+    out = Path(path)
+    if out.exists() and not force:
+        raise YarnEnvError(f"--out {out}: the file exists; pass --force to overwrite it")
+    if not out.parent.exists():
+        raise YarnEnvError(f"--out {out}: the folder {out.parent} does not exist")
+    return out
+
+
+def cmd_simulate(args) -> int:
+    from .scene import load_scene
+    from .simulate import simulate
+    out = _check_out(args.out, args.force)
+    scene = load_scene(args.scene, args.overrides)
+    traj = simulate(scene, record=out is not None, progress=not args.json)
+    if out is not None:
+        np.savez_compressed(out, t=traj.times, q=traj.q, v=traj.v,
+                            positions=traj.q.reshape(traj.q.shape[0], -1, 12)[:, :, :3],
+                            report_times=traj.report_times, snapshots=traj.snapshots)
+    result = {
+        "scene": scene.name,
+        "elements": scene.model.elements,
+        "integrator": scene.solver.integrator,
+        "dt": scene.solver.dt,
+        "steps": traj.steps,
+        "rejected_steps": traj.rejected,
+        "wall_time_s": traj.wall_time_s,
+        "effects": list(scene.effects.names()),
+        "snapshots": [{"t": float(t), "positions": p.tolist()}
+                      for t, p in zip(traj.report_times, traj.snapshots)],
+    }
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(f"{scene.name}: {scene.model.elements} elements, {scene.solver.integrator}, "
+              f"dt = {scene.solver.dt:g} s, {traj.steps} steps ({traj.rejected} rejected), "
+              f"{traj.wall_time_s:.3f} s wall")
+        for t, p in zip(traj.report_times, traj.snapshots):
+            print(f"  t = {t:7.4f} s  start end {np.array2string(p[0], precision=4)}  "
+                  f"far end {np.array2string(p[-1], precision=4)}")
+        if out is not None:
+            print(f"trajectory written to {out}")
+    return 0
+
+
+def cmd_static(args) -> int:
+    from .scene import load_scene
+    from .static import solve_static
+    scene = load_scene(args.scene, args.overrides)
+    res = solve_static(scene)
+    if args.json:
+        print(json.dumps({"scene": scene.name, "elements": scene.model.elements,
+                          "positions": res.positions.tolist(), "iterations": res.iterations,
+                          "load_steps": res.load_steps, "residual_N": res.residual}))
+    else:
+        print(f"{scene.name}: static equilibrium in {res.iterations} Newton iterations "
+              f"({res.load_steps} load steps), residual {res.residual:.2e} N")
+        for i, p in enumerate(res.positions):
+            print(f"  node {i:3d}  {np.array2string(p, precision=5)}")
+    return 0
+
+
+def cmd_plot(args) -> int:
+    from .plots import plot_scene
+    out = _check_out(args.out, args.force) if args.out else None
+    path = plot_scene(args.scene, args.overrides, out=out, force=args.force)
+    print(f"figure written to {path}")
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from .replay import replay
+    gif = _check_out(args.gif, args.force) if args.gif else None
+    result = replay(args.scene, args.agent, args.overrides, gif=gif)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        for k, v in result.items():
+            print(f"{k}: {v}")
+    return 0 if result.get("success") else 1
+
+
+def cmd_bench(args) -> int:
+    from .bench import run_bench
+    return run_bench(args)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="yarn-env", description=__doc__.split("\n\n")[0])
+    ap.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("simulate", help="integrate a scene in time")
+    _add_scene_args(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", help="write the whole trajectory (npz)")
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("static", help="static equilibrium of a scene")
+    _add_scene_args(p)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_static)
+
+    p = sub.add_parser("plot", help="draw a scene's shapes at its report times (PNG)")
+    _add_scene_args(p)
+    p.add_argument("--out", help="PNG file (default: SCENE_shapes.png beside the current folder)")
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("replay", help="run a scripted agent in the piecing environment")
+    _add_scene_args(p)
+    p.add_argument("--agent", required=True, help="table3, table3_late or a schedule name")
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--gif", help="write a GIF of the rollout")
+    p.add_argument("--force", action="store_true")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("bench", help="benchmarks")
+    p.add_argument("what", choices=["accuracy", "speed", "effects"])
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--out", default="bench_out", help="folder for CSV and plots")
+    p.set_defaults(func=cmd_bench)
+    return ap
+
+
+def main(argv=None) -> int:
+    ap = build_parser()
+    args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
+                        format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return args.func(args)
+    except YarnEnvError as exc:
+        print(f"yarn-env: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:  # pragma: no cover
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

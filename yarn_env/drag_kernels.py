@@ -1,0 +1,272 @@
+"""Compiled kernels of the air-drag term (numba), on plain arrays.
+
+Same conventions as :mod:`yarn_env.kernels`: ``q, v (n_dof,)``, element ``e``
+owns ``q[12 e : 12 e + 24]``, shape block ``k`` is ``q[12 e + 3 k : 12 e + 3 k + 3]``;
+forces are *added* into ``out``; Jacobians ``-cq dQ/dq - cv dQ/dv`` are added
+into a LAPACK band ``ab`` through ``free_index``.
+
+The points are centre-line points (``y = z = 0``) given by their shape
+functions ``S (n_gp, 8)``, x-derivatives ``sx (n_gp, 8)`` and *line* weights
+``w (n_gp,)`` [m] (Gauss weight times the reference element length). At a point
+
+    a = r_x = sum_k sx_k e_k            deformed tangent, |a| = ds/dx [-]
+    u = sum_k S_k v_k - wind            velocity relative to the air [m/s]
+
+and the force per unit reference length is ``g(a, u)`` [N/m]; the generalized
+force is ``Q_k = sum_p w_p S_k g``. The derivatives of ``g`` are analytic:
+
+    dQ_k/dv_l = sum_p w_p S_k S_l  dg/du,    dQ_k/dq_l = sum_p w_p S_k sx_l dg/da.
+
+Parameters of a model come packed in ``par (4,)``:
+
+- ``model = PAPER``: ``par = [c, 0, 0, eps]`` with ``c = C_r rho d / 2`` [kg/m^2];
+  ``g = -c m u``, ``m = sqrt(|a x u|^2 + eps^2)``.
+- ``model = CROSSFLOW``: ``par = [c_n, c_t, d / nu, eps]`` with ``c_n = rho d / 2``,
+  ``c_t = rho pi d C_t / 2`` [kg/m^2]; ``g = |a| (-c_n C_n(Re) n u_n - c_t tau u_t)``,
+  ``n = sqrt(|u_n|^2 + eps^2)``, ``tau = sqrt(|u_t|^2 + eps^2)``, ``Re = n d / nu``.
+
+``eps`` [m/s] regularizes the norms so that the Jacobians stay finite at
+``u = 0``; the force there is exactly zero (every term carries a factor ``u``).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .kernels import CACHE, scatter_band
+
+PAPER = 0
+CROSSFLOW = 1
+
+
+@njit(cache=CACHE, inline="always")
+def _point_state(q, v, base, Sg, sxg, wind, a, u):
+    """Tangent ``a = r_x`` and relative velocity ``u = r_dot - wind`` at a point."""
+    for i in range(3):
+        sa = 0.0
+        su = 0.0
+        for k in range(8):
+            j = base + 3 * k + i
+            sa += sxg[k] * q[j]
+            su += Sg[k] * v[j]
+        a[i] = sa
+        u[i] = su - wind[i]
+
+
+@njit(cache=CACHE)
+def _paper_point(a, u, par, g, Gu, Ga, jac):
+    """``g = -c |a x u| u`` and, if ``jac``, ``Gu = dg/du``, ``Ga = dg/da``.
+
+    Returns the power ``-g . u >= 0`` [W/m]."""
+    c = par[0]
+    eps = par[3]
+    p0 = a[1] * u[2] - a[2] * u[1]
+    p1 = a[2] * u[0] - a[0] * u[2]
+    p2 = a[0] * u[1] - a[1] * u[0]
+    m = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2 + eps * eps)
+    uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+    for i in range(3):
+        g[i] = -c * m * u[i]
+    if jac:
+        # dm/du = (p x a) / m,  dm/da = (u x p) / m
+        du0 = (p1 * a[2] - p2 * a[1]) / m
+        du1 = (p2 * a[0] - p0 * a[2]) / m
+        du2 = (p0 * a[1] - p1 * a[0]) / m
+        da0 = (u[1] * p2 - u[2] * p1) / m
+        da1 = (u[2] * p0 - u[0] * p2) / m
+        da2 = (u[0] * p1 - u[1] * p0) / m
+        for i in range(3):
+            cu = -c * u[i]
+            Gu[i, 0] = cu * du0
+            Gu[i, 1] = cu * du1
+            Gu[i, 2] = cu * du2
+            Gu[i, i] -= c * m
+            Ga[i, 0] = cu * da0
+            Ga[i, 1] = cu * da1
+            Ga[i, 2] = cu * da2
+    return c * m * uu
+
+
+@njit(cache=CACHE)
+def _crossflow_point(a, u, par, g, Gu, Ga, jac):
+    """Normal cylinder drag plus tangential skin friction; see the module docstring.
+
+    ``C_n(Re) = 1 + 10 Re^(-2/3)`` for ``Re >= 1`` and ``11`` below.
+    Returns the power ``-g . u >= 0`` [W/m]."""
+    cn = par[0]
+    ct = par[1]
+    d_nu = par[2]
+    eps = par[3]
+    s2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+    s = math.sqrt(s2)
+    alpha = a[0] * u[0] + a[1] * u[1] + a[2] * u[2]
+    r = alpha / s2
+    ut0 = r * a[0]
+    ut1 = r * a[1]
+    ut2 = r * a[2]
+    un0 = u[0] - ut0
+    un1 = u[1] - ut1
+    un2 = u[2] - ut2
+    unn = un0 * un0 + un1 * un1 + un2 * un2
+    utt = ut0 * ut0 + ut1 * ut1 + ut2 * ut2
+    n = math.sqrt(unn + eps * eps)
+    tau = math.sqrt(utt + eps * eps)
+    re = n * d_nu
+    if re >= 1.0:
+        rp = re ** (-2.0 / 3.0)
+        cd = 1.0 + 10.0 * rp
+        hp = 1.0 + (10.0 / 3.0) * rp       # d(C_n n)/dn = C_n + n dC_n/dn
+    else:
+        cd = 11.0
+        hp = 11.0
+    h = cd * n
+    G0 = -cn * h * un0 - ct * tau * ut0
+    G1 = -cn * h * un1 - ct * tau * ut1
+    G2 = -cn * h * un2 - ct * tau * ut2
+    g[0] = s * G0
+    g[1] = s * G1
+    g[2] = s * G2
+    if jac:
+        un = (un0, un1, un2)
+        ut = (ut0, ut1, ut2)
+        G = (G0, G1, G2)
+        kn = cn * hp / n
+        kt = ct / tau
+        rn = r / n
+        rt = r / tau
+        for i in range(3):
+            for j in range(3):
+                aa = a[i] * a[j] / s2
+                dij = 1.0 if i == j else 0.0
+                # dg/du = s [-c_n (h P + h'/n un un^T) - c_t (tau T + ut ut^T / tau)]
+                Gu[i, j] = s * (-cn * h * (dij - aa) - kn * un[i] * un[j]
+                                - ct * tau * aa - kt * ut[i] * ut[j])
+                # D_t = d ut / da = a u^T / s2 + r I - 2 r a a^T / s2; d un / da = -D_t
+                Dt = a[i] * u[j] / s2 + r * dij - 2.0 * r * aa
+                # dn/da = -r un / n,  dtau/da = r un / tau
+                dG = (cn * h * Dt + cn * hp * un[i] * rn * un[j]
+                      - ct * tau * Dt - ct * ut[i] * rt * un[j])
+                Ga[i, j] = G[i] * a[j] / s + s * dG
+    return s * (cn * h * unn + ct * tau * utt)
+
+
+@njit(cache=CACHE)
+def _point(model, a, u, par, g, Gu, Ga, jac):
+    if model == PAPER:
+        return _paper_point(a, u, par, g, Gu, Ga, jac)
+    return _crossflow_point(a, u, par, g, Gu, Ga, jac)
+
+
+@njit(cache=CACHE)
+def drag_force(q, v, n_el, S, sx, w, model, par, wind, out):
+    """Add the drag generalized force ``Q (n_dof,)`` [N] into ``out``."""
+    a = np.empty(3)
+    u = np.empty(3)
+    g = np.empty(3)
+    Gu = np.empty((3, 3))
+    Ga = np.empty((3, 3))
+    for e in range(n_el):
+        base = 12 * e
+        for p in range(w.shape[0]):
+            Sg = S[p]
+            _point_state(q, v, base, Sg, sx[p], wind, a, u)
+            _point(model, a, u, par, g, Gu, Ga, False)
+            for k in range(8):
+                wk = w[p] * Sg[k]
+                for i in range(3):
+                    out[base + 3 * k + i] += wk * g[i]
+
+
+@njit(cache=CACHE)
+def drag_power(q, v, n_el, S, sx, w, model, par, wind):
+    """``-Q . v`` [W]: the power drawn from the yarn (``>= 0`` in still air).
+
+    In still air it is summed as ``sum_p w_p (-g . u)`` with ``-g . u`` in its
+    closed, non-negative form; in wind as ``sum_p w_p (-g . r_dot)``."""
+    a = np.empty(3)
+    u = np.empty(3)
+    g = np.empty(3)
+    Gu = np.empty((3, 3))
+    Ga = np.empty((3, 3))
+    still = wind[0] == 0.0 and wind[1] == 0.0 and wind[2] == 0.0
+    total = 0.0
+    for e in range(n_el):
+        base = 12 * e
+        for p in range(w.shape[0]):
+            Sg = S[p]
+            _point_state(q, v, base, Sg, sx[p], wind, a, u)
+            pu = _point(model, a, u, par, g, Gu, Ga, False)
+            if still:
+                total += w[p] * pu
+            else:
+                gv = 0.0
+                for i in range(3):
+                    rd = 0.0
+                    for k in range(8):
+                        rd += Sg[k] * v[base + 3 * k + i]
+                    gv += g[i] * rd
+                total -= w[p] * gv
+    return total
+
+
+@njit(cache=CACHE)
+def _element_matrix(q, v, base, S, sx, w, model, par, wind, cq, cv, ke, a, u, g, Gu, Ga, M):
+    """``ke (24, 24) = cq dQ_e/dq_e + cv dQ_e/dv_e`` of the element at ``base``."""
+    for i in range(24):
+        for j in range(24):
+            ke[i, j] = 0.0
+    for p in range(w.shape[0]):
+        Sg = S[p]
+        sxg = sx[p]
+        _point_state(q, v, base, Sg, sxg, wind, a, u)
+        _point(model, a, u, par, g, Gu, Ga, True)
+        wp = w[p]
+        # M[l] = cv S_l Gu + cq sx_l Ga  (3x3 per block l)
+        for l in range(8):
+            fv = cv * Sg[l]
+            fq = cq * sxg[l]
+            for i in range(3):
+                for j in range(3):
+                    M[l, i, j] = fv * Gu[i, j] + fq * Ga[i, j]
+        for k in range(8):
+            wk = wp * Sg[k]
+            if wk == 0.0:
+                continue
+            for l in range(8):
+                if Sg[l] == 0.0 and sxg[l] == 0.0:
+                    continue            # the y, z gradient blocks on the axis
+                for i in range(3):
+                    for j in range(3):
+                        ke[3 * k + i, 3 * l + j] += wk * M[l, i, j]
+
+
+@njit(cache=CACHE)
+def drag_element_matrices(q, v, n_el, S, sx, w, model, par, wind, cq, cv, ke_all):
+    """``ke_all[e] = cq dQ_e/dq_e + cv dQ_e/dv_e`` for every element, ``(n_el, 24, 24)``."""
+    a = np.empty(3)
+    u = np.empty(3)
+    g = np.empty(3)
+    Gu = np.empty((3, 3))
+    Ga = np.empty((3, 3))
+    M = np.empty((8, 3, 3))
+    for e in range(n_el):
+        _element_matrix(q, v, 12 * e, S, sx, w, model, par, wind, cq, cv, ke_all[e],
+                        a, u, g, Gu, Ga, M)
+
+
+@njit(cache=CACHE)
+def drag_add_jacobian(q, v, n_el, S, sx, w, model, par, wind, cq, cv, free_index, ab, off):
+    """Add ``-cq dQ/dq - cv dQ/dv`` on the free coordinates into band ``ab``."""
+    a = np.empty(3)
+    u = np.empty(3)
+    g = np.empty(3)
+    Gu = np.empty((3, 3))
+    Ga = np.empty((3, 3))
+    M = np.empty((8, 3, 3))
+    ke = np.empty((24, 24))
+    for e in range(n_el):
+        base = 12 * e
+        _element_matrix(q, v, base, S, sx, w, model, par, wind, cq, cv, ke, a, u, g, Gu, Ga, M)
+        scatter_band(ke, free_index, base, -1.0, ab, off)

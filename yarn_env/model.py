@@ -1,0 +1,347 @@
+"""The frozen yarn model: mesh, ends, constant mass matrix and force terms.
+
+A :class:`Model` is built once from a :class:`~yarn_env.scene.Scene` and never
+changes; the evolving state lives in :class:`State`. The model evaluates the
+sum of its force terms and the Newton matrices an integrator needs, on the
+free coordinates (prescribed coordinates are eliminated exactly).
+
+Coordinates are node-major: node ``n`` holds ``q[12 n : 12 n + 12] =
+[r, r_x, r_y, r_z]`` [m, -, -, -]; node 0 is the yarn's start end.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+
+from .banded import BandMatrix, half_bandwidth
+from .element import mass_matrix_8, shape_functions
+from .scene import Scene
+from .terms import ElasticTerm, ForceTerm, GravityTerm
+
+
+@dataclass
+class State:
+    """Mutable state of a simulation.
+
+    Attributes
+    ----------
+    t : float [s]
+    q, v : (n_dof,) coordinates and velocities (prescribed entries included)
+    acc : (n_free,) or None; last physical acceleration of the free coordinates
+    aux : (n_aux,) internal variables of force terms (empty if none)
+    alg : (n_free,) or None; an integrator's own acceleration-like history
+        (the algorithmic acceleration of generalized-alpha)
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    acc: np.ndarray | None = None
+    aux: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    alg: np.ndarray | None = None
+    drive_acc: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    drive_until: float = -np.inf
+    drive_target: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    def copy(self) -> "State":
+        return State(self.t, self.q.copy(), self.v.copy(),
+                     None if self.acc is None else self.acc.copy(), self.aux.copy(),
+                     None if self.alg is None else self.alg.copy(),
+                     self.drive_acc.copy(), self.drive_until, self.drive_target.copy())
+
+    @property
+    def ramping(self) -> bool:
+        """True while the gripper is changing velocity (a ramp is in progress)."""
+        return self.drive_until > self.t
+
+
+def section_frame(direction) -> np.ndarray:
+    """Orthonormal frame ``[t, n1, n2]`` (columns) with ``t`` along ``direction``.
+
+    For ``t = x`` this is the identity: ``n1 = y``, ``n2 = z``.
+    """
+    t = np.asarray(direction, dtype=float)
+    t = t / np.linalg.norm(t)
+    a = np.array([0.0, 0.0, 1.0]) if abs(t[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    n1 = np.cross(a, t)
+    n1 /= np.linalg.norm(n1)
+    n2 = np.cross(t, n1)
+    return np.column_stack([t, n1, n2])
+
+
+def end_dofs(node: int, kind: str, clamp: bool):
+    """Prescribed coordinates of an end: (held, driven) lists of full indices."""
+    pos = [12 * node + i for i in range(3)]
+    grad = [12 * node + i for i in range(3, 12)]
+    if kind == "free":
+        return [], []
+    if kind == "pinned":
+        return pos, []
+    if kind == "clamped":
+        return pos + grad, []
+    if kind == "gripper":
+        return (grad if clamp else []), pos
+    raise ValueError(kind)
+
+
+@dataclass(frozen=True, eq=False)
+class Model:
+    """A discretized yarn with its ends and force terms.
+
+    Attributes
+    ----------
+    scene : Scene
+    n_el, n_nodes, n_dof : int
+    l : float [m] element length
+    q0 : (n_dof,) straight reference configuration
+    free, prescribed : int arrays of full coordinate indices
+    free_index : (n_dof,) int, free index of each coordinate or -1
+    drive : (3,) int or empty, the gripper's position coordinates
+    terms : tuple of ForceTerm
+    mass : BandMatrix of ``M_ff``, factorized
+    M : (n_dof, n_dof) sparse full mass matrix
+    """
+
+    scene: Scene
+    n_el: int
+    n_nodes: int
+    n_dof: int
+    l: float
+    q0: np.ndarray
+    free: np.ndarray
+    prescribed: np.ndarray
+    free_index: np.ndarray
+    drive: np.ndarray
+    terms: tuple[ForceTerm, ...]
+    mass: BandMatrix
+    M: sp.csr_matrix
+    M_fp: sp.csr_matrix
+    half: int
+    aux_terms: tuple = ()
+    M_fd: np.ndarray | None = None
+
+    # -- internal variables of terms (e.g. the viscous strain) ---------------
+    @property
+    def n_aux(self) -> int:
+        return sum(sl.stop - sl.start for _, sl in self.aux_terms)
+
+    def use_aux(self, aux) -> None:
+        """Let the terms evaluate with the internal variables ``aux`` as given (explicit use)."""
+        for term, sl in self.aux_terms:
+            term.use_aux(aux[sl])
+
+    def begin_step(self, q, aux, h) -> None:
+        """Prepare the terms with internal variables for an implicit step of size ``h``."""
+        for term, sl in self.aux_terms:
+            term.begin_step(q, aux[sl], h)
+
+    def end_step(self, q_new, aux) -> np.ndarray:
+        """Internal variables at the end of an accepted implicit step."""
+        new = aux.copy()
+        for term, sl in self.aux_terms:
+            new[sl] = term.end_step(q_new)
+        return new
+
+    def aux_rate(self, q, aux) -> np.ndarray:
+        out = np.empty_like(aux)
+        for term, sl in self.aux_terms:
+            out[sl] = term.aux_rate(q, aux[sl])
+        return out
+
+    # -- evaluation ---------------------------------------------------------
+    def force(self, q, v, t, out=None, load_factor=1.0) -> np.ndarray:
+        """Sum of all terms ``Q (n_dof,)`` [N]; loads scaled by ``load_factor``."""
+        out = np.zeros(self.n_dof) if out is None else out
+        out[:] = 0.0
+        if load_factor == 1.0:
+            for term in self.terms:
+                term.add_force(q, v, t, out)
+        else:
+            tmp = np.zeros(self.n_dof)
+            for term in self.terms:
+                if term.is_load:
+                    tmp[:] = 0.0
+                    term.add_force(q, v, t, tmp)
+                    out += load_factor * tmp
+                else:
+                    term.add_force(q, v, t, out)
+        return out
+
+    def new_band(self) -> BandMatrix:
+        return BandMatrix(self.free_index, self.half)
+
+    def newton_matrix(self, band: BandMatrix, q, v, t, cm: float, cq: float, cv: float) -> None:
+        """Fill ``band = cm M_ff + cq K_ff + cv C_ff`` (``K = -dQ/dq``, ``C = -dQ/dv``)."""
+        band.copy_scaled_from(self.mass, cm)
+        for term in self.terms:
+            term.add_jacobian(q, v, t, cq, cv, band)
+
+    def kinetic_energy(self, v) -> float:
+        return 0.5 * float(v @ (self.M @ v))
+
+    def potential_energy(self, q) -> float:
+        return float(sum(term.potential_energy(q) for term in self.terms))
+
+    def energy(self, state: State) -> float:
+        """Kinetic plus potential energy [J] (elastic and gravity)."""
+        return self.kinetic_energy(state.v) + self.potential_energy(state.q)
+
+    # -- geometry -----------------------------------------------------------
+    def positions(self, q) -> np.ndarray:
+        """Node positions ``(n_nodes, 3)`` [m], from the start end."""
+        return q.reshape(self.n_nodes, 12)[:, :3].copy()
+
+    def centreline(self, q, per_element: int = 4) -> np.ndarray:
+        """Centre-line points ``(n_el * per_element + 1, 3)`` [m] interpolated with
+        the element's own shape functions (``y = z = 0``)."""
+        x = np.linspace(0.0, self.l, per_element + 1)[:-1]
+        S = shape_functions(x, 0.0, 0.0, self.l)           # (p, 8)
+        E = np.lib.stride_tricks.sliding_window_view(q, 24)[::12]  # (n_el, 24)
+        E = E.reshape(self.n_el, 8, 3)
+        pts = np.einsum("pk,ekc->epc", S, E).reshape(-1, 3)
+        return np.vstack([pts, q[-12:-9]])
+
+    def arc_length(self, q, per_element: int = 16) -> float:
+        """Length of the deformed centre-line [m] (Gauss quadrature of ``|r_x|``)."""
+        from .element import gauss_legendre_01, shape_derivatives
+        xg, wg = gauss_legendre_01(per_element)
+        sx, _, _ = shape_derivatives(xg * self.l, 0.0, 0.0, self.l)
+        E = np.lib.stride_tricks.sliding_window_view(q, 24)[::12].reshape(self.n_el, 8, 3)
+        rx = np.einsum("pk,ekc->epc", sx, E)
+        return float(np.sum(np.linalg.norm(rx, axis=2) * wg) * self.l)
+
+    # -- state --------------------------------------------------------------
+    def initial_state(self) -> State:
+        """The straight yarn at rest (the gripper not yet moving), ``t = 0``."""
+        aux = [term.initial_aux(self.q0) for term, _ in self.aux_terms]
+        aux = np.concatenate(aux) if aux else np.zeros(0)
+        self.use_aux(aux)
+        return State(0.0, self.q0.copy(), np.zeros(self.n_dof), None, aux)
+
+    def set_drive_velocity(self, state: State, velocity, ramp: float = 0.0) -> None:
+        """Command the gripper velocity (3,) [m/s] from the current time on.
+
+        With ``ramp > 0`` [s] the velocity changes linearly over ``ramp``
+        (constant acceleration, a robot arm's finite acceleration); the
+        prescribed motion stays known exactly and its acceleration enters the
+        equations through the mass coupling. With ``ramp = 0`` the velocity
+        jumps: the free coordinates keep their velocities and are carried
+        along by the yarn's own forces in the following steps (the impulse of
+        the consistent mass coupling would put a non-physical strain-rate spike
+        into the element next to the gripper).
+        """
+        velocity = np.asarray(velocity, dtype=float)
+        if self.drive.size == 0:
+            if np.any(velocity != 0.0):
+                raise ValueError("this scene has no gripper end to drive")
+            return
+        current = state.v[self.drive]
+        if ramp > 0.0 and np.any(velocity != current):
+            state.drive_acc = (velocity - current) / ramp
+            state.drive_until = state.t + ramp
+            state.drive_target = velocity.copy()
+        else:
+            state.v[self.drive] = velocity
+            state.drive_acc = np.zeros(3)
+            state.drive_until = -np.inf
+            state.drive_target = velocity.copy()
+
+    def advance_prescribed(self, state: State, q, v, h: float) -> np.ndarray:
+        """Move the prescribed coordinates of ``q, v`` over a step ``h`` from ``state``.
+
+        The step must not straddle the end of a ramp. Returns the drive's
+        acceleration (3,) [m/s^2] during the step (zeros outside ramps).
+        """
+        p = self.prescribed
+        q[p] = state.q[p] + h * state.v[p]
+        v[p] = state.v[p]
+        if state.ramping and self.drive.size:
+            a = state.drive_acc
+            q[self.drive] += 0.5 * h * h * a
+            v[self.drive] += h * a
+            if state.t + h >= state.drive_until - 1e-12 * max(1.0, abs(state.drive_until)):
+                v[self.drive] = state.drive_target
+            return a
+        return np.zeros(3)
+
+    def drive_velocity(self, state: State) -> np.ndarray:
+        return state.v[self.drive].copy() if self.drive.size else np.zeros(3)
+
+
+def build_terms(scene: Scene, n_el: int, l: float) -> list[ForceTerm]:
+    """The force terms a scene asks for, and nothing else."""
+    y = scene.yarn
+    terms: list[ForceTerm] = [ElasticTerm.build(n_el, l, y.diameter / 2, y.material(),
+                                                scene.model.formulation, scene.model.axial_points)]
+    eff = scene.effects
+    if eff.gravity is not None:
+        terms.append(GravityTerm(n_el, l, y.linear_density, eff.gravity.g))
+    if eff.viscosity is not None:
+        from .terms.viscosity import build_viscosity
+        terms.append(build_viscosity(eff.viscosity, scene, n_el, l))
+    if eff.drag is not None:
+        from .terms.drag import build_drag
+        terms.append(build_drag(eff.drag, scene, n_el, l))
+    return terms
+
+
+def build_model(scene: Scene) -> Model:
+    """Discretize ``scene`` into a :class:`Model`."""
+    n_el = scene.model.elements
+    n_nodes = n_el + 1
+    n_dof = 12 * n_nodes
+    l = scene.yarn.length / n_el
+    frame = section_frame(scene.yarn.direction)
+    start = np.asarray(scene.yarn.start)
+    q0 = np.zeros(n_dof)
+    for n in range(n_nodes):
+        q0[12 * n: 12 * n + 3] = start + n * l * frame[:, 0]
+        q0[12 * n + 3: 12 * n + 12] = frame.T.reshape(-1)   # r_x, r_y, r_z
+
+    held, driven = [], []
+    for node, kind in ((0, scene.ends.start), (n_el, scene.ends.end)):
+        h, d = end_dofs(node, kind, scene.gripper.clamp)
+        held += h
+        driven += d
+    prescribed = np.array(sorted(held + driven), dtype=np.int64)
+    free = np.setdiff1d(np.arange(n_dof), prescribed).astype(np.int64)
+    free_index = -np.ones(n_dof, dtype=np.int64)
+    free_index[free] = np.arange(free.size)
+    if free.size == 0:
+        from .errors import SceneError
+        raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
+                         "ends that leave the yarn some freedom")
+    half = half_bandwidth(free_index, n_el)
+
+    m8 = mass_matrix_8(l, scene.yarn.linear_density, scene.yarn.diameter)
+    me = np.kron(m8, np.eye(3))
+    rows, cols, vals = [], [], []
+    for e in range(n_el):
+        idx = np.arange(12 * e, 12 * e + 24)
+        rows.append(np.repeat(idx, 24))
+        cols.append(np.tile(idx, 24))
+        vals.append(me.ravel())
+    M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                      shape=(n_dof, n_dof))
+    mass = BandMatrix(free_index, half)
+    from . import kernels
+    ke_all = np.broadcast_to(me, (n_el, 24, 24)).copy()
+    kernels.assemble_band(ke_all, mass.free_index, 1.0, mass.ab, mass.off)
+    if not mass.factor():  # pragma: no cover - M is SPD by construction
+        raise RuntimeError("mass matrix is singular")
+    M_fp = M[free][:, prescribed].tocsr() if prescribed.size else sp.csr_matrix((free.size, 0))
+
+    terms = build_terms(scene, n_el, l)
+    aux_terms, start = [], 0
+    for term in terms:
+        size = getattr(term, "aux_size", 0)
+        if size:
+            aux_terms.append((term, slice(start, start + size)))
+            start += size
+    return Model(scene=scene, n_el=n_el, n_nodes=n_nodes, n_dof=n_dof, l=l, q0=q0,
+                 free=free, prescribed=prescribed, free_index=free_index,
+                 drive=np.array(driven, dtype=np.int64), terms=tuple(terms), mass=mass,
+                 M=M, M_fp=M_fp, half=half, aux_terms=tuple(aux_terms),
+                 M_fd=(M[free][:, driven].toarray() if driven else np.zeros((free.size, 0))))

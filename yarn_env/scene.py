@@ -1,0 +1,612 @@
+"""Scene files: TOML loaded once into frozen, validated dataclasses.
+
+A scene describes one simulation: the yarn, its discretization, the physical
+effects switched on, the end conditions, the gripper's motion, the solver and
+the run. Every value is checked at load time; a wrong one raises
+:class:`~yarn_env.errors.SceneError` naming the field, the value and what is
+allowed. Units are SI throughout (m, kg, s, Pa).
+
+Example::
+
+    scene = load_scene("scenes/paper_drop.toml", overrides=["model.elements=16"])
+"""
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .errors import SceneError, unknown_key_error
+
+END_KINDS = ("free", "pinned", "clamped", "gripper")
+FORMULATIONS = ("ecm", "continuum")
+INTEGRATORS = ("generalized-alpha", "rk45")
+VISCOSITY_MODELS = ("continuum", "axial", "relaxation")
+DRAG_MODELS = ("paper", "crossflow")
+SECTIONS = ("name", "description", "yarn", "model", "effects", "ends", "gripper",
+            "solver", "run", "static", "hook", "env", "random")
+
+
+# ----------------------------------------------------------------------------
+# small typed readers
+# ----------------------------------------------------------------------------
+
+def _check_keys(section: str, table: Mapping[str, Any], allowed) -> None:
+    if not isinstance(table, Mapping):
+        raise SceneError(section, table, "a table (e.g. [" + section + "])")
+    for key in table:
+        if key not in allowed:
+            raise unknown_key_error(section, key, allowed)
+
+
+def _float(section, table, key, default=None, lo=None, hi=None, lo_open=False,
+           hi_open=False, unit="", hint_big="") -> float:
+    name = f"{section}.{key}"
+    if key not in table:
+        if default is None:
+            raise SceneError(name, "<missing>", f"a number{' [' + unit + ']' if unit else ''}")
+        return float(default)
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise SceneError(name, value, f"a number{' [' + unit + ']' if unit else ''}")
+    value = float(value)
+    rng = _range_text(lo, hi, lo_open, hi_open, unit)
+    if not math.isfinite(value):
+        raise SceneError(name, value, "a finite number " + rng)
+    if lo is not None and (value < lo or (lo_open and value == lo)):
+        raise SceneError(name, value, rng)
+    if hi is not None and (value > hi or (hi_open and value == hi)):
+        raise SceneError(name, value, rng, hint_big if value > hi else "")
+    return value
+
+
+def _range_text(lo, hi, lo_open, hi_open, unit) -> str:
+    left = "(" if lo_open else "["
+    right = ")" if hi_open else "]"
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    return f"a value in {left}{lo_s}, {hi_s}{right}" + (f" {unit}" if unit else "")
+
+
+def _int(section, table, key, default=None, lo=None, hi=None) -> int:
+    name = f"{section}.{key}"
+    if key not in table:
+        if default is None:
+            raise SceneError(name, "<missing>", "an integer")
+        return int(default)
+    value = table[key]
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise SceneError(name, value, f"an integer in [{lo}, {hi}]")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise SceneError(name, value, f"an integer in [{lo}, {hi}]")
+    return int(value)
+
+
+def _bool(section, table, key, default) -> bool:
+    if key not in table:
+        return bool(default)
+    value = table[key]
+    if not isinstance(value, bool):
+        raise SceneError(f"{section}.{key}", value, "true or false")
+    return value
+
+
+def _choice(section, table, key, choices, default=None) -> str:
+    name = f"{section}.{key}"
+    if key not in table:
+        if default is None:
+            raise SceneError(name, "<missing>", "one of " + ", ".join(repr(c) for c in choices))
+        return default
+    value = table[key]
+    if value not in choices:
+        import difflib
+        close = difflib.get_close_matches(str(value), choices, n=1)
+        raise SceneError(name, value, "one of " + ", ".join(repr(c) for c in choices),
+                         f"did you mean {close[0]!r}?" if close else "")
+    return value
+
+
+def _vec3(section, table, key, default=None, unit="", bound=None) -> tuple[float, float, float]:
+    name = f"{section}.{key}"
+    if key not in table:
+        if default is None:
+            raise SceneError(name, "<missing>", f"a list of 3 numbers{' [' + unit + ']' if unit else ''}")
+        return tuple(float(x) for x in default)
+    value = table[key]
+    ok = (isinstance(value, (list, tuple)) and len(value) == 3
+          and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value))
+    if not ok or not all(math.isfinite(float(x)) for x in value):
+        raise SceneError(name, value, f"a list of 3 finite numbers{' [' + unit + ']' if unit else ''}")
+    vec = tuple(float(x) for x in value)
+    if bound is not None and max(abs(x) for x in vec) > bound:
+        raise SceneError(name, value, f"components of magnitude <= {bound:g} {unit}".rstrip())
+    return vec
+
+
+def _unit(section, vec, key) -> tuple[float, float, float]:
+    n = math.sqrt(sum(x * x for x in vec))
+    if n < 1e-12:
+        raise SceneError(f"{section}.{key}", list(vec), "a non-zero vector")
+    return tuple(x / n for x in vec)
+
+
+# ----------------------------------------------------------------------------
+# sections
+# ----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class YarnSpec:
+    """The yarn: geometry, mass and elastic constants.
+
+    Attributes
+    ----------
+    length : float [m]
+    diameter : float [m] (equivalent circular section)
+    linear_density : float [kg/m] (1 tex = 1e-6 kg/m)
+    E_L, E_T : float [Pa]; nu_LT, nu_TT : float [-]; G_LT, G_TT : float or None [Pa]
+        Transversely isotropic law; ``None`` shear moduli follow the paper's relations.
+    start : (3,) [m]; direction : (3,) unit vector of the straight initial yarn.
+    """
+
+    length: float
+    diameter: float
+    linear_density: float
+    E_L: float
+    E_T: float
+    nu_LT: float
+    nu_TT: float
+    G_LT: float | None
+    G_TT: float | None
+    start: tuple[float, float, float]
+    direction: tuple[float, float, float]
+
+    KEYS = ("length", "diameter", "linear_density", "E_L", "E_T", "nu_LT", "nu_TT",
+            "G_LT", "G_TT", "start", "direction")
+
+    @classmethod
+    def parse(cls, t: Mapping[str, Any]) -> "YarnSpec":
+        s = "yarn"
+        _check_keys(s, t, cls.KEYS)
+        mm = "the value looks like millimetres: lengths are in metres"
+        length = _float(s, t, "length", lo=0, hi=20.0, lo_open=True, unit="m", hint_big=mm)
+        diameter = _float(s, t, "diameter", lo=0, hi=0.02, lo_open=True, unit="m", hint_big=mm)
+        lam = _float(s, t, "linear_density", lo=0, hi=0.1, lo_open=True, unit="kg/m",
+                     hint_big="the value looks like tex (g/km): 1 tex = 1e-6 kg/m")
+        E_L = _float(s, t, "E_L", lo=1e3, hi=1e13, unit="Pa",
+                     hint_big="the value is beyond any fibre; moduli are in Pa")
+        E_T = _float(s, t, "E_T", default=E_L, lo=1e3, hi=1e13, unit="Pa")
+        nu_LT = _float(s, t, "nu_LT", default=0.0, lo=-0.99, hi=0.99)
+        nu_TT = _float(s, t, "nu_TT", default=0.0, lo=-0.99, hi=0.99)
+        G_LT = _float(s, t, "G_LT", lo=1e2, hi=1e13, unit="Pa") if "G_LT" in t else None
+        G_TT = _float(s, t, "G_TT", lo=1e2, hi=1e13, unit="Pa") if "G_TT" in t else None
+        start = _vec3(s, t, "start", default=(0.0, 0.0, 0.0), unit="m", bound=100.0)
+        direction = _unit(s, _vec3(s, t, "direction", default=(1.0, 0.0, 0.0)), "direction")
+        spec = cls(length, diameter, lam, E_L, E_T, nu_LT, nu_TT, G_LT, G_TT, start, direction)
+        if not spec.material().is_positive_definite():
+            raise SceneError("yarn.nu_LT", nu_LT,
+                             "Poisson ratios that give a positive definite compliance "
+                             f"(with nu_TT = {nu_TT}, E_T/E_L = {E_T / E_L:g})")
+        return spec
+
+    def material(self):
+        from .material import TransverselyIsotropic
+        return TransverselyIsotropic.from_paper(self.E_L, self.E_T, self.nu_LT, self.nu_TT,
+                                                self.G_LT, self.G_TT)
+
+    @property
+    def area(self) -> float:
+        """Section area [m^2]."""
+        return math.pi * self.diameter**2 / 4
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """Discretization: ``elements`` equal elements, elastic ``formulation``.
+
+    ``axial_points`` Gauss points per element along the axis (3 is the
+    reduced rule of Chrono's ANCF 3243 beam; 5 integrates the axial strain
+    energy exactly).
+    """
+
+    elements: int
+    formulation: str
+    axial_points: int
+
+    KEYS = ("elements", "formulation", "axial_points")
+
+    @classmethod
+    def parse(cls, t):
+        _check_keys("model", t, cls.KEYS)
+        return cls(_int("model", t, "elements", default=8, lo=1, hi=512),
+                   _choice("model", t, "formulation", FORMULATIONS, default="ecm"),
+                   _int("model", t, "axial_points", default=3, lo=2, hi=6))
+
+
+@dataclass(frozen=True)
+class GravitySpec:
+    """Uniform gravity ``g`` (3,) [m/s^2]."""
+
+    g: tuple[float, float, float]
+
+    @classmethod
+    def parse(cls, t):
+        _check_keys("effects.gravity", t, ("g",))
+        return cls(_vec3("effects.gravity", t, "g", default=(0.0, 0.0, -9.81), unit="m/s^2",
+                         bound=1000.0))
+
+
+@dataclass(frozen=True)
+class ViscositySpec:
+    """Longitudinal viscosity ``eta`` [Pa s] with one of :data:`VISCOSITY_MODELS`."""
+
+    eta: float
+    model: str
+
+    @classmethod
+    def parse(cls, t):
+        s = "effects.viscosity"
+        _check_keys(s, t, ("eta", "model"))
+        return cls(_float(s, t, "eta", lo=0, hi=1e12, unit="Pa s"),
+                   _choice(s, t, "model", VISCOSITY_MODELS, default="axial"))
+
+
+@dataclass(frozen=True)
+class DragSpec:
+    """Air drag.
+
+    ``model = "paper"``: eqs. 20-23 with ``C_r``; ``"crossflow"``: normal drag with
+    a Reynolds-dependent cylinder coefficient plus tangential skin friction
+    ``C_t``. ``air_density`` [kg/m^3], ``air_viscosity`` (kinematic) [m^2/s],
+    ``wind`` (3,) [m/s] uniform air velocity.
+    """
+
+    model: str
+    C_r: float
+    C_t: float
+    air_density: float
+    air_viscosity: float
+    wind: tuple[float, float, float]
+
+    @classmethod
+    def parse(cls, t):
+        s = "effects.drag"
+        _check_keys(s, t, ("model", "C_r", "C_t", "air_density", "air_viscosity", "wind"))
+        return cls(_choice(s, t, "model", DRAG_MODELS, default="paper"),
+                   _float(s, t, "C_r", default=0.34, lo=0, hi=10),
+                   _float(s, t, "C_t", default=0.01, lo=0, hi=10),
+                   _float(s, t, "air_density", default=1.2, lo=0, hi=100, unit="kg/m^3"),
+                   _float(s, t, "air_viscosity", default=1.5e-5, lo=0, hi=1.0, lo_open=True,
+                          unit="m^2/s"),
+                   _vec3(s, t, "wind", default=(0.0, 0.0, 0.0), unit="m/s", bound=100.0))
+
+
+@dataclass(frozen=True)
+class EffectsSpec:
+    """The effects a scene switches on; an absent one is ``None`` and costs nothing."""
+
+    gravity: GravitySpec | None = None
+    viscosity: ViscositySpec | None = None
+    drag: DragSpec | None = None
+
+    PARSERS = {"gravity": GravitySpec, "viscosity": ViscositySpec, "drag": DragSpec}
+
+    @classmethod
+    def parse(cls, t):
+        _check_keys("effects", t, cls.PARSERS)
+        kw = {}
+        for key, parser in cls.PARSERS.items():
+            if key in t:
+                sub = t[key]
+                if sub is True:
+                    sub = {}
+                if not isinstance(sub, Mapping):
+                    raise SceneError(f"effects.{key}", sub, "an inline table, e.g. "
+                                     f"{key} = {{ ... }} (or {key} = true for defaults)")
+                kw[key] = parser.parse(sub)
+        return cls(**kw)
+
+    def names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(self) if getattr(self, f.name) is not None)
+
+
+@dataclass(frozen=True)
+class EndsSpec:
+    """End conditions: each of :data:`END_KINDS`."""
+
+    start: str
+    end: str
+
+    @classmethod
+    def parse(cls, t):
+        _check_keys("ends", t, ("start", "end"))
+        spec = cls(_choice("ends", t, "start", END_KINDS, default="free"),
+                   _choice("ends", t, "end", END_KINDS, default="free"))
+        if spec.start == "gripper" and spec.end == "gripper":
+            raise SceneError("ends.start", "gripper", "at most one gripper end")
+        return spec
+
+    @property
+    def gripper_end(self) -> str | None:
+        """``"start"``, ``"end"`` or ``None``."""
+        if self.start == "gripper":
+            return "start"
+        if self.end == "gripper":
+            return "end"
+        return None
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One constant-velocity phase of the gripper: ``velocity`` (3,) [m/s] for ``duration`` [s]."""
+
+    velocity: tuple[float, float, float]
+    duration: float
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    """The gripper: ``clamp`` holds the end's gradients; ``schedule`` of phases.
+
+    After the last phase the gripper stands still.
+    ``v_max`` [m/s] bounds the velocity an environment may command.
+    ``ramp`` [s]: each change of velocity is spread linearly over this time,
+    centred on the scheduled change so that the positions reached at the end of
+    each phase are those of the sharp schedule (a change at ``t = 0`` starts
+    there). ``0`` gives sharp changes.
+    """
+
+    clamp: bool
+    schedule: tuple[Phase, ...]
+    v_max: float
+    ramp: float = 0.0
+
+    @classmethod
+    def parse(cls, t):
+        s = "gripper"
+        _check_keys(s, t, ("clamp", "schedule", "v_max", "ramp"))
+        raw = t.get("schedule", [])
+        if not isinstance(raw, list):
+            raise SceneError("gripper.schedule", raw,
+                             "a list of tables { velocity = [vx, vy, vz], duration = s }")
+        phases = []
+        for i, ph in enumerate(raw):
+            name = f"gripper.schedule[{i}]"
+            _check_keys(name, ph, ("velocity", "duration"))
+            phases.append(Phase(_vec3(name, ph, "velocity", unit="m/s", bound=100.0),
+                                _float(name, ph, "duration", lo=0, hi=1e4, lo_open=True, unit="s")))
+        ramp = _float(s, t, "ramp", default=0.0, lo=0.0, hi=1.0, unit="s")
+        shortest = min((ph.duration for ph in phases), default=math.inf)
+        if ramp > shortest:
+            raise SceneError("gripper.ramp", ramp, f"a ramp no longer than the shortest phase ({shortest:g} s)")
+        return cls(_bool(s, t, "clamp", True), tuple(phases),
+                   _float(s, t, "v_max", default=5.0, lo=0, hi=100, lo_open=True, unit="m/s"), ramp)
+
+    def velocity_at(self, t: float) -> np.ndarray:
+        """Scheduled velocity (3,) [m/s] in force on ``[t, next phase change)``."""
+        t0 = 0.0
+        for ph in self.schedule:
+            if t0 <= t < t0 + ph.duration:
+                return np.array(ph.velocity)
+            t0 += ph.duration
+        return np.zeros(3)
+
+    def commands(self) -> list[tuple[float, np.ndarray, float]]:
+        """``(time, velocity, ramp)`` commands that realise the schedule: a ramp
+        centred on each change (starting at 0 for the first phase)."""
+        out = []
+        times = self.change_times()
+        for i, t in enumerate(times):
+            v = np.array(self.schedule[i].velocity) if i < len(self.schedule) else np.zeros(3)
+            start = t if i == 0 else t - 0.5 * self.ramp
+            out.append((max(start, 0.0), v, self.ramp))
+        return out
+
+    def change_times(self) -> list[float]:
+        """Times [s] at which the scheduled velocity changes (including 0)."""
+        times, t0 = [0.0], 0.0
+        for ph in self.schedule:
+            t0 += ph.duration
+            times.append(t0)
+        return times
+
+
+@dataclass(frozen=True)
+class SolverSpec:
+    """Time integration.
+
+    ``integrator``: ``"generalized-alpha"`` (implicit, default) or ``"rk45"``
+    (scipy's Dormand-Prince, the paper's ODE45). ``dt`` [s] the implicit step
+    (the largest for ``rk45``, which adapts), ``rho_inf`` the spectral radius
+    at infinite frequency (1: no numerical damping), Newton's ``newton_tol``
+    (on the scaled correction) and ``newton_max_iter``, ``jacobian_reuse``:
+    how many steps a factorized Newton matrix may serve while Newton converges
+    fast (1: a fresh Jacobian every step), ``rtol``/``atol`` for ``rk45``.
+    """
+
+    integrator: str
+    dt: float
+    rho_inf: float
+    newton_tol: float
+    newton_max_iter: int
+    jacobian_reuse: int
+    rtol: float
+    atol: float
+    preset: str | None = None
+
+    KEYS = ("integrator", "dt", "rho_inf", "newton_tol", "newton_max_iter", "jacobian_reuse",
+            "rtol", "atol", "preset")
+
+    @classmethod
+    def parse(cls, t):
+        s = "solver"
+        _check_keys(s, t, cls.KEYS)
+        return cls(_choice(s, t, "integrator", INTEGRATORS, default="generalized-alpha"),
+                   _float(s, t, "dt", default=1e-3, lo=0, hi=0.1, lo_open=True, unit="s",
+                          hint_big="steps are in seconds"),
+                   _float(s, t, "rho_inf", default=0.8, lo=0.0, hi=1.0),
+                   _float(s, t, "newton_tol", default=1e-8, lo=1e-15, hi=1e-2),
+                   _int(s, t, "newton_max_iter", default=25, lo=1, hi=200),
+                   _int(s, t, "jacobian_reuse", default=20, lo=1, hi=100000),
+                   _float(s, t, "rtol", default=1e-6, lo=1e-13, hi=1e-1),
+                   _float(s, t, "atol", default=1e-9, lo=1e-16, hi=1.0),
+                   t.get("preset"))
+
+
+@dataclass(frozen=True)
+class StaticSpec:
+    """Static equilibrium by Newton with load stepping.
+
+    ``load_steps`` initial load increments (halved on failure down to
+    ``1 / 2^max_cuts`` of the initial increment), ``tol`` on the scaled Newton
+    correction, ``max_iter`` per increment.
+    """
+
+    load_steps: int
+    tol: float
+    max_iter: int
+    max_cuts: int
+
+    @classmethod
+    def parse(cls, t):
+        s = "static"
+        _check_keys(s, t, ("load_steps", "tol", "max_iter", "max_cuts"))
+        return cls(_int(s, t, "load_steps", default=4, lo=1, hi=10000),
+                   _float(s, t, "tol", default=1e-10, lo=1e-15, hi=1e-2),
+                   _int(s, t, "max_iter", default=30, lo=1, hi=500),
+                   _int(s, t, "max_cuts", default=12, lo=0, hi=40))
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Run length ``t_end`` [s] and the ``report_times`` [s] at which positions are reported."""
+
+    t_end: float
+    report_times: tuple[float, ...]
+
+    @classmethod
+    def parse(cls, t):
+        s = "run"
+        _check_keys(s, t, ("t_end", "report_times"))
+        t_end = _float(s, t, "t_end", default=1.0, lo=0, hi=1e5, lo_open=True, unit="s")
+        raw = t.get("report_times", [t_end])
+        if (not isinstance(raw, list) or not raw
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw)):
+            raise SceneError("run.report_times", raw, "a non-empty list of times [s]")
+        times = tuple(float(x) for x in raw)
+        if any(not (0.0 <= x <= t_end) for x in times):
+            raise SceneError("run.report_times", raw, f"times within [0, t_end = {t_end:g}] s")
+        if any(b <= a for a, b in zip(times, times[1:])):
+            raise SceneError("run.report_times", raw, "strictly increasing times")
+        return cls(t_end, times)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A whole validated scene. ``raw`` keeps the TOML tables for sections
+    handled by other modules (``hook``, ``env``, ``random``)."""
+
+    name: str
+    yarn: YarnSpec
+    model: ModelSpec
+    effects: EffectsSpec
+    ends: EndsSpec
+    gripper: GripperSpec
+    solver: SolverSpec
+    run: RunSpec
+    static: StaticSpec
+    source: str | None = None
+    raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def element_length(self) -> float:
+        return self.yarn.length / self.model.elements
+
+
+def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None = None) -> Scene:
+    """Validate a scene given as nested dicts (e.g. from :func:`tomllib.load`)."""
+    if not isinstance(data, Mapping):
+        raise SceneError("<scene>", data, "a table of sections")
+    _check_keys("", data, SECTIONS)
+    if "yarn" not in data:
+        raise SceneError("yarn", "<missing>", "a [yarn] table with length, diameter, linear_density, E_L")
+    from .presets import apply_preset
+    data = apply_preset(data)
+    yarn = YarnSpec.parse(data["yarn"])
+    model = ModelSpec.parse(data.get("model", {}))
+    l_el = yarn.length / model.elements
+    if yarn.diameter >= l_el:
+        raise SceneError("yarn.diameter", yarn.diameter,
+                         f"a diameter smaller than the element length L / elements = {l_el:g} m",
+                         "use fewer elements or check the units")
+    scene = Scene(
+        name=str(data.get("name", name)),
+        yarn=yarn,
+        model=model,
+        effects=EffectsSpec.parse(data.get("effects", {})),
+        ends=EndsSpec.parse(data.get("ends", {})),
+        gripper=GripperSpec.parse(data.get("gripper", {})),
+        solver=SolverSpec.parse(data.get("solver", {})),
+        run=RunSpec.parse(data.get("run", {})),
+        static=StaticSpec.parse(data.get("static", {})),
+        source=source,
+        raw=data,
+    )
+    return scene
+
+
+def parse_override(text: str) -> tuple[list[str], Any]:
+    """Parse ``section.key=value`` (value in TOML syntax) into a key path and a value."""
+    if "=" not in text:
+        raise SceneError("--set", text, "section.key=value, e.g. model.elements=16")
+    path, value_text = text.split("=", 1)
+    keys = [k.strip() for k in path.strip().split(".")]
+    if len(keys) < 2 or not all(keys):
+        raise SceneError("--set", text, "section.key=value, e.g. model.elements=16")
+    try:
+        value = tomllib.loads(f"v = {value_text.strip()}")["v"]
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError("--set " + path.strip(), value_text,
+                         "a TOML value: a number, true/false, a \"quoted string\" or a [list]",
+                         str(exc)) from None
+    return keys, value
+
+
+def apply_overrides(data: Mapping[str, Any], overrides) -> dict:
+    """Copy of ``data`` with each ``section.key=value`` override applied."""
+    import copy
+    out = copy.deepcopy(dict(data))
+    for text in overrides or ():
+        keys, value = parse_override(text)
+        if keys[0] not in SECTIONS:
+            raise unknown_key_error("", keys[0], SECTIONS)
+        node = out
+        for k in keys[:-1]:
+            if k not in node or not isinstance(node[k], dict):
+                node[k] = {}
+            node = node[k]
+        node[keys[-1]] = value
+    return out
+
+
+def load_scene(path, overrides=()) -> Scene:
+    """Load and validate a TOML scene file, applying ``--set`` style overrides."""
+    path = Path(path)
+    if not path.is_file():
+        raise SceneError("scene", str(path), "an existing TOML scene file")
+    try:
+        with path.open("rb") as fh:
+            data = tomllib.load(fh)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError("scene", str(path), "a valid TOML file", str(exc)) from None
+    data = apply_overrides(data, overrides)
+    return parse_scene(data, name=path.stem, source=str(path))
+
+
+def with_changes(scene: Scene, overrides) -> Scene:
+    """The scene re-validated with extra ``section.key=value`` overrides."""
+    data = apply_overrides(scene.raw, overrides)
+    return parse_scene(data, name=scene.name, source=scene.source)

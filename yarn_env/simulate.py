@@ -1,0 +1,145 @@
+"""Run a scene in time: gripper schedule events, report times, trajectory.
+
+The loop a reader can follow::
+
+    model = build_model(scene)
+    state = model.initial_state()
+    for each event time (gripper phase change or report time):
+        integrator.advance(model, state, t_event)
+        apply the new gripper velocity / record a snapshot
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .integrators import make_integrator
+from .model import Model, State, build_model
+from .scene import Scene
+
+
+@dataclass
+class Trajectory:
+    """Result of a run.
+
+    Attributes
+    ----------
+    times : (n_steps + 1,) [s] every accepted step
+    q, v : (n_steps + 1, n_dof) coordinates and velocities at those times
+    report_times : (n_reports,) [s]
+    snapshots : (n_reports, n_nodes, 3) [m] node positions at the report times
+    steps, rejected : int
+    wall_time_s : float
+    """
+
+    times: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    report_times: np.ndarray
+    snapshots: np.ndarray
+    steps: int
+    rejected: int
+    wall_time_s: float
+    stats: dict = field(default_factory=dict)
+
+
+def event_times(scene: Scene, t_end: float) -> list[float]:
+    """Sorted gripper command times and report times in ``(0, t_end]``."""
+    ev = set(t for t, _, _ in scene.gripper.commands() if 0.0 < t < t_end)
+    ev.update(t for t in scene.run.report_times if t > 0.0)
+    ev.add(t_end)
+    return sorted(ev)
+
+
+def _command_at(scene: Scene, t: float):
+    for t_c, v, ramp in scene.gripper.commands():
+        if abs(t_c - t) <= 1e-12:
+            return v, ramp
+    return None
+
+
+def drive_to(model: Model, integrator, scene: Scene, state: State, t_end: float, on_step=None,
+             on_event=None) -> None:
+    """Advance ``state`` to ``t_end`` following the scene's gripper schedule."""
+    cmd = _command_at(scene, state.t)
+    if cmd is not None:
+        model.set_drive_velocity(state, *cmd)
+    for t_ev in event_times(scene, t_end):
+        if t_ev <= state.t:
+            continue
+        integrator.advance(model, state, t_ev, on_step)
+        state.t = t_ev
+        if on_event is not None:
+            on_event(state)
+        cmd = _command_at(scene, t_ev)
+        if cmd is not None and t_ev < t_end:
+            model.set_drive_velocity(state, *cmd)
+
+
+def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: float | None = None,
+             record: bool = True, progress: bool = False) -> Trajectory:
+    """Integrate ``scene`` from rest to ``t_end`` (default ``scene.run.t_end``).
+
+    Parameters
+    ----------
+    record : bool
+        Keep every accepted step (for ``--out``); report snapshots are always kept.
+    progress : bool
+        Show a tqdm bar over simulated time.
+    """
+    model = build_model(scene) if model is None else model
+    integrator = make_integrator(scene.solver) if integrator is None else integrator
+    integrator.reset()
+    t_end = scene.run.t_end if t_end is None else float(t_end)
+    state = model.initial_state()
+    times, qs, vs = [0.0], [state.q.copy()], [state.v.copy()]
+    report = [t for t in scene.run.report_times if t <= t_end]
+    snaps = {}
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=t_end, unit="s sim", leave=False, disable=None, bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s")
+
+    def on_step(s: State):
+        if record:
+            times.append(s.t)
+            qs.append(s.q.copy())
+            vs.append(s.v.copy())
+        if bar is not None:
+            bar.update(s.t - bar.n)
+
+    start = time.perf_counter()
+    integrator.prepare(model, state)
+    if 0.0 in report:
+        snaps[0.0] = model.positions(state.q)
+
+    def on_event(s: State):
+        if s.t in report:
+            snaps[s.t] = model.positions(s.q)
+
+    try:
+        drive_to(model, integrator, scene, state, t_end, on_step, on_event)
+    finally:
+        if bar is not None:
+            bar.close()
+    wall = time.perf_counter() - start
+    stats = {k: getattr(integrator, k) for k in ("newton_iterations", "factorizations", "nfev")
+             if hasattr(integrator, k)}
+    return Trajectory(
+        times=np.array(times), q=np.array(qs), v=np.array(vs),
+        report_times=np.array(report), snapshots=np.array([snaps[t] for t in report]),
+        steps=integrator.steps, rejected=integrator.rejected, wall_time_s=wall, stats=stats,
+    )
+
+
+def final_state(scene: Scene, t_end: float | None = None, model: Model | None = None):
+    """Convenience: the model and its :class:`State` at ``t_end``."""
+    model = build_model(scene) if model is None else model
+    integrator = make_integrator(scene.solver)
+    t_end = scene.run.t_end if t_end is None else t_end
+    state = model.initial_state()
+    integrator.prepare(model, state)
+    drive_to(model, integrator, scene, state, t_end)
+    return model, state

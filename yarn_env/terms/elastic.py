@@ -1,0 +1,63 @@
+"""Elastic generalized force of the ANCF element and its exact tangent."""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import kernels
+from ..element import QuadratureSet
+from .base import ForceTerm
+
+
+class ElasticTerm(ForceTerm):
+    """``Q_e = -dU/de`` with ``U = 1/2 int gamma^T D gamma dV`` (paper eqs. 12-14).
+
+    The energy is a sum over integration sets ``(points, D)``:
+
+    - ``"continuum"``: the full law ``D`` over the whole volume;
+    - ``"ecm"``: ``D0`` (no Poisson coupling) over the volume plus ``Dv`` (the
+      Poisson coupling) on the beam axis only, which removes Poisson locking.
+
+    Parameters
+    ----------
+    n_el : int
+    sets : sequence of (QuadratureSet, D (6, 6) [Pa])
+    """
+
+    name = "elastic"
+
+    def __init__(self, n_el: int, sets):
+        self.n_el = int(n_el)
+        self.sets = tuple((qs, np.ascontiguousarray(D, dtype=float)) for qs, D in sets)
+        self._ke = np.zeros((self.n_el, 24, 24))
+
+    @classmethod
+    def build(cls, n_el, l, radius, material, formulation, axial_points) -> "ElasticTerm":
+        disk = QuadratureSet.build(l, radius, axial_points, "disk")
+        if formulation == "continuum":
+            return cls(n_el, [(disk, material.stiffness())])
+        D0, Dv = material.ecm_split()
+        axis = QuadratureSet.build(l, radius, axial_points, "axis")
+        return cls(n_el, [(disk, D0), (axis, Dv)])
+
+    def add_force(self, q, v, t, out):
+        for qs, D in self.sets:
+            kernels.elastic_force(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, out)
+
+    def add_jacobian(self, q, v, t, cq, cv, band):
+        if cq == 0.0:
+            return
+        for qs, D in self.sets:
+            kernels.elastic_element_tangents(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, self._ke)
+            kernels.assemble_band(self._ke, band.free_index, cq, band.ab, band.off)
+
+    def element_tangents(self, q) -> np.ndarray:
+        """Tangent stiffness of every element, ``(n_el, 24, 24)`` [N/m ...] (for tests)."""
+        total = np.zeros((self.n_el, 24, 24))
+        for qs, D in self.sets:
+            kernels.elastic_element_tangents(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, self._ke)
+            total += self._ke
+        return total
+
+    def potential_energy(self, q):
+        return sum(kernels.elastic_energy(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D)
+                   for qs, D in self.sets)
