@@ -31,6 +31,7 @@ class BandMatrix:
         self.kl = self.ku = int(half)
         self.off = self.kl + self.ku
         self.ab = np.zeros((2 * self.kl + self.ku + 1, self.n))
+        self._work = np.zeros((2 * self.kl + self.ku + 1, self.n), order="F")
         self._lu = None
         self._piv = None
 
@@ -68,7 +69,7 @@ class BandMatrix:
             self._lu = None
             return False
         s = 1.0 / np.sqrt(d)
-        scaled = np.empty_like(self.ab)
+        scaled = self._work
         kernels.band_scale(self.ab, self.off, self.kl, s, scaled)
         lu, piv, info = lapack.dgbtrf(scaled, self.kl, self.ku, overwrite_ab=1)
         if info != 0:

@@ -122,6 +122,14 @@ class Model:
     aux_terms: tuple = ()
     M_fd: np.ndarray | None = None
 
+    @property
+    def free_sel(self):
+        """The free coordinates as a slice when they are contiguous (fast views), else indices."""
+        f = self.free
+        if f.size and f[-1] - f[0] + 1 == f.size:
+            return slice(int(f[0]), int(f[-1]) + 1)
+        return f
+
     # -- internal variables of terms (e.g. the viscous strain) ---------------
     @property
     def n_aux(self) -> int:

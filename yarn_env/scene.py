@@ -450,7 +450,7 @@ class SolverSpec:
                    _float(s, t, "rho_inf", default=0.8, lo=0.0, hi=1.0),
                    _float(s, t, "newton_tol", default=1e-8, lo=1e-15, hi=1e-2),
                    _int(s, t, "newton_max_iter", default=25, lo=1, hi=200),
-                   _int(s, t, "jacobian_reuse", default=20, lo=1, hi=100000),
+                   _int(s, t, "jacobian_reuse", default=1, lo=1, hi=100000),
                    _float(s, t, "rtol", default=1e-6, lo=1e-13, hi=1e-1),
                    _float(s, t, "atol", default=1e-9, lo=1e-16, hi=1.0),
                    t.get("preset"))

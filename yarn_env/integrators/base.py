@@ -51,15 +51,17 @@ class Integrator:
 def check_finite(model, state, step: int) -> None:
     """Raise :class:`BlowUpError` if the state is non-finite or unphysically fast or far."""
     q, v = state.q, state.v
+    pos_v = v.reshape(model.n_nodes, 12)[:, :3]
+    grads = q.reshape(model.n_nodes, 12)[:, 3:]
+    vmax = float(np.max(np.abs(pos_v)))
+    gmax = float(np.max(np.abs(grads)))
+    if vmax <= MAX_SPEED and gmax <= 1.0e3 and np.isfinite(q.sum() + v.sum()):
+        return
     if not np.all(np.isfinite(q)):
         raise BlowUpError("coordinates", float("nan"), state.t, step, q, v)
     if not np.all(np.isfinite(v)):
         raise BlowUpError("velocity", float("nan"), state.t, step, q, v)
-    pos_v = v.reshape(model.n_nodes, 12)[:, :3]
-    vmax = float(np.max(np.abs(pos_v)))
     if vmax > MAX_SPEED:
         raise BlowUpError("node speed [m/s]", vmax, state.t, step, q, v)
-    grads = q.reshape(model.n_nodes, 12)[:, 3:]
-    gmax = float(np.max(np.abs(grads)))
     if gmax > 1.0e3:
         raise BlowUpError("position gradient (stretch) [-]", gmax, state.t, step, q, v)

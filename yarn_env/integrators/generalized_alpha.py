@@ -97,6 +97,8 @@ class GeneralizedAlpha(Integrator):
             self._model = model
             self._band = model.new_band()
             self._band_h = None
+            self._free = model.free_sel
+            self._Q = np.empty(model.n_dof)
         if state.acc is None:
             model.use_aux(state.aux)
             Q = model.force(state.q, state.v, state.t)
@@ -114,19 +116,10 @@ class GeneralizedAlpha(Integrator):
         self._band_age = 0
         self.factorizations += 1
 
-    predictor = "acc"
-
-    def _predict(self, acc_n, alg_n):
-        if self.predictor == "alg":
-            return alg_n.copy()
-        if self.predictor == "zero":
-            return np.zeros_like(acc_n)
-        return acc_n.copy()
-
     def _step(self, model, state, h):
         """One step of size ``h``; returns the new state or raises _StepFailed."""
         am, af, g, b = self.alpha_m, self.alpha_f, self.gamma, self.beta
-        f = model.free
+        f = self._free
         bp = b * (1 - af) / (1 - am)
         gp = g * (1 - af) / (1 - am)
         acc_n, alg_n = state.acc, state.alg
@@ -141,8 +134,8 @@ class GeneralizedAlpha(Integrator):
         v = state.v.copy()
         a_drive = model.advance_prescribed(state, q, v, h)
         inertia_p = model.M_fd @ a_drive if a_drive.any() else None
-        x = self._predict(acc_n, alg_n)
-        Q = np.empty(model.n_dof)
+        x = acc_n.copy()            # predictor: the last acceleration
+        Q = self._Q
         fresh = False
         if self._band_h != h or self._band_age >= self.jacobian_reuse:
             q[f] = q_base + h * h * bp * x
