@@ -447,7 +447,7 @@ class SolverSpec:
         return cls(_choice(s, t, "integrator", INTEGRATORS, default="generalized-alpha"),
                    _float(s, t, "dt", default=1e-3, lo=0, hi=0.1, lo_open=True, unit="s",
                           hint_big="steps are in seconds"),
-                   _float(s, t, "rho_inf", default=0.8, lo=0.0, hi=1.0),
+                   _float(s, t, "rho_inf", default=0.5, lo=0.0, hi=1.0),
                    _float(s, t, "newton_tol", default=1e-8, lo=1e-15, hi=1e-2),
                    _int(s, t, "newton_max_iter", default=25, lo=1, hi=200),
                    _int(s, t, "jacobian_reuse", default=1, lo=1, hi=100000),
