@@ -77,6 +77,7 @@ class GeneralizedAlpha(Integrator):
         self.max_cuts = int(max_cuts)
         self.theta_refresh = 0.3
         self.max_correction = 0.02
+        self.max_backtracks = 3
         self.reset()
 
     def reset(self):
@@ -142,46 +143,53 @@ class GeneralizedAlpha(Integrator):
             v[f] = v_base + h * gp * x
             self._refresh(model, q, v, t1, h)
             fresh = True
-        prev = None
-        r_prev = None
-        it = 0
-        while True:
+        def residual(x):
             q[f] = q_base + h * h * bp * x
             v[f] = v_base + h * gp * x
             model.force(q, v, t1, out=Q)
             r = model.mass.matvec(x) - Q[f]
             if inertia_p is not None:
                 r += inertia_p
-            r_norm = float(np.max(np.abs(r)))
+            return r, float(np.max(np.abs(r)))
+
+        r, r_norm = residual(x)
+        prev = None
+        it = 0
+        while True:
+            if not np.isfinite(r_norm):
+                raise _StepFailed(np.inf)
             dx = self._band.solve(r)
             corr = h * h * bp * float(np.max(np.abs(dx)))
-            if not np.isfinite(corr) or not np.isfinite(r_norm):
+            if not np.isfinite(corr):
                 raise _StepFailed(corr)
             if corr > self.max_correction:
                 # damped Newton: a linearized rotation of a gradient beyond a
                 # few degrees leaves the valley of the stiff section modes
                 dx *= self.max_correction / corr
-            x -= dx
+            # backtracking: the residual must not grow much (the soft
+            # directions of a slender yarn make the full step overshoot)
+            lam = 1.0
+            for _ in range(self.max_backtracks + 1):
+                x_new = x - lam * dx
+                r_new, rn_new = residual(x_new)
+                if rn_new <= 2.0 * r_norm:
+                    break
+                lam *= 0.5
+            x, r, r_prev, r_norm = x_new, r_new, r_norm, rn_new
             it += 1
             theta = corr / prev if prev else None
-            if corr <= self.newton_tol or (theta is not None and theta < 0.5
-                                           and corr * theta / (1 - theta) <= self.newton_tol):
+            if lam == 1.0 and (corr <= self.newton_tol or (
+                    theta is not None and theta < 0.5 and corr * theta / (1 - theta) <= self.newton_tol)):
                 break
-            # The residual, not the correction, tells divergence: in the soft
-            # directions of a slender yarn a small residual asks for a large
-            # correction.
-            growing = r_prev is not None and r_norm > 2.0 * r_prev
-            if it >= self.max_iter or (fresh and growing and theta is not None and theta > 2.0):
+            growing = r_norm > 2.0 * r_prev
+            if it >= self.max_iter or (fresh and growing):
                 raise _StepFailed(corr)
-            if (theta is not None and theta > self.theta_refresh) or growing:
+            if (theta is not None and theta > self.theta_refresh) or growing or lam < 1.0:
                 # slow convergence: a new Jacobian at the current iterate (full Newton)
                 if not fresh or it > 1:
-                    q[f] = q_base + h * h * bp * x
-                    v[f] = v_base + h * gp * x
                     self._refresh(model, q, v, t1, h)
                     fresh = True
             prev = corr
-            r_prev = r_norm
         q[f] = q_base + h * h * bp * x
         v[f] = v_base + h * gp * x
         self.newton_iterations += it
