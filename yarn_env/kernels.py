@@ -356,3 +356,27 @@ def band_scale(ab, off, half, s, out):
         hi = min(n, j + half + 1)
         for i in range(lo, hi):
             out[off + i - j, j] = ab[off + i - j, j] * s[i] * s[j]
+
+
+@njit(cache=CACHE)
+def state_extremes(q, v):
+    """``(finite, max node speed [m/s], max |gradient component| [-])`` of a state."""
+    finite = True
+    vmax = 0.0
+    gmax = 0.0
+    n = q.shape[0] // 12
+    for i in range(n):
+        for c in range(12):
+            qi = q[12 * i + c]
+            vi = v[12 * i + c]
+            if not (np.isfinite(qi) and np.isfinite(vi)):
+                finite = False
+            if c < 3:
+                a = abs(vi)
+                if a > vmax:
+                    vmax = a
+            else:
+                a = abs(qi)
+                if a > gmax:
+                    gmax = a
+    return finite, vmax, gmax

@@ -5,6 +5,7 @@ from typing import Callable
 
 import numpy as np
 
+from .. import kernels
 from ..errors import BlowUpError
 
 #: the largest speed [m/s] any yarn point may reach before the run counts as blown up
@@ -51,11 +52,8 @@ class Integrator:
 def check_finite(model, state, step: int) -> None:
     """Raise :class:`BlowUpError` if the state is non-finite or unphysically fast or far."""
     q, v = state.q, state.v
-    pos_v = v.reshape(model.n_nodes, 12)[:, :3]
-    grads = q.reshape(model.n_nodes, 12)[:, 3:]
-    vmax = float(np.max(np.abs(pos_v)))
-    gmax = float(np.max(np.abs(grads)))
-    if vmax <= MAX_SPEED and gmax <= 1.0e3 and np.isfinite(q.sum() + v.sum()):
+    finite, vmax, gmax = kernels.state_extremes(q, v)
+    if finite and vmax <= MAX_SPEED and gmax <= 1.0e3:
         return
     if not np.all(np.isfinite(q)):
         raise BlowUpError("coordinates", float("nan"), state.t, step, q, v)

@@ -166,6 +166,12 @@ class GeneralizedAlpha(Integrator):
                 # damped Newton: a linearized rotation of a gradient beyond a
                 # few degrees leaves the valley of the stiff section modes
                 dx *= self.max_correction / corr
+            theta = corr / prev if prev else None
+            if corr <= self.newton_tol or (theta is not None and theta < 0.5
+                                           and corr * theta / (1 - theta) <= self.newton_tol):
+                x -= dx
+                it += 1
+                break
             # backtracking: the residual must not grow much (the soft
             # directions of a slender yarn make the full step overshoot)
             lam = 1.0
@@ -177,10 +183,6 @@ class GeneralizedAlpha(Integrator):
                 lam *= 0.5
             x, r, r_prev, r_norm = x_new, r_new, r_norm, rn_new
             it += 1
-            theta = corr / prev if prev else None
-            if lam == 1.0 and (corr <= self.newton_tol or (
-                    theta is not None and theta < 0.5 and corr * theta / (1 - theta) <= self.newton_tol)):
-                break
             growing = r_norm > 2.0 * r_prev
             if it >= self.max_iter or (fresh and growing):
                 raise _StepFailed(corr)
