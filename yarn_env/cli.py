@@ -146,7 +146,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("replay", help="run a scripted agent in the piecing environment")
     _add_scene_args(p)
-    p.add_argument("--agent", required=True, help="table3, table3_late or a schedule name")
+    p.add_argument("--agent", required=True, help="table3, table3_late, or scene (the scene file's own schedule)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--gif", help="write a GIF of the rollout")
     p.add_argument("--force", action="store_true")

@@ -48,7 +48,7 @@ class Trajectory:
 def event_times(scene: Scene, t_end: float) -> list[float]:
     """Sorted gripper command times and report times in ``(0, t_end]``."""
     ev = set(t for t, _, _ in scene.gripper.commands() if 0.0 < t < t_end)
-    ev.update(t for t in scene.run.report_times if t > 0.0)
+    ev.update(t for t in scene.run.report_times if 0.0 < t < t_end)
     ev.add(t_end)
     return sorted(ev)
 

@@ -1,0 +1,254 @@
+"""The Gymnasium environment: checkers, determinism, reward terms, spaces, documented edge cases."""
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import gymnasium.utils.env_checker
+import numpy as np
+import pytest
+
+from agents import SCHEDULES, ScheduleAgent, get_agent
+from yarn_env.env import DEFAULT_SCENE, YarnPiecingEnv
+from yarn_env.envs_registration import ENV_ID, register_envs
+from yarn_env.errors import BlowUpError, SceneError
+from yarn_env.scene import load_scene
+from yarn_env.task import TERM_NAMES
+
+register_envs()  # until yarn_env/__init__.py does it
+
+#: for tests that do not need Table 3 fidelity: random actions jump the gripper
+#: velocity by up to 10 m/s, which a 10 ms ramp makes far cheaper to integrate
+SMOOTH = ("gripper.ramp=0.01",)
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = YarnPiecingEnv(overrides=SMOOTH)
+    yield e
+    e.close()
+
+
+def rollout(env, actions, seed):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, reward, terminated, truncated, info = env.step(a)
+        out.append(obs)
+        if terminated or truncated:
+            break
+    return out
+
+
+# --------------------------------------------------------------------------
+# checkers
+# --------------------------------------------------------------------------
+
+def test_gymnasium_check_env_passes_without_warnings():
+    e = gym.make(ENV_ID, overrides=SMOOTH)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gym.utils.env_checker.check_env(e.unwrapped)  # renders via spec.make(render_mode=...)
+    e.close()
+
+
+def test_sb3_check_env_passes_without_warnings():
+    from stable_baselines3.common.env_checker import check_env
+    e = YarnPiecingEnv(observe_velocities=True, overrides=SMOOTH)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(e, warn=True)
+    e.close()
+
+
+def test_make_and_registration():
+    register_envs()  # idempotent
+    e = gym.make(ENV_ID, observe_velocities=True, max_episode_time=0.05)
+    assert isinstance(e.unwrapped, YarnPiecingEnv)
+    n = e.unwrapped.model.n_nodes
+    assert e.observation_space.shape == (6 * n,)
+    assert e.unwrapped.max_episode_time == 0.05
+    e.close()
+    assert DEFAULT_SCENE.is_file()
+
+
+# --------------------------------------------------------------------------
+# determinism, spaces, reward
+# --------------------------------------------------------------------------
+
+def test_seeded_rollouts_are_identical_bit_for_bit(env):
+    space = gym.spaces.Box(-1, 1, (3,), np.float32, seed=7)
+    actions = [space.sample() for _ in range(4)]
+    a = rollout(env, actions, seed=3)
+    b = rollout(env, actions, seed=3)
+    other = YarnPiecingEnv(overrides=SMOOTH)
+    c = rollout(other, actions, seed=3)
+    assert len(a) == len(b) == len(c) > 1
+    for x, y, z in zip(a, b, c):
+        assert x.dtype == np.float32
+        assert x.tobytes() == y.tobytes() == z.tobytes()
+
+
+def test_reward_terms_sum_exactly_and_observations_stay_in_space(env):
+    agent = get_agent("table3", env.control_dt, env.v_max)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert info["is_success"] is False
+    for _ in range(6):
+        action, _ = agent.predict(obs)
+        obs, reward, terminated, truncated, info = env.step(action)
+        assert env.observation_space.contains(obs)
+        assert tuple(info["reward_terms"]) == TERM_NAMES
+        assert sum(info["reward_terms"].values()) == reward  # exactly
+        assert isinstance(reward, float)
+        assert not (terminated or truncated)
+    assert info["t"] == pytest.approx(0.06, abs=1e-12)
+    # phase 1 of Table 3 lifts the gripper at (0, 1.5, 1.5) m/s after a ramp from rest
+    grip = obs.reshape(-1, 3)[-1]
+    lift = 1.5 * (0.06 - 0.5 * env.ramp)
+    np.testing.assert_allclose(grip, [0.32, lift, lift], atol=1e-6)
+
+
+def test_observation_velocities_are_bounded_and_documented():
+    e = YarnPiecingEnv(observe_velocities=True)
+    obs, _ = e.reset(seed=0)
+    n = e.model.n_nodes
+    assert obs.shape == (6 * n,)
+    assert np.all(e.observation_space.high[3 * n:] == 50.0)
+    obs, *_ = e.step(np.array([0.0, 1.0, 0.0], np.float32))
+    assert e.observation_space.contains(obs)
+    np.testing.assert_allclose(obs[-3:], [0.0, 5.0, 0.0], atol=1e-5)  # the gripper's velocity
+    e.close()
+
+
+# --------------------------------------------------------------------------
+# documented edge cases
+# --------------------------------------------------------------------------
+
+def test_nan_action_raises(env):
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([0.0, np.nan, 0.0], np.float32))
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(4, np.float32))
+
+
+def test_out_of_bound_actions_are_clipped(env):
+    a = rollout(env, [np.array([3.0, -7.0, np.inf])], seed=0)
+    b = rollout(env, [np.array([1.0, -1.0, 1.0], np.float32)], seed=0)
+    assert a[-1].tobytes() == b[-1].tobytes()
+
+
+def test_time_limit_truncates():
+    e = YarnPiecingEnv(max_episode_time=0.02)
+    e.reset(seed=0)
+    _, _, term, trunc, info = e.step(np.zeros(3, np.float32))
+    assert not term and not trunc
+    _, _, term, trunc, info = e.step(np.zeros(3, np.float32))
+    assert not term and trunc and info["reason"] == "time_limit"
+    with pytest.raises(RuntimeError, match="reset"):
+        e.step(np.zeros(3, np.float32))
+    e.close()
+
+
+def test_blow_up_truncates_with_the_last_good_observation(env, monkeypatch):
+    obs0, _ = env.reset(seed=0)
+    obs1, *_ = env.step(np.zeros(3, np.float32))
+
+    def explode(model, state, t_target, on_step=None):
+        raise BlowUpError("node speed [m/s]", 1e5, state.t, 3)
+
+    monkeypatch.setattr(env.integrator, "advance", explode)
+    obs2, reward, term, trunc, info = env.step(np.zeros(3, np.float32))
+    assert trunc and not term and reward == 0.0
+    assert info["reason"].startswith("blow_up: numerical blow-up: node speed")
+    assert obs2.tobytes() == obs1.tobytes()
+    assert sum(info["reward_terms"].values()) == reward
+    monkeypatch.undo()
+    env.reset(seed=0)
+
+
+def test_contact_terminates_at_the_sub_step():
+    """A hook moved onto the yarn's phase-1 path: touched, terminated, penalized."""
+    over = ["hook.position=[0.28, 0.02, 0.02]"]
+    e = YarnPiecingEnv(overrides=over)
+    obs, _ = e.reset(seed=0)
+    for _ in range(10):
+        obs, reward, term, trunc, info = e.step(np.array([0.0, 0.3, 0.3], np.float32))
+        if term or trunc:
+            break
+    assert term and not trunc and not info["is_success"]
+    assert info["reason"].startswith("contact: ")
+    part, t = info["contact"]["part"], info["contact"]["t"]
+    assert part in ("eye", "arm") and info["min_clearance"][part] == 0.0
+    assert info["t"] == t and t < 0.1
+    assert info["reward_terms"]["contact"] == -e.task.weights.contact
+    e.close()
+
+
+def test_scene_without_hook_is_refused():
+    scene = load_scene(DEFAULT_SCENE)
+    data = {k: v for k, v in scene.raw.items() if k != "hook"}
+    from yarn_env.scene import parse_scene
+    with pytest.raises(SceneError, match="hook"):
+        YarnPiecingEnv(scene=parse_scene(data))
+    with pytest.raises(SceneError, match="hook.gap"):
+        YarnPiecingEnv(overrides=["hook.gap=0.02"])
+    with pytest.raises(SceneError, match="env.control_dt"):
+        YarnPiecingEnv(overrides=["env.control_dt=-1"])
+    with pytest.raises(SceneError, match="env.contrl_dt.*did you mean"):
+        YarnPiecingEnv(overrides=["env.contrl_dt=0.01"])
+
+
+# --------------------------------------------------------------------------
+# rendering
+# --------------------------------------------------------------------------
+
+def test_rgb_array_and_gif(tmp_path):
+    from yarn_env.render import rollout_frames, write_gif
+    e = YarnPiecingEnv(render_mode="rgb_array", max_episode_time=0.02)
+    agent = get_agent("table3", e.control_dt, e.v_max)
+    frames = rollout_frames(e, agent)
+    assert len(frames) == 3
+    assert all(f.dtype == np.uint8 and f.ndim == 3 and f.shape[2] == 3 for f in frames)
+    assert frames[0].shape == frames[-1].shape
+    assert not np.array_equal(frames[0], frames[-1])  # the yarn moved
+    path = write_gif(frames, tmp_path / "rollout.gif", fps=10)
+    import imageio.v3 as iio
+    assert iio.imread(path).shape[0] == 3
+    e.close()
+
+
+# --------------------------------------------------------------------------
+# scripted agents
+# --------------------------------------------------------------------------
+
+def test_schedule_agent_plays_table3():
+    agent = get_agent("table3", control_dt=0.01, v_max=5.0)
+    assert agent.n_steps == 18
+    obs = np.zeros(27, np.float32)
+    acts = [agent.predict(obs)[0] for _ in range(20)]
+    assert all(a.dtype == np.float32 and a.shape == (3,) for a in acts)
+    np.testing.assert_allclose(5.0 * acts[0], [0.0, 1.5, 1.5], rtol=1e-6)
+    np.testing.assert_allclose(5.0 * acts[7], [0.0, 1.5, 1.5], rtol=1e-6)
+    np.testing.assert_allclose(5.0 * acts[8], [0.0, -4.0, 1.0], rtol=1e-6)
+    np.testing.assert_allclose(5.0 * acts[13], [0.0, -2.0, -0.4], rtol=1e-6)
+    np.testing.assert_allclose(acts[17], acts[13])
+    assert not acts[18].any() and not acts[19].any()  # the gripper stands still after
+    # episode_start restarts, a batch gets one row per env, state passes through
+    action, state = agent.predict(np.zeros((4, 27)), state="s", episode_start=np.array([True] * 4))
+    assert action.shape == (4, 3) and state == "s"
+    np.testing.assert_allclose(action[2], acts[0])
+    agent.reset()
+    assert agent.steps == 0
+
+
+def test_schedule_agents_validate():
+    assert SCHEDULES["table3_late"][0] == ((0.0, 1.5, 1.5), 0.11)
+    assert SCHEDULES["table3_late"][1:] == SCHEDULES["table3"][1:]
+    with pytest.raises(ValueError, match="whole number of control steps"):
+        ScheduleAgent([((0, 1, 0), 0.015)], control_dt=0.01, v_max=5.0)
+    with pytest.raises(ValueError, match="exceeds v_max"):
+        ScheduleAgent([((0, 6, 0), 0.01)], control_dt=0.01, v_max=5.0)
+    with pytest.raises(KeyError, match="did you mean 'table3'"):
+        get_agent("tabel3")

@@ -1,0 +1,412 @@
+"""The Gymnasium environment: a gripper pulls the yarn through the guide hook.
+
+Three roles (dm_control's split): the physics (:class:`~yarn_env.model.Model`
+and an integrator) knows nothing of the task; the task
+(:class:`~yarn_env.task.PiecingTask`) computes contact, success and the
+reward terms from centre-line samples; :class:`YarnPiecingEnv` only
+orchestrates: action -> gripper velocity -> physics sub-steps (with a contact
+check after each) -> task -> observation.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from .envs_registration import ENV_ID
+from .errors import SceneError, SimulationError, unknown_key_error
+from .hook import HookSpec, HookSpecError, build_hook
+from .integrators import make_integrator
+from .model import State, build_model
+from .scene import Scene, load_scene, with_changes
+from .task import TERM_NAMES, CentrelineSampler, PiecingTask, RewardWeights, StepStatus
+
+log = logging.getLogger(__name__)
+
+__all__ = ["DEFAULT_SCENE", "ENV_ID", "EnvSettings", "YarnPiecingEnv", "load_hook"]
+
+#: the bundled Case 2 scene (Li et al. 2019, Table 3) with its guide hook
+DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "paper_piecing.toml"
+
+#: bound [m/s] of the optional velocity observations (values beyond are clipped)
+VELOCITY_BOUND = 50.0
+#: samples per element of the centre-line handed to the task
+SAMPLES_PER_ELEMENT = 4
+
+
+@dataclass(frozen=True)
+class EnvSettings:
+    """The scene's ``[env]`` table.
+
+    Attributes
+    ----------
+    control_dt : float [s]
+        Duration of one environment step (one action); default 0.01 s.
+    max_episode_time : float [s]
+        Episodes are truncated at this time; default 0.4 s.
+    success_min_time : float [s]
+        Earliest time at which the yarn may count as hooked; default 0 s.
+    reward : RewardWeights
+        The ``[env.reward]`` sub-table.
+    """
+
+    control_dt: float = 0.01
+    max_episode_time: float = 0.4
+    success_min_time: float = 0.0
+    reward: RewardWeights = field(default_factory=RewardWeights)
+
+    KEYS = ("control_dt", "max_episode_time", "success_min_time", "reward")
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any] | None) -> "EnvSettings":
+        table = {} if table is None else table
+        if not isinstance(table, Mapping):
+            raise SceneError("env", table, "a table, e.g. [env] control_dt = 0.01")
+        for key in table:
+            if key not in cls.KEYS:
+                raise unknown_key_error("env", key, cls.KEYS)
+        kw: dict[str, Any] = {}
+        for key, lo_open in (("control_dt", True), ("max_episode_time", True),
+                             ("success_min_time", False)):
+            if key in table:
+                value = table[key]
+                ok = (not isinstance(value, bool) and isinstance(value, (int, float))
+                      and math.isfinite(value) and (value > 0 if lo_open else value >= 0))
+                if not ok:
+                    raise SceneError(f"env.{key}", value,
+                                     "a finite number " + ("> 0" if lo_open else ">= 0") + " [s]")
+                kw[key] = float(value)
+        kw["reward"] = RewardWeights.from_table(table.get("reward"))
+        return cls(**kw)
+
+
+def load_hook(scene: Scene):
+    """The :class:`~yarn_env.hook.Hook` of a scene's ``[hook]`` table.
+
+    Raises
+    ------
+    SceneError
+        If the table is missing or invalid (the message names the field).
+    """
+    table = scene.raw.get("hook")
+    if table is None:
+        raise SceneError("hook", "<missing>", "a [hook] table (type = \"pigtail\", position, normal, ...)")
+    base = Path(scene.source).resolve().parent if scene.source else None
+    try:
+        return build_hook(HookSpec.from_dict(table, base_dir=base))
+    except HookSpecError as exc:
+        value = table.get(exc.field, "<table>") if isinstance(table, Mapping) else table
+        raise SceneError(f"hook.{exc.field}", value, "a valid hook entry", str(exc)) from None
+
+
+class _ContactStop(Exception):
+    """Raised from the sub-step callback to stop the physics at the first contact."""
+
+
+class YarnPiecingEnv(gym.Env):
+    r"""Robotic yarn piecing: pull a yarn through a pigtail guide hook without touching it.
+
+    ## Description
+    A cotton yarn (Case 2 of Li, Wang, Ma & Wang 2019: 0.32 m, 0.66 mm,
+    Table 2 material) lies straight along +X from the origin. Its x = L end is
+    held by a robot gripper (position and gradients clamped); the other end is
+    free. Gravity, longitudinal viscosity and air drag act on it; it is
+    discretized by ANCF beam elements and integrated implicitly. The agent
+    commands the gripper's velocity; the task is to bring the yarn into the
+    eye of the guide hook through the pigtail's gap, never touching the hook.
+    The yarn has no contact response, so any touch of the hook's wire (eye or
+    support arm) ends the episode as a failure. The paper's Table 3 schedule
+    (``agents.get_agent("table3")``) solves the bundled scene.
+
+    All quantities are SI (m, s, m/s) in the world frame: X along the straight
+    yarn, Z up (gravity -Z). The hook pose and size are in the scene's
+    ``[hook]`` table (see :mod:`yarn_env.hook`).
+
+    ## Action Space
+    ``Box(-1, 1, (3,), float32)``: the gripper velocity divided by the scene's
+    ``gripper.v_max`` (5 m/s in the bundled scene).
+
+    | Num | Action                         | Min | Max | Unit          |
+    |-----|--------------------------------|-----|-----|---------------|
+    | 0   | gripper velocity v_x / v_max   | -1  | 1   | - (v in m/s)  |
+    | 1   | gripper velocity v_y / v_max   | -1  | 1   | -             |
+    | 2   | gripper velocity v_z / v_max   | -1  | 1   | -             |
+
+    The velocity is held for one control step (``[env] control_dt``, 0.01 s);
+    each new action is applied with ``model.set_drive_velocity(state, v,
+    ramp)``, ``ramp = gripper.ramp`` [s] (0: a sharp change). Out-of-bound
+    components (including +-inf) are clipped to [-1, 1]; an action with a NaN
+    component raises ``ValueError``, and so does one of the wrong shape.
+    The scene's own ``gripper.schedule`` is not used.
+
+    ## Observation Space
+    ``Box(low, high, (3 n_nodes,) float32)``, or ``(6 n_nodes,)`` with
+    ``observe_velocities=True``; ``n_nodes = model.elements + 1`` (9 in the
+    bundled scene), node 0 the free end, the last node the gripper.
+
+    | Num                     | Observation                          | Unit |
+    |-------------------------|--------------------------------------|------|
+    | 3 i .. 3 i + 2          | position (x, y, z) of node i         | m    |
+    | 3 n + 3 i .. 3 n + 3 i + 2 | velocity of node i (optional)     | m/s  |
+
+    Positions are bounded per axis by the initial gripper position
+    +- (1.5 L + v_max * max_episode_time): no node can leave that box without
+    a 50 % stretch; values are clipped to it. Velocities are clipped to
+    +-50 m/s.
+
+    ## Rewards
+    ``reward = progress + clearance + contact + success + control``, every term
+    in ``info["reward_terms"]`` (they sum exactly to the reward)::
+
+        progress  = w_progress * (d_prev - d)        d: eye centre to yarn centre-line [m]
+        clearance = -w_clearance * max(0, 1 - c / c0)  c: least clearance in the step [m]
+        contact   = -w_contact on the step the hook is first touched
+        success   = +w_success on the step the yarn is hooked
+        control   = -w_control * |action|^2
+
+    Defaults ``w_progress = 100 /m, w_clearance = 0.1, c0 = 2 mm,
+    w_contact = 10, w_success = 10, w_control = 0.01``; the scene's
+    ``[env.reward]`` table changes them (:class:`~yarn_env.task.RewardWeights`).
+
+    ## Starting State
+    The straight yarn at rest at ``t = 0`` (the scene's ``yarn.start`` and
+    ``yarn.direction``). The start is deterministic for now; ``reset(seed=...)``
+    seeds ``self.np_random``, which only :meth:`_initial_state` uses (where a
+    scene's ``[random]`` ranges will be drawn).
+
+    ## Episode End
+    *Terminated* when the yarn is hooked (``info["is_success"] = True``,
+    ``info["reason"] = "success"``): at a control step at ``t >=
+    success_min_time`` the yarn centre-line crosses the eye's open disc inside
+    the rim less one yarn radius, with no contact so far; or when any part of
+    the hook is touched (checked at every physics sub-step by a conservative
+    swept test; the physics stops at that sub-step, ``info["reason"] =
+    "contact: <part>"``). *Truncated* at ``max_episode_time``
+    (``"time_limit"``) or when the simulation fails (a
+    :class:`~yarn_env.errors.SimulationError`: ``"blow_up: <message>"``; the
+    last good observation is returned). Stepping an ended episode raises
+    ``RuntimeError``: call ``reset()``.
+
+    ## Info
+    ``t`` [s], ``reward_terms``, ``is_success``, ``in_eye``, ``eye_distance`` [m],
+    ``eye_radial_distance`` [m] (of the crossing; None when not in the eye),
+    ``contact`` (None or ``{"part", "t"}``), ``min_clearance`` (per part, over
+    the episode) [m], ``reason`` (at the end).
+
+    ## Arguments
+    ```python
+    gymnasium.make("yarn_env/YarnPiecing-v0", scene=DEFAULT_SCENE, render_mode=None,
+                   observe_velocities=False, overrides=(), max_episode_time=None)
+    ```
+    | Parameter            | Default                     | Description                              |
+    |----------------------|-----------------------------|------------------------------------------|
+    | `scene`              | `scenes/paper_piecing.toml` | scene file (or a loaded `Scene`)         |
+    | `render_mode`        | `None`                      | `"rgb_array"`: a matplotlib 3D view      |
+    | `observe_velocities` | `False`                     | append node velocities                   |
+    | `overrides`          | `()`                        | `"section.key=value"` strings (`--set`)  |
+    | `max_episode_time`   | `[env]` value or 0.4 s      | truncation time [s]                      |
+
+    Physics sub-steps are the integrator's accepted steps (generalized-alpha:
+    the scene's ``solver.dt``, or less where a step was cut; RK45: the
+    control step split into chunks of at most ``solver.dt``); the contact
+    check runs after every sub-step.
+
+    ## Version History
+    * v0: initial version (Case 2 scene, pigtail hook, Table 3 solvable).
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+
+    def __init__(self, scene: str | Path | Scene | None = None, render_mode: str | None = None,
+                 observe_velocities: bool = False, overrides=(), max_episode_time: float | None = None):
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode = {render_mode!r}: expected None or one of "
+                             f"{self.metadata['render_modes']}")
+        if isinstance(scene, Scene):
+            scene = with_changes(scene, overrides) if overrides else scene
+        else:
+            scene = load_scene(DEFAULT_SCENE if scene is None else scene, overrides)
+        self.scene = scene
+        self.settings = EnvSettings.from_table(scene.raw.get("env"))
+        if max_episode_time is None:
+            max_episode_time = self.settings.max_episode_time
+        if not (isinstance(max_episode_time, (int, float)) and math.isfinite(max_episode_time)
+                and max_episode_time > 0):
+            raise ValueError(f"max_episode_time = {max_episode_time!r}: expected a number > 0 [s]")
+        self.max_episode_time = float(max_episode_time)
+        self.control_dt = self.settings.control_dt
+        self.v_max = scene.gripper.v_max
+        self.ramp = scene.gripper.ramp
+        if self.ramp > self.control_dt:
+            raise SceneError("gripper.ramp", self.ramp,
+                             f"a ramp no longer than env.control_dt = {self.control_dt:g} s")
+        self.render_mode = render_mode
+        self.observe_velocities = bool(observe_velocities)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
+
+        self.model = build_model(scene)
+        if self.model.drive.size != 3:
+            raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
+                             "one end of kind 'gripper' for the agent to drive")
+        self.integrator = make_integrator(scene.solver)
+        # generalized-alpha reports every accepted step to the contact check; RK45
+        # only the end of an advance, so the env advances it in solver.dt chunks
+        self._chunks = (max(1, math.ceil(self.control_dt / scene.solver.dt - 1e-9))
+                        if scene.solver.integrator == "rk45" else 1)
+        self.hook = load_hook(scene)
+        self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
+                                self.settings.success_min_time)
+        self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
+        self._points = np.empty((self.sampler.n_samples, 3))
+        if scene.raw.get("random"):
+            log.warning("scene %s: the [random] table is not used yet; the start is deterministic",
+                        scene.name)
+
+        n = self.model.n_nodes
+        grip0 = self.model.q0[self.model.drive]
+        half = 1.5 * scene.yarn.length + self.v_max * self.max_episode_time
+        low = np.tile(grip0 - half, n)
+        high = np.tile(grip0 + half, n)
+        if self.observe_velocities:
+            low = np.concatenate([low, np.full(3 * n, -VELOCITY_BOUND)])
+            high = np.concatenate([high, np.full(3 * n, VELOCITY_BOUND)])
+        self._obs_low = low.astype(np.float32)
+        self._obs_high = high.astype(np.float32)
+        self.observation_space = spaces.Box(self._obs_low, self._obs_high, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+
+        self.state: State | None = None
+        self._steps = 0
+        self._done = False
+        self._last_obs: np.ndarray | None = None
+        self._renderer = None
+
+    # ------------------------------------------------------------------
+    # the one place that uses self.np_random
+    def _initial_state(self) -> State:
+        """The start state of an episode (deterministic for now)."""
+        return self.model.initial_state()
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        self.state = self._initial_state()
+        self.integrator.reset()
+        self.integrator.prepare(self.model, self.state)
+        self._steps = 0
+        self._done = False
+        self.task.reset_episode(self.sampler(self.state.q, out=self._points))
+        obs = self._observation()
+        self._last_obs = obs
+        info = {"t": 0.0, "is_success": False, "in_eye": False,
+                "contact": self.task.contact, "min_clearance": dict(self.task.min_clearance)}
+        return obs.copy(), info
+
+    def _on_substep(self, state: State) -> None:
+        if self.task.observe_substep(self.sampler(state.q, out=self._points), state.t):
+            raise _ContactStop
+
+    def step(self, action):
+        if self.state is None:
+            raise RuntimeError("call reset() before step()")
+        if self._done:
+            raise RuntimeError("the episode has ended (terminated or truncated): call reset()")
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (3,):
+            raise ValueError(f"action of shape {a.shape}: expected (3,), the gripper velocity / v_max")
+        if np.isnan(a).any():
+            raise ValueError(f"action {a.tolist()} contains NaN: expected numbers in [-1, 1] "
+                             "(the gripper velocity / v_max)")
+        a = np.clip(a, -1.0, 1.0)
+        state, model = self.state, self.model
+        model.set_drive_velocity(state, self.v_max * a, self.ramp)
+        t_target = (self._steps + 1) * self.control_dt
+        reason = None
+        try:
+            if self._chunks > 1:  # an integrator that reports only the end of an advance
+                t0 = state.t
+                for k in range(1, self._chunks):
+                    self.integrator.advance(model, state, t0 + (t_target - t0) * k / self._chunks,
+                                            self._on_substep)
+            self.integrator.advance(model, state, t_target, self._on_substep)
+            state.t = t_target
+        except _ContactStop:
+            pass
+        except SimulationError as exc:
+            reason = f"blow_up: {exc}"
+        self._steps += 1
+
+        if reason is not None:  # the physics failed: last good observation, no reward
+            self._done = True
+            terms = {name: 0.0 for name in TERM_NAMES}
+            info = self._info(None, terms)
+            info["reason"] = reason
+            return self._last_obs.copy(), 0.0, False, True, info
+
+        status = self.task.evaluate(self._points, state.t)
+        terms = self.task.reward_terms(status, a)
+        reward = sum(terms.values())
+        terminated = status.success or self.task.contact is not None
+        truncated = not terminated and state.t >= self.max_episode_time - 1e-9
+        info = self._info(status, terms)
+        if terminated:
+            info["reason"] = "success" if status.success else f"contact: {self.task.contact['part']}"
+        elif truncated:
+            info["reason"] = "time_limit"
+        self._done = terminated or truncated
+        obs = self._observation()
+        self._last_obs = obs
+        return obs.copy(), float(reward), bool(terminated), bool(truncated), info
+
+    # ------------------------------------------------------------------
+    def _observation(self) -> np.ndarray:
+        n = self.model.n_nodes
+        q = self.state.q.reshape(n, 12)
+        obs = np.empty(self._obs_low.shape, dtype=np.float32)
+        obs[: 3 * n] = q[:, :3].ravel()
+        if self.observe_velocities:
+            obs[3 * n:] = self.state.v.reshape(n, 12)[:, :3].ravel()
+        np.clip(obs, self._obs_low, self._obs_high, out=obs)
+        return obs
+
+    def _info(self, status: StepStatus | None, terms: dict) -> dict:
+        task = self.task
+        info = {
+            "t": float(self.state.t),
+            "reward_terms": terms,
+            "is_success": bool(status is not None and status.success),
+            "in_eye": bool(status is not None and status.in_eye),
+            "eye_distance": float(status.eye_distance) if status is not None else None,
+            "eye_radial_distance": (float(status.crossing.radial_distance)
+                                    if status is not None and status.crossing is not None else None),
+            "contact": None if task.contact is None else dict(task.contact),
+            "min_clearance": dict(task.min_clearance),
+        }
+        return info
+
+    # ------------------------------------------------------------------
+    @property
+    def yarn_points(self) -> np.ndarray:
+        """Centre-line samples ``(n_samples, 3)`` [m] of the current state (a copy)."""
+        return self.sampler(self.state.q)
+
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
+        if self._renderer is None:
+            from .render import Renderer
+            self._renderer = Renderer(self.hook, self.scene)
+        if self.state is None:
+            raise RuntimeError("call reset() before render()")
+        return self._renderer.draw(self.model.centreline(self.state.q, 16), self.state.t, self.task)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None

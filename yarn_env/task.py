@@ -1,0 +1,306 @@
+"""The hooking task: contact, clearance, success and reward terms; no physics.
+
+A :class:`PiecingTask` knows the guide hook and the yarn radius. It is fed
+yarn centre-line samples (``(n_samples, 3)`` [m], from
+:class:`CentrelineSampler`, i.e. ``model.centreline(q, per_element=4)``)
+and never sees the simulator: the environment advances the physics and hands
+the task the samples
+
+* at every physics sub-step boundary (:meth:`PiecingTask.observe_substep`):
+  the swept contact test of :class:`~yarn_env.contact.ContactChecker`
+  between consecutive sub-steps (its conservative sweep covers the motion in
+  between, so a yarn that crosses a wire within one sub-step is still caught)
+  and the running minimum clearance to each hook part;
+* at every control step (:meth:`PiecingTask.evaluate`): the eye crossing, the
+  success test and the named reward terms.
+
+Hooking success
+---------------
+The yarn is *hooked* at a control step at time ``t`` when
+
+1. ``t >= success_min_time`` (scene ``[env] success_min_time``, default 0 s);
+2. the yarn centre-line crosses the eye's open disc strictly inside the rim
+   less one yarn radius (:func:`~yarn_env.contact.crosses_eye` with
+   ``margin = yarn_radius``), so the yarn lies in the eye without touching
+   it; and
+3. no part of the hook (neither the eye's wire nor the support arm) has been
+   touched at any sub-step since the start of the episode.
+
+The yarn has no contact response: it passes through the hook's wire as if it
+were not there. A touched wire therefore means a failed manoeuvre (a real yarn
+would have caught on it or been deflected), and the only way into the eye
+without contact is through the pigtail's gap. Condition 3 makes the success
+test honest about that.
+
+Clearance
+---------
+``min_clearance[part]`` is the smallest surface-to-surface distance [m]
+between the yarn and that part over all sub-steps so far (0 once touched);
+it is never larger than the true distance (see
+:class:`~yarn_env.contact.ContactChecker`).
+
+Reward
+------
+Per control step, the sum of the named terms of :meth:`PiecingTask.reward_terms`::
+
+    progress  = w_progress * (d_prev - d_now)      d: yarn-to-eye-centre distance [m]
+    clearance = -w_clearance * max(0, 1 - c / c0)  c: smallest clearance in the step [m]
+    contact   = -w_contact   (on the step a part is first touched, else 0)
+    success   = +w_success   (on the step the yarn is hooked, else 0)
+    control   = -w_control * |a|^2                 a: the normalized action (3,)
+
+``d`` is the distance from the eye centre to the nearest point of the
+centre-line polyline, so it is 0 when the yarn passes through the eye centre.
+Weights come from the scene's ``[env.reward]`` table (:class:`RewardWeights`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from types import MappingProxyType
+from typing import Any, Mapping
+
+import numpy as np
+
+from .contact import ContactChecker, EyeCrossing, eye_crossing
+from .errors import SceneError, unknown_key_error
+from .hook import Hook
+
+__all__ = ["CentrelineSampler", "PiecingTask", "RewardWeights", "StepStatus", "TERM_NAMES"]
+
+#: names of the reward terms, in the order they are summed
+TERM_NAMES: tuple[str, ...] = ("progress", "clearance", "contact", "success", "control")
+
+
+class CentrelineSampler:
+    """Yarn centre-line samples as one fixed linear map of the coordinates.
+
+    ``model.centreline(q, per_element)`` is linear in ``q`` with the same
+    weights for the x, y and z components, so it equals ``W @ q.reshape(-1, 3)``
+    for a constant ``W`` of shape ``(n_samples, 4 n_nodes)``. ``W`` is built
+    once by evaluating ``model.centreline`` on unit coordinates, then each call
+    is one small matrix product into a caller's buffer (no allocation).
+
+    Parameters
+    ----------
+    model : yarn_env.model.Model
+    per_element : int
+        Samples per element (``n_samples = n_el * per_element + 1``).
+    """
+
+    def __init__(self, model, per_element: int = 4) -> None:
+        n_rows = model.n_dof // 3
+        basis = np.zeros(model.n_dof)
+        cols = []
+        for i in range(n_rows):
+            basis[3 * i] = 1.0
+            cols.append(model.centreline(basis, per_element)[:, 0])
+            basis[3 * i] = 0.0
+        self.W = np.ascontiguousarray(np.column_stack(cols))
+        self.n_samples = self.W.shape[0]
+        self.per_element = int(per_element)
+
+    def __call__(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """Samples ``(n_samples, 3)`` [m] of the centre-line of ``q (n_dof,)``."""
+        return np.matmul(self.W, q.reshape(-1, 3), out=out)
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (scene table ``[env.reward]``).
+
+    Attributes
+    ----------
+    progress : float [1/m]
+        Per metre of decrease of the yarn-to-eye-centre distance.
+    clearance : float [-]
+        Largest penalty per step for getting close to the hook.
+    clearance_scale : float [m]
+        ``c0``: the clearance below which the clearance penalty starts.
+    contact : float [-]
+        Penalty on the step the hook is first touched.
+    success : float [-]
+        Bonus on the step the yarn is hooked.
+    control : float [-]
+        Weight of the squared normalized action.
+    """
+
+    progress: float = 100.0
+    clearance: float = 0.1
+    clearance_scale: float = 0.002
+    contact: float = 10.0
+    success: float = 10.0
+    control: float = 0.01
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any] | None, section: str = "env.reward") -> "RewardWeights":
+        """Validated weights from a scene table; missing keys keep their defaults."""
+        table = {} if table is None else table
+        if not isinstance(table, Mapping):
+            raise SceneError(section, table, "a table of reward weights")
+        names = [f.name for f in fields(cls)]
+        kw = {}
+        for key, value in table.items():
+            if key not in names:
+                raise unknown_key_error(section, key, names)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise SceneError(f"{section}.{key}", value, "a finite number")
+            if value < 0 or (key == "clearance_scale" and value == 0):
+                raise SceneError(f"{section}.{key}", value,
+                                 "a value > 0 [m]" if key == "clearance_scale" else "a value >= 0")
+            kw[key] = float(value)
+        return cls(**kw)
+
+
+@dataclass(frozen=True)
+class StepStatus:
+    """What the task found at one control step.
+
+    Attributes
+    ----------
+    t : float [s]
+    crossing : EyeCrossing or None
+        Where the yarn passes through the eye's disc (inside the rim less the
+        yarn radius), or None.
+    eye_distance : float [m]
+        Distance from the eye centre to the yarn centre-line polyline.
+    step_clearance : mapping part -> float [m]
+        Smallest clearance to each part over the sub-steps of this control step.
+    new_contact : bool
+        A part was first touched during this control step.
+    success : bool
+        The yarn is hooked (see the module docstring).
+    """
+
+    t: float
+    crossing: EyeCrossing | None
+    eye_distance: float
+    step_clearance: Mapping[str, float]
+    new_contact: bool
+    success: bool
+
+    @property
+    def in_eye(self) -> bool:
+        return self.crossing is not None
+
+
+def point_polyline_distance(c: np.ndarray, pts: np.ndarray) -> float:
+    """Distance [m] from point ``c (3,)`` to the polyline through ``pts (n, 3)``."""
+    a = pts[:-1]
+    d = pts[1:] - a
+    w = c - a
+    dd = np.einsum("ij,ij->i", d, d)
+    s = np.einsum("ij,ij->i", w, d) / np.maximum(dd, 1e-300)
+    np.clip(s, 0.0, 1.0, out=s)
+    diff = w - s[:, None] * d
+    return float(np.sqrt(np.einsum("ij,ij->i", diff, diff).min()))
+
+
+class PiecingTask:
+    """Contact, clearance, success and reward of the yarn-hooking task.
+
+    Parameters
+    ----------
+    hook : Hook
+        The guide hook (world frame).
+    yarn_radius : float [m]
+    weights : RewardWeights
+    success_min_time : float [s]
+        Earliest time at which the yarn may count as hooked.
+
+    Attributes
+    ----------
+    contact : dict or None
+        The first contact of the episode: ``{"part": name, "t": time [s]}``,
+        where ``t`` is the end of the sub-step in which it was detected.
+    min_clearance : dict part -> float [m]
+        Smallest clearance to each part over the episode so far.
+    succeeded : bool
+    """
+
+    def __init__(self, hook: Hook, yarn_radius: float, weights: RewardWeights | None = None,
+                 success_min_time: float = 0.0) -> None:
+        self.hook = hook
+        self.yarn_radius = float(yarn_radius)
+        self.weights = RewardWeights() if weights is None else weights
+        self.success_min_time = float(success_min_time)
+        self.checker = ContactChecker(hook, self.yarn_radius)
+        self.parts = tuple(self.checker.part_names)
+        self._prev: np.ndarray | None = None
+        self.reset_episode(None)
+
+    # ------------------------------------------------------------------
+    def reset_episode(self, points: np.ndarray | None) -> None:
+        """Start an episode with the yarn at ``points (n_samples, 3)`` [m]."""
+        self.contact: dict | None = None
+        self.succeeded = False
+        self.min_clearance = {p: math.inf for p in self.parts}
+        self._step_clear = {p: math.inf for p in self.parts}
+        self._new_contact = False
+        self._eye_distance = math.nan
+        if points is None:
+            self._prev = None
+            return
+        self._prev = np.array(points, dtype=float)
+        report = self.checker.check(self._prev, self._prev)
+        self._record(report, 0.0)
+        self._eye_distance = point_polyline_distance(self.hook.eye.centre, self._prev)
+
+    def observe_substep(self, points: np.ndarray, t: float) -> bool:
+        """Swept contact from the previous sub-step to ``points (n_samples, 3)`` [m] at ``t`` [s].
+
+        Returns True when a part was touched for the first time in this
+        episode (the caller may stop the physics there).
+        """
+        report = self.checker.check(self._prev, points)
+        self._prev[...] = points
+        return self._record(report, t)
+
+    def _record(self, report, t: float) -> bool:
+        mc, sc = self.min_clearance, self._step_clear
+        for p, c in report.min_clearance.items():
+            if c < mc[p]:
+                mc[p] = c
+            if c < sc[p]:
+                sc[p] = c
+        if report.any_contact and self.contact is None:
+            part = next(p for p in self.parts if report.contact[p])
+            self.contact = {"part": part, "t": float(t)}
+            self._new_contact = True
+            mc[part] = sc[part] = 0.0
+            return True
+        return False
+
+    # ------------------------------------------------------------------
+    def evaluate(self, points: np.ndarray, t: float) -> StepStatus:
+        """Close a control step at ``t`` [s] with the yarn at ``points (n_samples, 3)`` [m]."""
+        crossing = eye_crossing(self.hook, points, self.yarn_radius)
+        success = (self.contact is None and crossing is not None
+                   and t >= self.success_min_time - 1e-9 and not self.succeeded)
+        if success:
+            self.succeeded = True
+        status = StepStatus(
+            t=float(t), crossing=crossing,
+            eye_distance=point_polyline_distance(self.hook.eye.centre, points),
+            step_clearance=MappingProxyType(dict(self._step_clear)),
+            new_contact=self._new_contact, success=success)
+        self._step_clear = {p: math.inf for p in self.parts}
+        self._new_contact = False
+        return status
+
+    def reward_terms(self, status: StepStatus, action: np.ndarray) -> dict[str, float]:
+        """The named reward terms of one control step (see the module docstring).
+
+        The reward is ``sum(terms.values())``, summed in :data:`TERM_NAMES` order.
+        """
+        w = self.weights
+        d_prev, self._eye_distance = self._eye_distance, status.eye_distance
+        c = min(status.step_clearance.values())
+        a = np.asarray(action, dtype=float)
+        return {
+            "progress": w.progress * (d_prev - status.eye_distance),
+            "clearance": -w.clearance * max(0.0, 1.0 - c / w.clearance_scale),
+            "contact": -w.contact if status.new_contact else 0.0,
+            "success": w.success if status.success else 0.0,
+            "control": -w.control * float(a @ a),
+        }
