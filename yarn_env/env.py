@@ -176,9 +176,10 @@ class YarnPiecingEnv(gym.Env):
 
     ## Starting State
     The straight yarn at rest at ``t = 0`` (the scene's ``yarn.start`` and
-    ``yarn.direction``). The start is deterministic for now; ``reset(seed=...)``
-    seeds ``self.np_random``, which only :meth:`_initial_state` uses (where a
-    scene's ``[random]`` ranges will be drawn).
+    ``yarn.direction``). A scene with a ``[random]`` table (hook pose, yarn
+    properties, the yarn's start; :mod:`yarn_env.randomize`) draws a new scene
+    from ``self.np_random`` at every ``reset``; ``reset(seed=...)`` makes the
+    draw reproducible. ``env.unwrapped.scene`` is the scene of the episode.
 
     ## Episode End
     *Terminated* when the yarn is hooked (``info["is_success"] = True``,
@@ -218,7 +219,8 @@ class YarnPiecingEnv(gym.Env):
     check runs after every sub-step.
 
     ## Version History
-    * v0: initial version (Case 2 scene, pigtail hook, Table 3 solvable).
+    * v0: initial version (Case 2 scene, pigtail hook, Table 3 solvable;
+      randomized scenes through ``[random]``).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
@@ -250,23 +252,10 @@ class YarnPiecingEnv(gym.Env):
         self.observe_velocities = bool(observe_velocities)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
 
-        self.model = build_model(scene)
-        if self.model.drive.size != 3:
-            raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
-                             "one end of kind 'gripper' for the agent to drive")
-        self.integrator = make_integrator(scene.solver)
-        # generalized-alpha reports every accepted step to the contact check; RK45
-        # only the end of an advance, so the env advances it in solver.dt chunks
-        self._chunks = (max(1, math.ceil(self.control_dt / scene.solver.dt - 1e-9))
-                        if scene.solver.integrator == "rk45" else 1)
-        self.hook = load_hook(scene)
-        self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
-                                self.settings.success_min_time)
-        self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
-        self._points = np.empty((self.sampler.n_samples, 3))
-        if scene.raw.get("random"):
-            log.warning("scene %s: the [random] table is not used yet; the start is deterministic",
-                        scene.name)
+        from .randomize import parse_ranges
+        self.base_scene = scene
+        self.ranges = parse_ranges(scene.raw.get("random"))
+        self._build(scene)
 
         n = self.model.n_nodes
         grip0 = self.model.q0[self.model.drive]
@@ -287,10 +276,33 @@ class YarnPiecingEnv(gym.Env):
         self._last_obs: np.ndarray | None = None
         self._renderer = None
 
+    def _build(self, scene: Scene) -> None:
+        """Physics, hook and task of ``scene`` (at construction, and per episode
+        when the scene declares ``[random]`` ranges)."""
+        self.scene = scene
+        self.model = build_model(scene)
+        if self.model.drive.size != 3:
+            raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
+                             "one end of kind 'gripper' for the agent to drive")
+        self.integrator = make_integrator(scene.solver)
+        # generalized-alpha reports every accepted step to the contact check; RK45
+        # only the end of an advance, so the env advances it in solver.dt chunks
+        self._chunks = (max(1, math.ceil(self.control_dt / scene.solver.dt - 1e-9))
+                        if scene.solver.integrator == "rk45" else 1)
+        self.hook = load_hook(scene)
+        self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
+                                self.settings.success_min_time)
+        self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
+        self._points = np.empty((self.sampler.n_samples, 3))
+
     # ------------------------------------------------------------------
     # the one place that uses self.np_random
     def _initial_state(self) -> State:
-        """The start state of an episode (deterministic for now)."""
+        """The start state of an episode: with ``[random]`` ranges in the scene, a
+        new scene is drawn from ``self.np_random`` (:mod:`yarn_env.randomize`)."""
+        if self.ranges:
+            from .randomize import draw_scene
+            self._build(draw_scene(self.base_scene, self.ranges, self.np_random))
         return self.model.initial_state()
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):

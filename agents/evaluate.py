@@ -1,0 +1,150 @@
+"""One evaluation loop for every agent (anything with ``predict``).
+
+    python -m agents.evaluate --agent table3|planner|DIR --scene SCENE --episodes N [--json]
+
+``DIR`` is a folder written by :mod:`agents.train` (``model.zip`` and, when
+trained with it, ``vecnormalize.pkl``). Prints the success rate, the contact
+rate and the mean minimum clearance over seeded episodes.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class EvalResult:
+    """Summary of an evaluation.
+
+    Attributes
+    ----------
+    episodes : int
+    success_rate, contact_rate : float in [0, 1]
+    mean_min_clearance_m : float [m], the least clearance to any hook part, averaged
+    wall_time_s : float
+    per_episode : list of dict (seed, success, contact part, min clearance, steps)
+    """
+
+    agent: str
+    scene: str
+    episodes: int
+    success_rate: float
+    contact_rate: float
+    mean_min_clearance_m: float
+    wall_time_s: float
+    per_episode: list = field(default_factory=list)
+
+
+def make_env(scene: str, **kwargs):
+    import gymnasium as gym
+
+    import yarn_env  # noqa: F401  (registers the environment)
+    return gym.make("yarn_env/YarnPiecing-v0", scene=scene, **kwargs)
+
+
+class NormalizedPolicy:
+    """A stable-baselines3 model with its saved observation normalization."""
+
+    def __init__(self, model, vecnormalize=None):
+        self.model = model
+        self.vecnormalize = vecnormalize
+
+    def reset(self):
+        pass
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = observation
+        if self.vecnormalize is not None:
+            obs = self.vecnormalize.normalize_obs(np.asarray(observation, dtype=np.float32))
+        return self.model.predict(obs, state=state, episode_start=episode_start,
+                                  deterministic=deterministic)
+
+
+def load_agent(name: str, scene: str | None = None, env=None):
+    """``table3`` / ``table3_late`` (schedules), ``planner`` or a training folder."""
+    from .schedules import SCHEDULES, get_agent
+    if name in SCHEDULES:
+        base = env.unwrapped if env is not None else None
+        dt = base.control_dt if base is not None else 0.01
+        vmax = base.v_max if base is not None else 5.0
+        return get_agent(name, dt, vmax)
+    if name == "planner":
+        from .planner import PlannerAgent
+        return PlannerAgent()
+    path = Path(name)
+    if path.is_dir() and (path / "model.zip").is_file():
+        from .train import load_trained
+        return load_trained(path)
+    raise SystemExit(f"evaluate: error: --agent {name!r}: expected table3, table3_late, planner "
+                     "or a folder written by agents.train (with model.zip)")
+
+
+def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
+             name: str = "agent") -> EvalResult:
+    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``)."""
+    from tqdm import tqdm
+    rows = []
+    start = time.perf_counter()
+    for i in tqdm(range(episodes), desc=f"evaluate {name}", disable=not progress, leave=False):
+        obs, info = env.reset(seed=seed + i)
+        if hasattr(agent, "reset"):
+            agent.reset()
+        if hasattr(agent, "plan"):
+            agent.plan(env)
+        done, steps = False, 0
+        while not done:
+            action, _ = agent.predict(obs, deterministic=True)
+            obs, _, terminated, truncated, info = env.step(action)
+            steps += 1
+            done = terminated or truncated
+        clear = info.get("min_clearance") or {}
+        rows.append({"seed": seed + i, "success": bool(info.get("is_success")),
+                     "contact": (info.get("contact") or {}).get("part"),
+                     "min_clearance_m": float(min(clear.values())) if clear else float("nan"),
+                     "steps": steps, "reason": info.get("reason")})
+    wall = time.perf_counter() - start
+    n = max(len(rows), 1)
+    return EvalResult(
+        agent=name, scene=str(getattr(env.unwrapped, "scene", None).name if hasattr(env.unwrapped, "scene") else ""),
+        episodes=len(rows),
+        success_rate=sum(r["success"] for r in rows) / n,
+        contact_rate=sum(r["contact"] is not None for r in rows) / n,
+        mean_min_clearance_m=float(np.nanmean([r["min_clearance_m"] for r in rows])) if rows else float("nan"),
+        wall_time_s=wall, per_episode=rows)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--agent", required=True)
+    ap.add_argument("--scene", default=None, help="scene file (default: the bundled piecing scene)")
+    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+    if args.episodes < 1:
+        ap.error(f"--episodes {args.episodes}: expected a positive integer")
+    from yarn_env.errors import YarnEnvError
+    try:
+        env = make_env(args.scene)
+        agent = load_agent(args.agent, args.scene, env)
+        res = evaluate(agent, env, args.episodes, args.seed, progress=not args.json, name=args.agent)
+    except YarnEnvError as exc:
+        print(f"evaluate: error: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(asdict(res)))
+    else:
+        print(f"{res.agent} on {res.scene}: {res.episodes} episodes, success {res.success_rate:.0%}, "
+              f"contact {res.contact_rate:.0%}, mean min clearance {1e3 * res.mean_min_clearance_m:.2f} mm, "
+              f"{res.wall_time_s:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
