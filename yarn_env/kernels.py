@@ -347,18 +347,6 @@ def band_scale(ab, off, half, s, out):
 
 
 @njit(cache=CACHE)
-def band_scale(ab, off, half, s, out):
-    """``out = diag(s) A diag(s)`` in LAPACK band layout (the fill-in rows zeroed)."""
-    n = ab.shape[1]
-    out[:, :] = 0.0
-    for j in range(n):
-        lo = max(0, j - half)
-        hi = min(n, j + half + 1)
-        for i in range(lo, hi):
-            out[off + i - j, j] = ab[off + i - j, j] * s[i] * s[j]
-
-
-@njit(cache=CACHE)
 def state_extremes(q, v):
     """``(finite, max node speed [m/s], max |gradient component| [-])`` of a state."""
     finite = True
