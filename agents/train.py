@@ -56,11 +56,13 @@ class ProgressCallback:
 
 def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: int = 0,
           eval_freq: int = 2000, eval_episodes: int = 10, tensorboard: bool = False,
-          force: bool = False, subproc: bool = True, overrides=(), n_steps: int | None = None):
+          force: bool = False, subproc: bool = True, overrides=(), n_steps: int | None = None,
+          resume: Path | None = None):
     """Train and save; returns the trained model.
 
     ``overrides`` are ``section.key=value`` strings applied to the scene;
-    ``n_steps`` PPO's rollout length per environment (default 512 / n_envs).
+    ``n_steps`` PPO's rollout length per environment (default 512 / n_envs);
+    ``resume`` a folder of an earlier run to continue (its model and normalization).
     """
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
@@ -72,12 +74,19 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
     if (out / "model.zip").exists() and not force:
         raise FileExistsError(f"--out {out}: a trained model is there already; pass --force to replace it")
     out.mkdir(parents=True, exist_ok=True)
-    venv = VecNormalize(_vec_env(scene, n_envs, seed, subproc, overrides), norm_obs=True,
-                        norm_reward=True, clip_obs=10.0)
+    raw = _vec_env(scene, n_envs, seed, subproc, overrides)
+    if resume is not None:
+        venv = VecNormalize.load(str(Path(resume) / "vecnormalize.pkl"), raw)
+        venv.training = True
+    else:
+        venv = VecNormalize(raw, norm_obs=True, norm_reward=True, clip_obs=10.0)
     eval_env = VecNormalize(_vec_env(scene, 1, seed + 10_000, False, overrides), norm_obs=True,
                             norm_reward=False, training=False)
     tb = str(out / "tb") if tensorboard else None
-    if algo == "ppo":
+    if resume is not None:
+        model = (PPO if algo == "ppo" else SAC).load(Path(resume) / "model.zip", env=venv, device="cpu",
+                                                     tensorboard_log=tb)
+    elif algo == "ppo":
         model = PPO("MlpPolicy", venv, n_steps=n_steps or max(64, 512 // n_envs), batch_size=64, gamma=0.98,
                     learning_rate=3e-4, ent_coef=0.0, seed=seed, verbose=0, tensorboard_log=tb,
                     policy_kwargs={"net_arch": [64, 64]})
@@ -87,7 +96,8 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
     evaluator = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=max(1, eval_freq // n_envs),
                              log_path=str(out), best_model_save_path=None, deterministic=True, verbose=0)
     start = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=CallbackList([ProgressCallback(steps), evaluator]))
+    model.learn(total_timesteps=steps, callback=CallbackList([ProgressCallback(steps), evaluator]),
+                reset_num_timesteps=resume is None)
     wall = time.perf_counter() - start
     model.save(out / "model.zip")
     venv.save(str(out / "vecnormalize.pkl"))
@@ -161,12 +171,14 @@ def main(argv=None) -> int:
     ap.add_argument("--eval-episodes", type=int, default=10)
     ap.add_argument("--tensorboard", action="store_true")
     ap.add_argument("--force", action="store_true")
+    ap.add_argument("--resume", help="continue the run saved in this folder")
     args = ap.parse_args(argv)
     if args.steps < 1 or args.n_envs < 1:
         ap.error("--steps and --n-envs must be positive integers")
     try:
         train(args.scene, args.algo, args.steps, Path(args.out), args.n_envs, args.seed,
-              args.eval_freq, args.eval_episodes, args.tensorboard, args.force)
+              args.eval_freq, args.eval_episodes, args.tensorboard, args.force,
+              resume=Path(args.resume) if args.resume else None)
     except (FileExistsError, ValueError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2
