@@ -32,10 +32,17 @@ def _add_scene_args(p: argparse.ArgumentParser) -> None:
                    help="override a scene value; the value in TOML syntax (repeatable)")
 
 
-def _check_out(path: str | None, force: bool) -> Path | None:
+def _check_out(path: str | None, force: bool, suffix: str = "") -> Path | None:
+    """The output path, refused if it exists (without ``force``), is a folder or has
+    no folder to go in. ``suffix`` is appended when missing (``np.savez`` adds ``.npz``,
+    so the check must look at the file that will really be written)."""
     if path is None:
         return None
     out = Path(path)
+    if suffix and not out.name.endswith(suffix):
+        out = out.with_name(out.name + suffix)
+    if out.is_dir():
+        raise YarnEnvError(f"--out {out}: is a folder; give a file name")
     if out.exists() and not force:
         raise YarnEnvError(f"--out {out}: the file exists; pass --force to overwrite it")
     if not out.parent.exists():
@@ -46,13 +53,16 @@ def _check_out(path: str | None, force: bool) -> Path | None:
 def cmd_simulate(args) -> int:
     from .scene import load_scene
     from .simulate import simulate
-    out = _check_out(args.out, args.force)
+    out = _check_out(args.out, args.force, suffix=".npz")
     scene = load_scene(args.scene, args.overrides)
     traj = simulate(scene, record=out is not None, progress=not args.json)
     if out is not None:
-        np.savez_compressed(out, t=traj.times, q=traj.q, v=traj.v,
-                            positions=traj.q.reshape(traj.q.shape[0], -1, 12)[:, :, :3],
-                            report_times=traj.report_times, snapshots=traj.snapshots)
+        try:
+            np.savez_compressed(out, t=traj.times, q=traj.q, v=traj.v,
+                                positions=traj.q.reshape(traj.q.shape[0], -1, 12)[:, :, :3],
+                                report_times=traj.report_times, snapshots=traj.snapshots)
+        except OSError as exc:
+            raise YarnEnvError(f"--out {out}: cannot write it ({exc.strerror or exc})") from None
     result = {
         "scene": scene.name,
         "elements": scene.model.elements,

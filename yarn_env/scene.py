@@ -29,6 +29,8 @@ VISCOSITY_MODELS = ("continuum", "axial", "relaxation")
 DRAG_MODELS = ("paper", "crossflow")
 SECTIONS = ("name", "description", "yarn", "model", "effects", "ends", "gripper",
             "solver", "run", "static", "hook", "env", "random")
+#: sections kept as raw tables for other modules (checked here only to be tables)
+RAW_SECTIONS = ("hook", "env", "random")
 
 
 # ----------------------------------------------------------------------------
@@ -40,7 +42,7 @@ def _check_keys(section: str, table: Mapping[str, Any], allowed) -> None:
         raise SceneError(section, table, "a table (e.g. [" + section + "])")
     for key in table:
         if key not in allowed:
-            raise unknown_key_error(section, key, allowed)
+            raise unknown_key_error(section, str(key), allowed)
 
 
 def _float(section, table, key, default=None, lo=None, hi=None, lo_open=False,
@@ -53,15 +55,25 @@ def _float(section, table, key, default=None, lo=None, hi=None, lo_open=False,
     value = table[key]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise SceneError(name, value, f"a number{' [' + unit + ']' if unit else ''}")
-    value = float(value)
     rng = _range_text(lo, hi, lo_open, hi_open, unit)
-    if not math.isfinite(value):
-        raise SceneError(name, value, "a finite number " + rng)
+    number = _finite_float(value)
+    if number is None:
+        raise SceneError(name, value, "a finite number, " + rng)
+    value = number
     if lo is not None and (value < lo or (lo_open and value == lo)):
         raise SceneError(name, value, rng)
     if hi is not None and (value > hi or (hi_open and value == hi)):
         raise SceneError(name, value, rng, hint_big if value > hi else "")
     return value
+
+
+def _finite_float(x) -> float | None:
+    """``float(x)`` if it is finite, else ``None`` (NaN, inf, or an int beyond float range)."""
+    try:
+        value = float(x)
+    except OverflowError:
+        return None
+    return value if math.isfinite(value) else None
 
 
 def _range_text(lo, hi, lo_open, hi_open, unit) -> str:
@@ -119,7 +131,7 @@ def _vec3(section, table, key, default=None, unit="", bound=None) -> tuple[float
     value = table[key]
     ok = (isinstance(value, (list, tuple)) and len(value) == 3
           and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value))
-    if not ok or not all(math.isfinite(float(x)) for x in value):
+    if not ok or not all(_finite_float(x) is not None for x in value):
         raise SceneError(name, value, f"a list of 3 finite numbers{' [' + unit + ']' if unit else ''}")
     vec = tuple(float(x) for x in value)
     if bound is not None and max(abs(x) for x in vec) > bound:
@@ -494,8 +506,9 @@ class RunSpec:
         t_end = _float(s, t, "t_end", default=1.0, lo=0, hi=1e5, lo_open=True, unit="s")
         raw = t.get("report_times", [t_end])
         if (not isinstance(raw, list) or not raw
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in raw)):
-            raise SceneError("run.report_times", raw, "a non-empty list of times [s]")
+                or not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                           and _finite_float(x) is not None for x in raw)):
+            raise SceneError("run.report_times", raw, "a non-empty list of finite times [s]")
         times = tuple(float(x) for x in raw)
         if any(not (0.0 <= x <= t_end) for x in times):
             raise SceneError("run.report_times", raw, f"times within [0, t_end = {t_end:g}] s")
@@ -533,6 +546,13 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
     _check_keys("", data, SECTIONS)
     if "yarn" not in data:
         raise SceneError("yarn", "<missing>", "a [yarn] table with length, diameter, linear_density, E_L")
+    for section in RAW_SECTIONS:
+        if section in data and not isinstance(data[section], Mapping):
+            raise SceneError(section, data[section], f"a table (e.g. [{section}])")
+    solver = data.get("solver", {})
+    if isinstance(solver, Mapping) and "preset" in solver and not isinstance(solver["preset"], str):
+        from .presets import PRESETS
+        raise SceneError("solver.preset", solver["preset"], "one of " + ", ".join(repr(p) for p in PRESETS))
     from .presets import apply_preset
     data = apply_preset(data)
     yarn = YarnSpec.parse(data["yarn"])
@@ -555,6 +575,11 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
         source=source,
         raw=data,
     )
+    moving = [ph for ph in scene.gripper.schedule if any(c != 0.0 for c in ph.velocity)]
+    if moving and scene.ends.gripper_end is None:
+        raise SceneError("gripper.schedule", [list(ph.velocity) for ph in moving],
+                         "an end of kind 'gripper' to move (ends.start or ends.end = \"gripper\")",
+                         "or remove the schedule")
     return scene
 
 
@@ -566,13 +591,14 @@ def parse_override(text: str) -> tuple[list[str], Any]:
     keys = [k.strip() for k in path.strip().split(".")]
     if len(keys) < 2 or not all(keys):
         raise SceneError("--set", text, "section.key=value, e.g. model.elements=16")
+    allowed = "a TOML value: a number, true/false, a \"quoted string\" or a [list]"
     try:
-        value = tomllib.loads(f"v = {value_text.strip()}")["v"]
+        doc = tomllib.loads(f"v = {value_text.strip()}")
     except tomllib.TOMLDecodeError as exc:
-        raise SceneError("--set " + path.strip(), value_text,
-                         "a TOML value: a number, true/false, a \"quoted string\" or a [list]",
-                         str(exc)) from None
-    return keys, value
+        raise SceneError("--set " + path.strip(), value_text, allowed, str(exc)) from None
+    if list(doc) != ["v"]:
+        raise SceneError("--set " + path.strip(), value_text, allowed, "one value only")
+    return keys, doc["v"]
 
 
 def apply_overrides(data: Mapping[str, Any], overrides) -> dict:
@@ -602,6 +628,11 @@ def load_scene(path, overrides=()) -> Scene:
             data = tomllib.load(fh)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError("scene", str(path), "a valid TOML file", str(exc)) from None
+    except UnicodeDecodeError as exc:
+        raise SceneError("scene", str(path), "a valid TOML file (UTF-8 text)", str(exc)) from None
+    except OSError as exc:
+        raise SceneError("scene", str(path), "a readable TOML scene file",
+                         exc.strerror or type(exc).__name__) from None
     data = apply_overrides(data, overrides)
     return parse_scene(data, name=path.stem, source=str(path))
 

@@ -225,7 +225,12 @@ class GeneralizedAlpha(Integrator):
                 h_try = remaining
             try:
                 new = self._step(model, state, h_try)
-                check_finite(model, new, self.steps + 1)
+                try:
+                    check_finite(model, new, self.steps + 1)
+                except BlowUpError as blow:
+                    # report the offending quantity with the last accepted state
+                    raise BlowUpError(blow.quantity, blow.value, state.t, self.steps,
+                                      state.q, state.v) from None
             except _StepFailed as fail:
                 self.rejected += 1
                 cuts += 1
@@ -236,8 +241,6 @@ class GeneralizedAlpha(Integrator):
                 h = h_try / 2
                 self._band_h = None
                 continue
-            except BlowUpError:
-                raise
             state.t, state.q, state.v = new.t, new.q, new.v
             state.acc, state.alg, state.aux = new.acc, new.alg, new.aux
             state.drive_acc, state.drive_until = new.drive_acc, new.drive_until
