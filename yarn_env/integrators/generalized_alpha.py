@@ -78,6 +78,7 @@ class GeneralizedAlpha(Integrator):
         self.theta_refresh = 0.3
         self.max_correction = 0.02
         self.max_backtracks = 3
+        self.grow_after = 3
         self.reset()
 
     def reset(self):
@@ -216,6 +217,7 @@ class GeneralizedAlpha(Integrator):
         h_max = self.dt
         h = min(h_max, t_target - state.t)
         cuts = 0
+        streak = 0
         while t_target - state.t > 1e-12 * max(1.0, abs(t_target)):
             remaining = t_target - state.t
             if state.ramping:
@@ -240,6 +242,7 @@ class GeneralizedAlpha(Integrator):
                                            fail.correction, state.q, state.v) from None
                 h = h_try / 2
                 self._band_h = None
+                streak = 0
                 continue
             state.t, state.q, state.v = new.t, new.q, new.v
             state.acc, state.alg, state.aux = new.acc, new.alg, new.aux
@@ -247,6 +250,10 @@ class GeneralizedAlpha(Integrator):
             self.steps += 1
             if on_step is not None:
                 on_step(state)
-            if h < h_max:
+            streak += 1
+            if h < h_max and streak >= self.grow_after:
+                # grow back only after a few accepted steps: doubling after every
+                # success makes a hard phase reject every other try
                 cuts = max(0, cuts - 1)
                 h = min(h_max, 2 * h)
+                streak = 0
