@@ -1,7 +1,9 @@
 """Fidelity presets: ``solver.preset = "fast" | "balanced" | "accurate"``.
 
-A preset fills in discretization and solver values that the scene does not
-set itself; values written in the scene (or given with ``--set``) win.
+A preset is a fidelity choice: it sets ``model.elements``, ``solver.dt`` and
+``solver.rho_inf`` (replacing the scene's values), e.g.
+``yarn-env simulate scenes/paper_piecing.toml --set 'solver.preset="balanced"'``.
+To choose those values one by one, set them without a preset.
 """
 from __future__ import annotations
 
@@ -10,15 +12,19 @@ from typing import Any, Mapping
 
 from .errors import SceneError
 
+#: chosen from the measured work-precision frontier (``yarn-env bench accuracy``,
+#: docs/bench/): the mesh sets the error, so each preset takes the largest step
+#: that does not add to it. Case 1 / Case 2 error against the converged reference:
+#: fast 0.061 m / 0.16 m, balanced 7.0e-3 m / 0.078 m, accurate 6.2e-4 m / 0.032 m.
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
-    "fast": {"model": {"elements": 4}, "solver": {"dt": 5e-3, "rho_inf": 0.6}},
-    "balanced": {"model": {"elements": 8}, "solver": {"dt": 2e-3, "rho_inf": 0.7}},
-    "accurate": {"model": {"elements": 16}, "solver": {"dt": 5e-4, "rho_inf": 0.9}},
+    "fast": {"model": {"elements": 8}, "solver": {"dt": 4e-3, "rho_inf": 0.5}},
+    "balanced": {"model": {"elements": 16}, "solver": {"dt": 2e-3, "rho_inf": 0.5}},
+    "accurate": {"model": {"elements": 32}, "solver": {"dt": 1e-3, "rho_inf": 0.5}},
 }
 
 
 def apply_preset(data: Mapping[str, Any]) -> Mapping[str, Any]:
-    """Return ``data`` with the preset's values filled in where the scene is silent."""
+    """Return ``data`` with the preset's values in place of the scene's."""
     solver = data.get("solver", {})
     if not isinstance(solver, Mapping) or "preset" not in solver:
         return data
@@ -29,5 +35,5 @@ def apply_preset(data: Mapping[str, Any]) -> Mapping[str, Any]:
     for section, values in PRESETS[name].items():
         table = out.setdefault(section, {})
         for key, value in values.items():
-            table.setdefault(key, value)
+            table[key] = value
     return out

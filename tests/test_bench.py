@@ -1,0 +1,117 @@
+"""Smoke and logic tests of the benchmark tools (yarn_env.bench): seconds, not minutes."""
+from __future__ import annotations
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from yarn_env import bench
+from yarn_env.model import build_model
+
+
+def short(elements=4, t_end=0.01, extra=()):
+    scene = bench.variant(bench.CASE["case1"], bench.ga(elements, 1e-3, 0.5) + list(extra))
+    return bench.horizon(scene, t_end)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {n: bench.run_once(short(n)) for n in (4, 8)}
+
+
+def test_points_along_the_straight_yarn():
+    scene = short(4)
+    model = build_model(scene)
+    pts = bench.points_along(model.q0, model.n_el, scene.yarn.length, 17)
+    expect = np.zeros((17, 3))
+    expect[:, 0] = np.linspace(0.0, scene.yarn.length, 17)
+    assert np.allclose(pts, expect, atol=1e-15)
+    # at the nodes the interpolation returns the nodes
+    q = model.q0 + np.random.default_rng(0).normal(scale=1e-3, size=model.q0.size)
+    nodes = q.reshape(-1, 12)[:, :3]
+    assert np.allclose(bench.points_along(q, model.n_el, scene.yarn.length, 5), nodes)
+
+
+def test_error_of_a_run_against_itself_is_zero(runs):
+    r = runs[4]
+    assert r.ok and r.q.shape == (1, 12 * 5)
+    assert bench.trajectory_error(r, r) == 0.0
+    assert bench.node_difference(r, r) == 0.0
+
+
+def test_error_against_another_mesh_is_positive_and_small(runs):
+    e = bench.trajectory_error(runs[4], runs[8])
+    assert 0.0 < e < 5e-3          # 10 ms of Case 1: the meshes differ by far less than a mm-scale
+    assert e == pytest.approx(bench.trajectory_error(runs[8], runs[4]))
+    with pytest.raises(ValueError):
+        bench.node_difference(runs[4], runs[8])
+
+
+def test_extrapolation_multiplies_by_the_horizon_ratio():
+    assert bench.extrapolate_wall(2.0, 0.005, 0.6) == pytest.approx(2.0 * 120)
+    assert bench.extrapolate_wall(1.0, 0.6, 0.6) == 1.0
+
+
+def test_pareto_and_time_at_error():
+    # a second-order line: error = t^-2
+    pts = [(t, t ** -2.0) for t in (1.0, 2.0, 4.0, 8.0)] + [(5.0, 1.0)]  # (5, 1) is dominated
+    front = bench.pareto(pts)
+    assert front == [(1.0, 1.0), (2.0, 0.25), (4.0, 0.0625), (8.0, 1 / 64)]
+    t, how = bench.time_at_error(pts, 0.5 ** -2.0 * 0.25 ** 2)   # error 0.25 -> t = 2
+    assert how == "interpolated" and t == pytest.approx(2.0)
+    t, how = bench.time_at_error(pts, 1 / 9)                     # between 2 and 4 -> t = 3
+    assert how == "interpolated" and t == pytest.approx(3.0)
+    assert bench.time_at_error(pts, 2.0) == (1.0, "at most")
+    assert bench.time_at_error(pts, 1e-4) == (8.0, "below floor")
+    t, how = bench.time_at_error(pts, 1 / 256, extrapolate=True)
+    assert how == "extrapolated" and t == pytest.approx(16.0)
+
+
+def test_repeats_fall_with_the_run_time():
+    for quick in (False, True):
+        n = [bench.repeats_for(w, quick) for w in (0.01, 0.4, 1.5, 5.0, 60.0)]
+        assert n == sorted(n, reverse=True) and n[-1] == 1 and n[0] >= 3
+
+
+def test_timed_keeps_the_median_and_the_cap_stops_a_run():
+    r = bench.timed(short(4, 0.005), repeats=3)
+    assert r.ok and len(r.walls) == 3 and r.wall_s == pytest.approx(float(np.median(r.walls)))
+    capped = bench.run_once(short(4, 0.05), cap_s=0.0)
+    assert capped.status == "capped" and capped.q is None and capped.t_reached < 0.05
+    assert math.isnan(bench.trajectory_error(capped, r))
+
+
+def test_csv_has_the_expected_columns(tmp_path, runs):
+    case = bench.CASE["case1"]
+    row = bench._row("mesh-time", case, "GA rho 0.5, 4 el", runs[4],
+                     bench.trajectory_error(runs[4], runs[8]), "ok")
+    skipped = bench._row("mesh-time", case, "GA rho 0.5, 2 el", None, math.nan, "skipped: test",
+                         scene=short(2))
+    path = tmp_path / "accuracy.csv"
+    bench.write_csv(path, bench.ACCURACY_COLUMNS, [row, skipped])
+    with open(path) as fh:
+        rows = list(csv.DictReader(fh))
+    assert tuple(rows[0]) == bench.ACCURACY_COLUMNS
+    assert rows[0]["elements"] == "4" and float(rows[0]["error_m"]) > 0
+    assert rows[0]["integrator"] == "generalized-alpha" and rows[0]["status"] == "ok"
+    assert rows[1]["elements"] == "2" and rows[1]["wall_s"] == "" and rows[1]["status"] == "skipped: test"
+
+
+def test_reference_round_trip(tmp_path, runs):
+    path = tmp_path / "ref.npz"
+    bench.save_reference(path, runs[8])
+    back = bench.load_reference(path, short(4))
+    assert back is not None and back.n_el == 8
+    assert bench.trajectory_error(back, runs[8]) == 0.0
+    # a reference for other effects is not reused
+    other = bench.variant(short(4), drop=("drag",))
+    assert bench.load_reference(path, other) is None
+
+
+def test_variant_drops_effects_and_rk45_overrides():
+    s = bench.variant(bench.CASE["case1"], bench.rk45(4, 1e-5), drop=("viscosity", "drag"))
+    assert s.effects.names() == ("gravity",)
+    assert s.solver.integrator == "rk45" and s.solver.rtol == 1e-5 and s.model.elements == 4
+    assert bench.format_table(("a", "b"), [("x", 1.5)]).splitlines()[2].split() == ["x", "1.5"]
