@@ -1232,3 +1232,14 @@ def run_bench(args) -> int:
     else:  # pragma: no cover - argparse restricts the choices
         raise ValueError(what)
     return 0
+
+
+def script_main(what: str, argv=None, description: str = "") -> int:
+    """Entry point of the thin scripts in ``benchmarks/``: ``[--quick] [--out DIR]``."""
+    import argparse
+    ap = argparse.ArgumentParser(description=description or f"yarn-env bench {what}")
+    ap.add_argument("--quick", action="store_true", help="a small sweep (about 1-2 minutes)")
+    ap.add_argument("--out", default="bench_out", help="folder for the CSV, text and plots")
+    args = ap.parse_args(argv)
+    args.what = what
+    return run_bench(args)
