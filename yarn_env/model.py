@@ -274,9 +274,6 @@ class Model:
             return a
         return np.zeros(3)
 
-    def drive_velocity(self, state: State) -> np.ndarray:
-        return state.v[self.drive].copy() if self.drive.size else np.zeros(3)
-
 
 def build_terms(scene: Scene, n_el: int, l: float) -> list[ForceTerm]:
     """The force terms a scene asks for, and nothing else."""

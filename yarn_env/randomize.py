@@ -19,7 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import SceneError
-from .scene import Scene, with_changes
+from .scene import Scene
 
 ALLOWED_SECTIONS = ("yarn", "hook")
 
@@ -75,8 +75,3 @@ def draw_scene(base: Scene, ranges: tuple[Range, ...], rng: np.random.Generator)
     data.pop("random", None)
     from .scene import parse_scene, apply_overrides
     return parse_scene(apply_overrides(data, overrides), name=base.name, source=base.source)
-
-
-def describe(ranges: tuple[Range, ...]) -> str:
-    return ", ".join(f"{r.path} in [{r.low.tolist()}, {r.high.tolist()}]" for r in ranges)
-

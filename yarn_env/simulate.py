@@ -132,14 +132,3 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         report_times=np.array(report), snapshots=np.array([snaps[t] for t in report]),
         steps=integrator.steps, rejected=integrator.rejected, wall_time_s=wall, stats=stats,
     )
-
-
-def final_state(scene: Scene, t_end: float | None = None, model: Model | None = None):
-    """Convenience: the model and its :class:`State` at ``t_end``."""
-    model = build_model(scene) if model is None else model
-    integrator = make_integrator(scene.solver)
-    t_end = scene.run.t_end if t_end is None else t_end
-    state = model.initial_state()
-    integrator.prepare(model, state)
-    drive_to(model, integrator, scene, state, t_end)
-    return model, state

@@ -27,6 +27,7 @@ import logging
 import numpy as np
 
 from ..errors import BlowUpError, ConvergenceError
+from ..model import State
 from .base import Integrator, check_finite
 
 log = logging.getLogger(__name__)
@@ -199,18 +200,13 @@ class GeneralizedAlpha(Integrator):
         self._band_age += 1
         if it > 4:
             self._band_age = self.jacobian_reuse  # refresh at the next step
-        new = state.copy()
-        new.t = t1
-        new.q = q
-        new.v = v
-        new.acc = x
-        if state.ramping and t1 >= state.drive_until - 1e-12 * max(1.0, abs(state.drive_until)):
-            new.drive_acc = np.zeros(3)
-            new.drive_until = -np.inf
-        if model.aux_terms:
-            new.aux = model.end_step(q, state.aux)
-        new.alg = (af * acc_n - am * alg_n + (1 - af) * x) / (1 - am)
-        return new
+        ramp_over = state.ramping and t1 >= state.drive_until - 1e-12 * max(1.0, abs(state.drive_until))
+        return State(t1, q, v, x,
+                     model.end_step(q, state.aux) if model.aux_terms else state.aux,
+                     (af * acc_n - am * alg_n + (1 - af) * x) / (1 - am),
+                     np.zeros(3) if ramp_over else state.drive_acc,
+                     -np.inf if ramp_over else state.drive_until,
+                     state.drive_target)
 
     def advance(self, model, state, t_target, on_step=None):
         self._start(model, state)

@@ -44,21 +44,18 @@ class ElasticTerm(ForceTerm):
         for qs, D in self.sets:
             kernels.elastic_force(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, out)
 
-    def _tangents(self, q, qs, D):
-        kernels.elastic_element_tangents(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, self._ke)
-
     def add_jacobian(self, q, v, t, cq, cv, band):
         if cq == 0.0:
             return
         for qs, D in self.sets:
-            self._tangents(q, qs, D)
+            kernels.elastic_element_tangents(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, self._ke)
             kernels.assemble_band(self._ke, band.free_index, cq, band.ab, band.off)
 
     def element_tangents(self, q) -> np.ndarray:
         """Tangent stiffness of every element, ``(n_el, 24, 24)`` [N/m ...] (for tests)."""
         total = np.zeros((self.n_el, 24, 24))
         for qs, D in self.sets:
-            self._tangents(q, qs, D)
+            kernels.elastic_element_tangents(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, self._ke)
             total += self._ke
         return total
 
