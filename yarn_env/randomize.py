@@ -19,7 +19,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import SceneError
-from .scene import Scene
+from .scene import Scene, apply_overrides, parse_scene
 
 ALLOWED_SECTIONS = ("yarn", "hook")
 
@@ -73,5 +73,4 @@ def draw_scene(base: Scene, ranges: tuple[Range, ...], rng: np.random.Generator)
         overrides.append(f"{r.path}={text}")
     data = dict(base.raw)
     data.pop("random", None)
-    from .scene import parse_scene, apply_overrides
     return parse_scene(apply_overrides(data, overrides), name=base.name, source=base.source)
