@@ -59,6 +59,24 @@ def test_force_and_tangent_against_finite_differences(formulation, rng):
     np.testing.assert_allclose(K, K.T, atol=1e-9 * np.max(np.abs(K)))
 
 
+
+@pytest.mark.parametrize("formulation", ["ecm", "continuum"])
+def test_invariant_kernels_match_the_point_by_point_sums(formulation, rng):
+    """The element-invariant tangent is the same integral as the sum over points, also
+    for a yarn 10 m from the origin (positions are taken relative to each element)."""
+    scene = make_scene(model={"elements": 3, "formulation": formulation},
+                       yarn={"nu_LT": 0.3, "nu_TT": 0.25, "E_T": 5e7})
+    m = build_model(scene)
+    el = _elastic(m)
+    q = m.q0 + 1e-2 * rng.standard_normal(m.n_dof)
+    q.reshape(-1, 4, 3)[:, 0, :] += [10.0, -6.0, 3.0]
+    K, Kp = el.element_tangents(q), el.pointwise_tangents(q)
+    assert np.max(np.abs(K - Kp)) < 1e-12 * np.max(np.abs(Kp))
+    # the soft gradient-gradient blocks to the same relative precision
+    g = np.r_[3:12, 15:24]
+    assert np.max(np.abs(K - Kp)[:, g][:, :, g]) < 1e-11 * np.max(np.abs(Kp[:, g][:, :, g]))
+
+
 def _cantilever(elements, formulation="ecm", E=1e11, nu=0.0, **extra):
     return make_scene(yarn={"E_L": E, "nu_LT": nu, "nu_TT": nu, **extra.get("yarn", {})},
                       model={"elements": elements, "formulation": formulation},

@@ -17,10 +17,15 @@ def modal_cantilever():
     m = build_model(sc)
     band = m.new_band()
     m.newton_matrix(band, m.q0, 0 * m.q0, 0.0, 0.0, 1.0, 0.0)
-    _, V = eigh(band.to_dense(), m.mass.to_dense(), subset_by_index=[0, 0])
-    v0 = np.zeros(m.n_dof)
-    v0[m.free] = V[:, 0]
-    v0 *= 0.2 / np.abs(v0.reshape(-1, 12)[:, :3]).max()
+    # the first bending frequency is double (circular section): take the mode of the
+    # pair that bends in the x-y plane, so that round-off cannot turn the plane
+    _, V = eigh(band.to_dense(), m.mass.to_dense(), subset_by_index=[0, 1])
+    full = np.zeros((m.n_dof, 2))
+    full[m.free] = V
+    z_rows = full.reshape(-1, 12, 2)[:, 2, :]
+    c = np.linalg.svd(z_rows)[2][-1]
+    v0 = full @ c
+    v0 *= 0.2 / v0.reshape(-1, 12)[-1, 1]
     return m, v0
 
 

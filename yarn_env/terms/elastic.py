@@ -5,6 +5,7 @@ import numpy as np
 
 from .. import kernels
 from ..element import QuadratureSet
+from ..invariant_kernels import ElasticInvariants, invariant_assemble, invariant_tangents
 from .base import ForceTerm
 
 
@@ -16,6 +17,10 @@ class ElasticTerm(ForceTerm):
     - ``"continuum"``: the full law ``D`` over the whole volume;
     - ``"ecm"``: ``D0`` (no Poisson coupling) over the volume plus ``Dv`` (the
       Poisson coupling) on the beam axis only, which removes Poisson locking.
+
+    The force and the energy are summed point by point; the tangent from the
+    element invariants of all sets together (:mod:`yarn_env.invariant_kernels`:
+    the same integrals at a third of the work).
 
     Parameters
     ----------
@@ -30,6 +35,7 @@ class ElasticTerm(ForceTerm):
         # a set whose law is identically zero (the ECM Poisson part at nu = 0) costs nothing
         self.sets = tuple((qs, np.ascontiguousarray(D, dtype=float)) for qs, D in sets if np.any(D))
         self._ke = np.zeros((self.n_el, 24, 24))
+        self.invariants = ElasticInvariants(self.sets)
 
     @classmethod
     def build(cls, n_el, l, radius, material, formulation, axial_points) -> "ElasticTerm":
@@ -47,12 +53,19 @@ class ElasticTerm(ForceTerm):
     def add_jacobian(self, q, v, t, cq, cv, band):
         if cq == 0.0:
             return
-        for qs, D in self.sets:
-            kernels.elastic_element_tangents(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, self._ke)
-            kernels.assemble_band(self._ke, band.free_index, cq, band.ab, band.off)
+        inv = self.invariants
+        invariant_assemble(q, self.n_el, inv.C2, inv.sx, inv.sy, inv.sz, inv.w, inv.D,
+                           band.free_index, cq, band.ab, band.off, self._ke)
 
     def element_tangents(self, q) -> np.ndarray:
         """Tangent stiffness of every element, ``(n_el, 24, 24)`` [N/m ...] (for tests)."""
+        inv = self.invariants
+        out = np.zeros((self.n_el, 24, 24))
+        invariant_tangents(q, self.n_el, inv.C2, inv.sx, inv.sy, inv.sz, inv.w, inv.D, out)
+        return out
+
+    def pointwise_tangents(self, q) -> np.ndarray:
+        """The tangents summed point by point (reference for tests), ``(n_el, 24, 24)``."""
         total = np.zeros((self.n_el, 24, 24))
         for qs, D in self.sets:
             kernels.elastic_element_tangents(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, self._ke)
