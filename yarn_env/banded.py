@@ -32,6 +32,7 @@ class BandMatrix:
         self.off = self.kl + self.ku
         self.ab = np.zeros((2 * self.kl + self.ku + 1, self.n))
         self._work = np.zeros((2 * self.kl + self.ku + 1, self.n), order="F")
+        self._s = np.empty(self.n)
         self._lu = None
         self._piv = None
 
@@ -64,13 +65,11 @@ class BandMatrix:
         scaling rows and columns by ``1 / sqrt(|A_ii|)`` before the pivoted LU
         keeps the soft directions from drowning in round-off.
         """
-        d = np.abs(self.ab[self.off])
-        if not np.all(d > 0) or not np.all(np.isfinite(d)):
+        s = self._s
+        scaled = self._work
+        if not kernels.band_equilibrate(self.ab, self.off, self.kl, s, scaled):
             self._lu = None
             return False
-        s = 1.0 / np.sqrt(d)
-        scaled = self._work
-        kernels.band_scale(self.ab, self.off, self.kl, s, scaled)
         lu, piv, info = lapack.dgbtrf(scaled, self.kl, self.ku, overwrite_ab=1)
         if info != 0:
             self._lu = None

@@ -41,7 +41,7 @@ PAPER = 0
 CROSSFLOW = 1
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _point_state(q, v, base, Sg, sxg, wind, a, u):
     """Tangent ``a = r_x`` and relative velocity ``u = r_dot - wind`` at a point."""
     for i in range(3):

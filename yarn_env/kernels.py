@@ -27,7 +27,7 @@ from numba import njit
 CACHE = True
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _gradients(q, base, sxg, syg, szg, J):
     """Deformation gradient ``J (3, 3)``: columns ``r_x, r_y, r_z`` at a point."""
     for a in range(3):
@@ -44,7 +44,7 @@ def _gradients(q, base, sxg, syg, szg, J):
         J[a, 2] = s2
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _green_lagrange(J, gam):
     """Voigt Green-Lagrange strain ``[e11, e22, e33, 2e12, 2e13, 2e23]`` from ``J``."""
     c00 = J[0, 0] * J[0, 0] + J[1, 0] * J[1, 0] + J[2, 0] * J[2, 0]
@@ -61,7 +61,7 @@ def _green_lagrange(J, gam):
     gam[5] = c12
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _stress(D, gam, sig):
     for m in range(6):
         s = 0.0
@@ -70,7 +70,7 @@ def _stress(D, gam, sig):
         sig[m] = s
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _voigt_b(J, sxg, syg, szg, B):
     """``B[m, 3k + a] = d gamma_m / d e_{k,a}`` at a point, ``B (6, 24)``."""
     for k in range(8):
@@ -84,7 +84,7 @@ def _voigt_b(J, sxg, syg, szg, B):
             B[5, i] = J[a, 1] * szg[k] + J[a, 2] * syg[k]
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def scatter_band(ke, free_index, base, scale, ab, off):
     """Add ``scale * ke (24, 24)`` of the element at ``base`` into band ``ab``."""
     for i in range(24):
@@ -222,7 +222,7 @@ def band_matvec(ab, off, x, out):
 # longitudinal fibre kernels: forces that act through e11 = (|r_x|^2 - 1) / 2
 # ----------------------------------------------------------------------------
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _rx(q, base, sxg, out):
     for a in range(3):
         s = 0.0
@@ -266,10 +266,12 @@ def kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
     """Add ``cq K + cv C`` of the Kelvin-Voigt fibre force into band ``ab``.
 
     ``C_kl = w eta s1k s1l J1 J1^T`` and ``K_kl = w eta s1k s1l (J1 V1^T + e11_dot I)``.
+    The weight ``s1k s1l`` is symmetric in ``k, l``, so block ``(l, k)`` equals
+    block ``(k, l)`` (not its transpose) and only ``k <= l`` is summed.
     """
     J1 = np.empty(3)
     V1 = np.empty(3)
-    A = np.empty((3, 3))
+    A = np.empty(9)
     ng = sx.shape[0]
     for e in range(n_el):
         base = 12 * e
@@ -281,15 +283,21 @@ def kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
             rate = J1[0] * V1[0] + J1[1] * V1[1] + J1[2] * V1[2]
             for a in range(3):
                 for b in range(3):
-                    A[a, b] = cv * J1[a] * J1[b] + cq * J1[a] * V1[b]
-                A[a, a] += cq * rate
+                    A[3 * a + b] = cv * J1[a] * J1[b] + cq * J1[a] * V1[b]
+                A[4 * a] += cq * rate
+            weg = w[g] * eta
             for k in range(8):
-                ck = w[g] * eta * sxg[k]
-                for l in range(8):
+                ck = weg * sxg[k]
+                for l in range(k, 8):
                     c = ck * sxg[l]
                     for a in range(3):
                         for b in range(3):
-                            ke[3 * k + a, 3 * l + b] += c * A[a, b]
+                            ke[3 * k + a, 3 * l + b] += c * A[3 * a + b]
+        for k in range(8):
+            for l in range(k + 1, 8):
+                for a in range(3):
+                    for b in range(3):
+                        ke[3 * l + a, 3 * k + b] = ke[3 * k + a, 3 * l + b]
         scatter_band(ke, free_index, base, 1.0, ab, off)
 
 
@@ -335,15 +343,28 @@ def fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
 
 
 @njit(cache=CACHE)
-def band_scale(ab, off, half, s, out):
-    """``out = diag(s) A diag(s)`` in LAPACK band layout (the fill-in rows zeroed)."""
+def band_equilibrate(ab, off, half, s, out):
+    """``out = diag(s) A diag(s)`` with ``s = 1 / sqrt(|A_ii|)``, in LAPACK band layout
+    (the fill-in rows zeroed). Returns False (``out`` undefined) if a diagonal
+    entry is zero or not finite."""
     n = ab.shape[1]
-    out[:, :] = 0.0
+    for j in range(n):
+        d = abs(ab[off, j])
+        if not (d > 0.0 and d < np.inf):
+            return False
+        s[j] = 1.0 / np.sqrt(d)
+    for r in range(off - half):
+        for j in range(n):
+            out[r, j] = 0.0
     for j in range(n):
         lo = max(0, j - half)
         hi = min(n, j + half + 1)
+        for r in range(off - half, off + half + 1):
+            out[r, j] = 0.0
+        sj = s[j]
         for i in range(lo, hi):
-            out[off + i - j, j] = ab[off + i - j, j] * s[i] * s[j]
+            out[off + i - j, j] = ab[off + i - j, j] * s[i] * sj
+    return True
 
 
 @njit(cache=CACHE)
