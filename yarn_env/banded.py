@@ -43,6 +43,16 @@ class BandMatrix:
         """``self = scale * other`` (same layout)."""
         np.multiply(other.ab, scale, out=self.ab)
 
+    def add_sparse(self, A) -> None:
+        """Add the free-free entries of a full ``(n_dof, n_dof)`` scipy sparse matrix."""
+        coo = A.tocoo()
+        i, j = self.free_index[coo.row], self.free_index[coo.col]
+        keep = (i >= 0) & (j >= 0)
+        i, j = i[keep], j[keep]
+        if np.any(np.abs(i - j) > self.kl):
+            raise ValueError("the matrix has entries outside the band")
+        np.add.at(self.ab, (self.off + i - j, j), coo.data[keep])
+
     def to_dense(self) -> np.ndarray:
         """Dense ``(n, n)`` copy (for tests and small problems)."""
         A = np.zeros((self.n, self.n))

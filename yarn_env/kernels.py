@@ -197,13 +197,6 @@ def elastic_element_tangents(q, n_el, sx, sy, sz, w, D, ke_all):
 
 
 @njit(cache=CACHE)
-def assemble_band(ke_all, free_index, scale, ab, off):
-    """Add ``scale * ke_all[e]`` of every element into band ``ab``."""
-    for e in range(ke_all.shape[0]):
-        scatter_band(ke_all[e], free_index, 12 * e, scale, ab, off)
-
-
-@njit(cache=CACHE)
 def band_matvec(ab, off, x, out):
     """``out = A x`` for a band matrix ``A`` stored as in LAPACK's ``gbtrf`` layout (kl = ku)."""
     n = x.shape[0]

@@ -331,9 +331,7 @@ def build_model(scene: Scene) -> Model:
     M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n_dof, n_dof))
     mass = BandMatrix(free_index, half)
-    from . import kernels
-    ke_all = np.broadcast_to(me, (n_el, 24, 24)).copy()
-    kernels.assemble_band(ke_all, mass.free_index, 1.0, mass.ab, mass.off)
+    mass.add_sparse(M)
     if not mass.factor():  # pragma: no cover - M is SPD by construction
         raise RuntimeError("mass matrix is singular")
     M_fp = M[free][:, prescribed].tocsr() if prescribed.size else sp.csr_matrix((free.size, 0))
