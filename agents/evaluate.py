@@ -5,6 +5,15 @@
 ``DIR`` is a folder written by :mod:`agents.train` (``model.zip`` and, when
 trained with it, ``vecnormalize.pkl``). Prints the success rate, the contact
 rate and the mean minimum clearance over seeded episodes.
+
+A folder with a ``config.json`` (written by :mod:`agents.train`) is evaluated
+in the environment it was trained in: the same environment options
+(``observe_hook``, ``observe_time``, scene overrides) and, for a residual
+policy, the same :class:`~agents.residual.ResidualWrapper` around it (the
+policy's actions are corrections to the schedule; the wrapper adds the
+schedule, exactly as in training). Without ``--scene`` the training scene is
+used. Folders without ``config.json`` (older runs) are plain policies on the
+default environment.
 """
 from __future__ import annotations
 
@@ -41,19 +50,54 @@ class EvalResult:
     per_episode: list = field(default_factory=list)
 
 
-def make_env(scene: str, **kwargs):
+def make_env(scene: str | None = None, *, agent=None, residual: str | None = None,
+             residual_scale: float | None = None, **kwargs):
+    """The piecing environment (``gymnasium.make`` with ``kwargs``).
+
+    Parameters
+    ----------
+    scene : str, optional
+        Scene file; default the training scene of ``agent`` if it has one,
+        else the bundled piecing scene.
+    agent : str or Path, optional
+        A training folder: its ``config.json`` supplies the environment
+        options (explicit ``kwargs`` win) and the residual wrapper. Schedule
+        names, ``"planner"`` and folders without ``config.json`` change nothing.
+    residual, residual_scale : optional
+        Wrap the environment in :class:`~agents.residual.ResidualWrapper` on
+        this schedule (scale default 0.3).
+    """
     import gymnasium as gym
 
     import yarn_env  # noqa: F401  (registers the environment)
-    return gym.make("yarn_env/YarnPiecing-v0", scene=scene, **kwargs)
+    from .residual import DEFAULT_SCALE, ResidualWrapper
+    from .train import config_scene, read_config
+    cfg = read_config(agent) if agent is not None else None
+    if cfg is not None:
+        kwargs = {**(cfg.get("env_kwargs") or {}), **kwargs}
+        if scene is None:
+            scene = config_scene(cfg)
+        if residual is None and cfg.get("residual"):
+            residual = cfg["residual"]["schedule"]
+            residual_scale = cfg["residual"]["scale"] if residual_scale is None else residual_scale
+    if "overrides" in kwargs:
+        kwargs["overrides"] = tuple(kwargs["overrides"])
+    env = gym.make("yarn_env/YarnPiecing-v0", scene=scene, **kwargs)
+    if residual is not None:
+        env = ResidualWrapper(env, residual, DEFAULT_SCALE if residual_scale is None else residual_scale)
+    return env
 
 
 class NormalizedPolicy:
-    """A stable-baselines3 model with its saved observation normalization."""
+    """A stable-baselines3 model with its saved observation normalization.
 
-    def __init__(self, model, vecnormalize=None):
+    ``config`` is the training folder's ``config.json`` (None for older runs).
+    """
+
+    def __init__(self, model, vecnormalize=None, config=None):
         self.model = model
         self.vecnormalize = vecnormalize
+        self.config = config
 
     def reset(self):
         pass
@@ -67,7 +111,12 @@ class NormalizedPolicy:
 
 
 def load_agent(name: str, scene: str | None = None, env=None):
-    """``table3`` / ``table3_late`` (schedules), ``planner`` or a training folder."""
+    """``table3`` / ``table3_late`` (schedules), ``planner`` or a training folder.
+
+    For a training folder and a given ``env``, checks that ``env`` is the one
+    the policy was trained in (observation shape, residual wrapper): build it
+    with ``make_env(scene, agent=folder)``. Raises ``ValueError`` otherwise.
+    """
     from .schedules import SCHEDULES, get_agent
     if name in SCHEDULES:
         base = env.unwrapped if env is not None else None
@@ -80,9 +129,38 @@ def load_agent(name: str, scene: str | None = None, env=None):
     path = Path(name)
     if path.is_dir() and (path / "model.zip").is_file():
         from .train import load_trained
-        return load_trained(path)
+        agent = load_trained(path)
+        if env is not None:
+            check_env_matches(agent, env, path)
+        return agent
     raise SystemExit(f"evaluate: error: --agent {name!r}: expected table3, table3_late, planner "
                      "or a folder written by agents.train (with model.zip)")
+
+
+def check_env_matches(agent, env, folder) -> None:
+    """``ValueError`` unless ``env`` has the observation shape and the residual
+    wrapper that the trained ``agent`` of ``folder`` expects."""
+    from .residual import find_residual
+    cfg = getattr(agent, "config", None) or {}
+    want = cfg.get("residual")
+    have = find_residual(env)
+    fix = f"build it with agents.evaluate.make_env(scene, agent={str(folder)!r})"
+    if want and have is None:
+        raise ValueError(f"{folder}: trained as a residual on schedule {want['schedule']!r} "
+                         f"(scale {want['scale']:g}) but the environment has no ResidualWrapper; {fix}")
+    if want and (have.schedule, have.scale) != (want["schedule"], float(want["scale"])):
+        raise ValueError(f"{folder}: trained as a residual on {want['schedule']!r} (scale "
+                         f"{want['scale']:g}) but the environment's wrapper is {have.schedule!r} "
+                         f"(scale {have.scale:g}); {fix}")
+    if not want and have is not None:
+        raise ValueError(f"{folder}: a plain policy (no residual) but the environment is wrapped in "
+                         f"a residual on {have.schedule!r}; {fix}")
+    expected = getattr(getattr(agent.model, "observation_space", None), "shape", None)
+    got = env.observation_space.shape
+    if expected is not None and tuple(expected) != tuple(got):
+        opts = cfg.get("env_kwargs") or {}
+        raise ValueError(f"{folder}: the policy observes {tuple(expected)} values but the environment "
+                         f"gives {tuple(got)} (trained with env options {opts or 'the defaults'}); {fix}")
 
 
 def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
@@ -122,7 +200,8 @@ def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--agent", required=True)
-    ap.add_argument("--scene", default=None, help="scene file (default: the bundled piecing scene)")
+    ap.add_argument("--scene", default=None, help="scene file (default: a training folder's scene from "
+                    "its config.json, else the bundled piecing scene)")
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
@@ -131,10 +210,10 @@ def main(argv=None) -> int:
         ap.error(f"--episodes {args.episodes}: expected a positive integer")
     from yarn_env.errors import YarnEnvError
     try:
-        env = make_env(args.scene)
+        env = make_env(args.scene, agent=args.agent)  # a training folder's config.json: its env
         agent = load_agent(args.agent, args.scene, env)
         res = evaluate(agent, env, args.episodes, args.seed, progress=not args.json, name=args.agent)
-    except YarnEnvError as exc:
+    except (YarnEnvError, ValueError) as exc:
         print(f"evaluate: error: {exc}", file=sys.stderr)
         return 2
     if args.json:

@@ -1,8 +1,10 @@
 """Agents: a tiny training run end to end, the planner, the evaluation loop."""
+import gymnasium as gym
 import numpy as np
 import pytest
 
 from agents.evaluate import evaluate, load_agent, make_env
+from agents.residual import ResidualWrapper, check_residual, find_residual
 from agents.planner import PlannerAgent, PlannerSettings, params_to_phases, schedule_params, score_schedule
 from yarn_env.randomize import draw_scene, parse_ranges
 from yarn_env.scene import load_scene
@@ -49,6 +51,16 @@ def test_tiny_training_run_saves_reloads_and_evaluates(tmp_path):
     obs, _ = env.reset(seed=0)
     action, _ = agent.predict(obs)
     assert env.action_space.contains(np.asarray(action, dtype=np.float32))
+    cfg = agent.config
+    assert cfg["algo"] == "ppo" and cfg["residual"] is None and cfg["complete"] is True
+    assert cfg["env_kwargs"] == {"observe_hook": False, "observe_time": False, "overrides": list(FAST)}
+    # an older folder without config.json: a plain policy on the default environment
+    (tmp_path / "run" / "config.json").unlink()
+    old = load_agent(str(tmp_path / "run"), env=env)
+    assert old.config is None
+    plain = make_env("scenes/paper_piecing.toml", agent=str(tmp_path / "run"))
+    assert plain.observation_space.shape == env.observation_space.shape
+    assert find_residual(plain) is None
 
 
 def test_table3_agent_through_the_shared_loop():
@@ -68,3 +80,131 @@ def test_planner_improves_on_its_start():
     planner = PlannerAgent(PlannerSettings(population=6, elites=2, iterations=2, seed=0))
     planner.plan(env)
     assert planner.best_score > start
+
+
+# --------------------------------------------------------------------------
+# residual RL on a schedule
+# --------------------------------------------------------------------------
+
+class _Recorder(gym.Wrapper):
+    """Records the actions that reach the environment."""
+
+    def __init__(self, env):
+        super().__init__(env)
+        self.actions = []
+
+    def step(self, action):
+        self.actions.append(np.array(action, dtype=np.float64))
+        return self.env.step(action)
+
+
+class _ZeroPolicy:
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        return np.zeros(3, np.float32), state
+
+
+def test_residual_wrapper_with_a_zero_policy_plays_table3_exactly():
+    table3 = _Recorder(make_env("scenes/paper_piecing.toml"))
+    ref = evaluate(load_agent("table3", env=table3), table3, episodes=1, progress=False)
+    inner = _Recorder(make_env("scenes/paper_piecing.toml"))
+    wrapped = ResidualWrapper(inner, "table3", 0.3)
+    assert find_residual(wrapped) is wrapped
+    res = evaluate(_ZeroPolicy(), wrapped, episodes=1, progress=False)
+    assert ref.success_rate == 1.0 and len(table3.actions) == 18
+    assert len(inner.actions) == len(table3.actions)
+    for a, b in zip(inner.actions, table3.actions):
+        assert a.tobytes() == b.tobytes()  # bit for bit
+    assert res.per_episode == ref.per_episode
+    # a second episode starts the schedule again
+    wrapped.reset(seed=1)
+    np.testing.assert_array_equal(wrapped.base_action(), load_agent("table3").action_at(0))
+
+
+def test_residual_wrapper_adds_scales_and_clips():
+    env = ResidualWrapper(make_env("scenes/paper_piecing.toml", overrides=FAST), "table3", 0.3)
+    env.reset(seed=0)
+    base = np.array([0.0, 0.3, 0.3])  # (0, 1.5, 1.5) m/s / 5 m/s
+    close = dict(rtol=1e-6, atol=1e-7)  # the schedule's actions are float32
+    np.testing.assert_allclose(env.residual_to_env([1.0, 1.0, -1.0]), base + 0.3 * np.array([1, 1, -1]),
+                               **close)
+    np.testing.assert_allclose(env.residual_to_env([np.inf, -5.0, 0.5]), base + 0.3 * np.array([1, -1, 0.5]),
+                               **close)
+    _, _, _, _, info = env.step(np.array([0.5, 0.0, 0.0], np.float32))
+    np.testing.assert_allclose(info["env_action"], base + [0.15, 0, 0], **close)
+    np.testing.assert_allclose(info["base_action"], base, **close)
+    assert env.steps == 1
+    big = ResidualWrapper(make_env("scenes/paper_piecing.toml", overrides=FAST), "table3", 2.0)
+    big.reset(seed=0)
+    np.testing.assert_array_equal(big.residual_to_env([1.0, 1.0, 1.0]), [1.0, 1.0, 1.0])  # clipped
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(2))
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.array([0.0, np.nan, 0.0]))
+    with pytest.raises(ValueError, match="--residual 'tabel3'.*did you mean 'table3'"):
+        check_residual("tabel3", 0.3)
+    with pytest.raises(ValueError, match=r"--residual-scale 0: expected a finite number in \(0, 2\]"):
+        ResidualWrapper(env.env, "table3", 0)
+
+
+TINY = ["--scene", "scenes/paper_piecing.toml", "--algo", "ppo", "--steps", "64", "--n-envs", "1",
+        "--eval-freq", "64", "--eval-episodes", "1", "--n-steps", "32", "--set", FAST[0]]
+RESIDUAL = ["--residual", "table3", "--residual-scale", "0.3", "--observe-hook", "--observe-time"]
+
+
+def test_tiny_residual_training_records_its_config_and_evaluates(tmp_path, capsys):
+    import json
+
+    from agents import evaluate as evaluate_cli
+    from agents import train as train_cli
+    run = tmp_path / "res"
+    assert train_cli.main(TINY + RESIDUAL + ["--out", str(run)]) == 0
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["algo"] == "ppo" and cfg["residual"] == {"schedule": "table3", "scale": 0.3}
+    assert cfg["env_kwargs"] == {"observe_hook": True, "observe_time": True, "overrides": list(FAST)}
+    assert cfg["scene"] == "scenes/paper_piecing.toml" and cfg["steps"] == 64 and cfg["complete"]
+    assert cfg["total_timesteps"] >= 64 and cfg["wall_time_s"] > 0 and cfg["n_steps"] == 32
+    assert cfg["policy_kwargs"]["log_std_init"] == -1.0
+    # the evaluation rebuilds the training environment: options, overrides and the residual
+    env = make_env(agent=str(run))
+    wrapper = find_residual(env)
+    assert (wrapper.schedule, wrapper.scale) == ("table3", 0.3)
+    assert env.observation_space.shape == (3 * 9 + 7,) and env.unwrapped.ramp == 0.01
+    agent = load_agent(str(run), env=env)
+    log_std = agent.model.policy.log_std.detach().numpy()
+    assert np.all(np.abs(log_std + 1.0) < 0.1)  # started near the base: small action noise
+    with pytest.raises(ValueError, match="ResidualWrapper.*make_env"):
+        load_agent(str(run), env=make_env("scenes/paper_piecing.toml", overrides=FAST, observe_hook=True,
+                                          observe_time=True))
+    with pytest.raises(ValueError, match=r"observes \(34,\) values but the environment gives \(27,\)"):
+        load_agent(str(run), env=make_env("scenes/paper_piecing.toml", residual="table3"))
+    capsys.readouterr()
+    assert evaluate_cli.main(["--agent", str(run), "--episodes", "1", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["episodes"] == 1 and res["scene"] == "paper_piecing"
+    # resuming with other options is refused before anything is trained
+    assert train_cli.main(TINY + ["--out", str(tmp_path / "more"), "--resume", str(run)]) == 2
+    assert "pass the same --residual" in capsys.readouterr().err
+    assert not (tmp_path / "more").exists()
+
+
+@pytest.mark.parametrize("flags, message", [
+    (["--residual", "tabel3"], "--residual 'tabel3': expected a schedule name, one of ['table3', "
+                               "'table3_late']; did you mean 'table3'?"),
+    (["--residual", "table3", "--residual-scale", "0"],
+     "--residual-scale 0.0: expected a finite number in (0, 2]"),
+    (["--residual", "table3", "--residual-scale", "nan"], "--residual-scale nan: expected a finite number"),
+    (["--residual", "table3", "--residual-scale", "2.5"], "--residual-scale 2.5: expected"),
+    (["--residual", "table3", "--residual-scale", "big"],
+     "argument --residual-scale: invalid float value: 'big'"),
+    (["--residual-scale", "0.3"], "--residual-scale 0.3: needs --residual NAME"),
+    (["--set", "gripper.ramp"], "--set 'gripper.ramp': expected SECTION.KEY=VALUE"),
+    (["--algo", "sac", "--n-steps", "32"], "--n-steps 32: PPO's rollout length"),
+    (["--eval-episodes", "0"], "--eval-episodes 0: expected a positive integer"),
+])
+def test_bad_train_flags_exit_2_with_a_message(tmp_path, capsys, flags, message):
+    from agents.train import main
+    with pytest.raises(SystemExit) as exc:
+        main(["--out", str(tmp_path / "x")] + flags)
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()

@@ -121,6 +121,86 @@ def test_observation_velocities_are_bounded_and_documented():
     e.close()
 
 
+def test_observation_defaults_are_unchanged():
+    e = gym.make(ENV_ID)
+    base = e.unwrapped
+    n = base.model.n_nodes
+    assert (base.observe_hook, base.observe_time, base.observe_velocities) == (False, False, False)
+    assert e.observation_space.shape == (3 * n,)
+    grip0 = base.model.q0[base.model.drive]
+    half = 1.5 * base.scene.yarn.length + base.v_max * base.max_episode_time
+    np.testing.assert_array_equal(e.observation_space.low, np.tile(grip0 - half, n).astype(np.float32))
+    np.testing.assert_array_equal(e.observation_space.high, np.tile(grip0 + half, n).astype(np.float32))
+    e.close()
+
+
+def test_observe_hook_and_time_shapes_bounds_and_values():
+    """The hook block is the episode's drawn eye pose; time is t / max_episode_time."""
+    plain = YarnPiecingEnv(scene="scenes/piecing_random.toml", overrides=SMOOTH, max_episode_time=0.025)
+    e = gym.make(ENV_ID, scene="scenes/piecing_random.toml", overrides=SMOOTH, max_episode_time=0.025,
+                 observe_hook=True, observe_time=True)
+    base = e.unwrapped
+    n = base.model.n_nodes
+    space = e.observation_space
+    assert space.shape == (3 * n + 7,) and space.dtype == np.float32
+    np.testing.assert_array_equal(space.low[: 3 * n], plain.observation_space.low)
+    np.testing.assert_array_equal(space.high[: 3 * n], plain.observation_space.high)
+    # the eye centre's bounds are the position box of the nodes
+    np.testing.assert_array_equal(space.low[3 * n: 3 * n + 3], plain.observation_space.low[:3])
+    np.testing.assert_array_equal(space.high[3 * n: 3 * n + 3], plain.observation_space.high[:3])
+    np.testing.assert_array_equal(space.low[3 * n + 3: 3 * n + 6], -1.0)
+    np.testing.assert_array_equal(space.high[3 * n + 3: 3 * n + 6], 1.0)
+    assert space.low[-1] == 0.0 and space.high[-1] == pytest.approx(1.0 + 0.01 / 0.025)
+    centres = []
+    for seed in (0, 1):
+        obs, _ = e.reset(seed=seed)
+        ref, _ = plain.reset(seed=seed)
+        eye = base.hook.eye
+        assert obs.tobytes()[: 12 * n] == ref.tobytes()  # the existing entries come first, unchanged
+        np.testing.assert_array_equal(obs[3 * n: 3 * n + 3], eye.centre.astype(np.float32))
+        np.testing.assert_array_equal(obs[3 * n + 3: 3 * n + 6], eye.normal.astype(np.float32))
+        np.testing.assert_allclose(np.linalg.norm(obs[3 * n + 3: 3 * n + 6]), 1.0, rtol=1e-6)
+        np.testing.assert_allclose(eye.centre, base.scene.raw["hook"]["position"], atol=1e-12)
+        assert obs[-1] == 0.0 and space.contains(obs)
+        centres.append(obs[3 * n: 3 * n + 3].copy())
+        times = []
+        done = False
+        while not done:
+            obs, _, term, trunc, _ = e.step(np.zeros(3, np.float32))
+            done = term or trunc
+            assert space.contains(obs)
+            np.testing.assert_array_equal(obs[3 * n: 3 * n + 3], centres[-1])  # constant in an episode
+            times.append(float(obs[-1]))
+        # 0.025 s is not a whole number of 0.01 s steps: the last step ends at 0.03 s, past 1
+        np.testing.assert_allclose(times, [0.4, 0.8, 1.2], rtol=1e-6)
+    assert not np.array_equal(centres[0], centres[1])  # [random] moved the hook
+    e.close()
+    plain.close()
+
+
+def test_observe_options_combine_in_documented_order():
+    e = YarnPiecingEnv(observe_velocities=True, observe_time=True, observe_hook=True, overrides=SMOOTH)
+    n = e.model.n_nodes
+    obs, _ = e.reset(seed=0)
+    assert obs.shape == e.observation_space.shape == (6 * n + 7,)
+    obs, *_ = e.step(np.array([0.0, 1.0, 0.0], np.float32))
+    np.testing.assert_allclose(obs[6 * n - 3: 6 * n], [0.0, 5.0, 0.0], atol=1e-5)  # gripper velocity
+    np.testing.assert_array_equal(obs[6 * n: 6 * n + 3], e.hook.eye.centre.astype(np.float32))
+    np.testing.assert_array_equal(obs[6 * n + 3: 6 * n + 6], e.hook.eye.normal.astype(np.float32))
+    assert obs[-1] == pytest.approx(0.01 / e.max_episode_time)
+    assert e.observation_space.contains(obs)
+    e.close()
+
+
+def test_sb3_check_env_passes_with_hook_and_time_observations():
+    from stable_baselines3.common.env_checker import check_env
+    e = YarnPiecingEnv(observe_hook=True, observe_time=True, overrides=SMOOTH)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(e, warn=True)
+    e.close()
+
+
 # --------------------------------------------------------------------------
 # documented edge cases
 # --------------------------------------------------------------------------

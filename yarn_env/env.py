@@ -146,19 +146,32 @@ class YarnPiecingEnv(gym.Env):
     The scene's own ``gripper.schedule`` is not used.
 
     ## Observation Space
-    ``Box(low, high, (3 n_nodes,) float32)``, or ``(6 n_nodes,)`` with
-    ``observe_velocities=True``; ``n_nodes = model.elements + 1`` (9 in the
-    bundled scene), node 0 the free end, the last node the gripper.
+    ``Box(low, high, (3 n_nodes + extra,) float32)``; ``n_nodes =
+    model.elements + 1`` (9 in the bundled scene), node 0 the free end, the
+    last node the gripper. By default ``extra = 0`` (27 entries in the bundled
+    scene); each option appends its block after the ones before it, in this
+    order: ``observe_velocities=True`` ``3 n_nodes``, ``observe_hook=True`` 6,
+    ``observe_time=True`` 1.
 
-    | Num                     | Observation                          | Unit |
-    |-------------------------|--------------------------------------|------|
-    | 3 i .. 3 i + 2          | position (x, y, z) of node i         | m    |
-    | 3 n + 3 i .. 3 n + 3 i + 2 | velocity of node i (optional)     | m/s  |
+    | Num (default layout + options) | Observation                        | Unit | Bounds           |
+    |--------------------------------|------------------------------------|------|------------------|
+    | 3 i .. 3 i + 2                 | position (x, y, z) of node i       | m    | position box     |
+    | next 3 n (observe_velocities)  | velocity of node i                 | m/s  | +-50             |
+    | next 3 (observe_hook)          | eye centre (``hook.eye.centre``)   | m    | position box     |
+    | next 3 (observe_hook)          | eye normal (``hook.eye.normal``)   | unit | [-1, 1]          |
+    | last 1 (observe_time)          | ``t / max_episode_time``           | -    | [0, 1 + dt / T]  |
 
     Positions are bounded per axis by the initial gripper position
-    +- (1.5 L + v_max * max_episode_time): no node can leave that box without
-    a 50 % stretch; values are clipped to it. Velocities are clipped to
-    +-50 m/s.
+    +- (1.5 L + v_max * max_episode_time) (the "position box"): no node can
+    leave that box without a 50 % stretch; values are clipped to it.
+    Velocities are clipped to +-50 m/s. The hook block is the pose of the
+    episode's hook (with a ``[random]`` hook pose, the one drawn at ``reset``;
+    constant within an episode); the eye centre is clipped to the position
+    box like the nodes. The time ``t`` is the simulated time of the state
+    (0 after ``reset``, ``k * control_dt`` after ``k`` steps, the contact time
+    when a contact stopped the physics), so the last value is 1 when
+    ``max_episode_time`` is a whole number of control steps, at most ``1 +
+    control_dt / max_episode_time`` otherwise.
 
     ## Rewards
     ``reward = progress + clearance + contact + success + control``, every term
@@ -203,7 +216,8 @@ class YarnPiecingEnv(gym.Env):
     ## Arguments
     ```python
     gymnasium.make("yarn_env/YarnPiecing-v0", scene=DEFAULT_SCENE, render_mode=None,
-                   observe_velocities=False, overrides=(), max_episode_time=None)
+                   observe_velocities=False, overrides=(), max_episode_time=None,
+                   observe_hook=False, observe_time=False)
     ```
     | Parameter            | Default                     | Description                              |
     |----------------------|-----------------------------|------------------------------------------|
@@ -212,6 +226,8 @@ class YarnPiecingEnv(gym.Env):
     | `observe_velocities` | `False`                     | append node velocities                   |
     | `overrides`          | `()`                        | `"section.key=value"` strings (`--set`)  |
     | `max_episode_time`   | `[env]` value or 0.4 s      | truncation time [s]                      |
+    | `observe_hook`       | `False`                     | append the eye centre (3, m) and normal (3) |
+    | `observe_time`       | `False`                     | append `t / max_episode_time` (1)        |
 
     Physics sub-steps are the integrator's accepted steps (generalized-alpha:
     the scene's ``solver.dt``, or less where a step was cut; RK45: the
@@ -220,13 +236,15 @@ class YarnPiecingEnv(gym.Env):
 
     ## Version History
     * v0: initial version (Case 2 scene, pigtail hook, Table 3 solvable;
-      randomized scenes through ``[random]``).
+      randomized scenes through ``[random]``; optional hook-pose and time
+      observations, off by default).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, scene: str | Path | Scene | None = None, render_mode: str | None = None,
-                 observe_velocities: bool = False, overrides=(), max_episode_time: float | None = None):
+                 observe_velocities: bool = False, overrides=(), max_episode_time: float | None = None,
+                 observe_hook: bool = False, observe_time: bool = False):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode = {render_mode!r}: expected None or one of "
                              f"{self.metadata['render_modes']}")
@@ -250,6 +268,8 @@ class YarnPiecingEnv(gym.Env):
                              f"a ramp no longer than env.control_dt = {self.control_dt:g} s")
         self.render_mode = render_mode
         self.observe_velocities = bool(observe_velocities)
+        self.observe_hook = bool(observe_hook)
+        self.observe_time = bool(observe_time)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
 
         from .randomize import parse_ranges
@@ -265,6 +285,12 @@ class YarnPiecingEnv(gym.Env):
         if self.observe_velocities:
             low = np.concatenate([low, np.full(3 * n, -VELOCITY_BOUND)])
             high = np.concatenate([high, np.full(3 * n, VELOCITY_BOUND)])
+        if self.observe_hook:  # eye centre in the position box, unit normal
+            low = np.concatenate([low, grip0 - half, np.full(3, -1.0)])
+            high = np.concatenate([high, grip0 + half, np.full(3, 1.0)])
+        if self.observe_time:  # t / T; the last step may end past T by < one control step
+            low = np.concatenate([low, [0.0]])
+            high = np.concatenate([high, [1.0 + self.control_dt / self.max_episode_time]])
         self._obs_low = low.astype(np.float32)
         self._obs_high = high.astype(np.float32)
         self.observation_space = spaces.Box(self._obs_low, self._obs_high, dtype=np.float32)
@@ -381,8 +407,17 @@ class YarnPiecingEnv(gym.Env):
         q = self.state.q.reshape(n, 12)
         obs = np.empty(self._obs_low.shape, dtype=np.float32)
         obs[: 3 * n] = q[:, :3].ravel()
+        i = 3 * n
         if self.observe_velocities:
-            obs[3 * n:] = self.state.v.reshape(n, 12)[:, :3].ravel()
+            obs[i: i + 3 * n] = self.state.v.reshape(n, 12)[:, :3].ravel()
+            i += 3 * n
+        if self.observe_hook:
+            obs[i: i + 3] = self.hook.eye.centre
+            obs[i + 3: i + 6] = self.hook.eye.normal
+            i += 6
+        if self.observe_time:
+            obs[i] = self.state.t / self.max_episode_time
+            i += 1
         np.clip(obs, self._obs_low, self._obs_high, out=obs)
         return obs
 

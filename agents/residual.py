@@ -1,0 +1,137 @@
+"""Residual reinforcement learning on a scripted schedule (Johannink et al. 2019).
+
+Johannink, Bahl, Nair, Luo, Kumar, Loskyll, Aparicio Ojea, Solowjow & Levine
+(2019), "Residual Reinforcement Learning for Robot Control", ICRA: the
+policy does not command the robot on its own; it learns a correction that is
+added to a hand-designed controller, here a named gripper schedule of
+:mod:`agents.schedules` (Table 3 by default). At control step ``k`` of an
+episode the environment receives ::
+
+    env_action = clip(base(k) + scale * a, -1, 1)
+
+where ``base(k)`` is the schedule's normalized action (``ScheduleAgent.
+action_at(k)``: the velocity of the phase in force divided by ``v_max``; zero
+after the last phase) and ``a`` in ``[-1, 1]^3`` the policy's action. A zero
+policy therefore plays the schedule exactly, and ``scale`` bounds how far the
+policy can move the gripper velocity away from it (``scale * v_max`` per
+component: 1.5 m/s at ``scale = 0.3``).
+
+:class:`ResidualWrapper` is the one implementation, used for training
+(:mod:`agents.train`, including its evaluation callback) and for evaluation
+(:func:`agents.evaluate.make_env` wraps the environment whenever a training
+folder's ``config.json`` names a residual), so the two cannot diverge. It
+keeps time by counting its own ``step`` calls since the last ``reset``.
+"""
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from .schedules import SCHEDULES, ScheduleAgent, get_agent
+
+__all__ = ["DEFAULT_SCALE", "MAX_SCALE", "ResidualWrapper", "check_residual", "find_residual"]
+
+#: the residual scale when none is given
+DEFAULT_SCALE = 0.3
+#: the largest residual scale: at 2 the policy reaches any action from any base
+MAX_SCALE = 2.0
+
+
+def check_residual(schedule: str | None, scale: float | None) -> None:
+    """Validate a residual setting; raises ``ValueError`` naming the CLI flag.
+
+    ``schedule`` must be a name of :data:`agents.schedules.SCHEDULES` (or None:
+    no residual, and then ``scale`` must be None too); ``scale`` a finite
+    number in ``(0, MAX_SCALE]``.
+    """
+    if schedule is None:
+        if scale is not None:
+            raise ValueError(f"--residual-scale {scale!r}: needs --residual NAME (one of "
+                             f"{sorted(SCHEDULES)}); without it the policy acts on its own")
+        return
+    if not isinstance(schedule, str) or schedule not in SCHEDULES:
+        import difflib
+        close = difflib.get_close_matches(str(schedule), SCHEDULES, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        raise ValueError(f"--residual {schedule!r}: expected a schedule name, one of "
+                         f"{sorted(SCHEDULES)}{hint}")
+    if scale is None:
+        return
+    ok = (not isinstance(scale, bool) and isinstance(scale, (int, float, np.floating, np.integer))
+          and math.isfinite(scale) and 0.0 < scale <= MAX_SCALE)
+    if not ok:
+        raise ValueError(f"--residual-scale {scale!r}: expected a finite number in (0, {MAX_SCALE:g}] "
+                         "(the policy's action is multiplied by it before it is added to the schedule)")
+
+
+class ResidualWrapper(gym.Wrapper):
+    """The policy's action is a correction to a named schedule.
+
+    Parameters
+    ----------
+    env : gymnasium.Env
+        A piecing environment (``env.unwrapped`` has ``control_dt`` and
+        ``v_max``), possibly wrapped.
+    schedule : str
+        A name of :data:`agents.schedules.SCHEDULES`, e.g. ``"table3"``.
+    scale : float
+        Residual scale in ``(0, MAX_SCALE]``.
+
+    The action and observation spaces are the environment's; ``step(a)``
+    sends ``clip(base(k) + scale * a, -1, 1)`` and adds ``info["base_action"]``
+    and ``info["env_action"]`` (both (3,) float64). Components of ``a``
+    outside ``[-1, 1]`` (``+-inf`` included) are clipped to it first; an
+    action of the wrong shape or with a NaN raises ``ValueError``.
+    """
+
+    def __init__(self, env: gym.Env, schedule: str = "table3", scale: float = DEFAULT_SCALE):
+        check_residual(schedule, scale)
+        super().__init__(env)
+        base = env.unwrapped
+        self.schedule = schedule
+        self.scale = float(scale)
+        self.base_agent: ScheduleAgent = get_agent(schedule, base.control_dt, base.v_max)
+        self.steps = 0
+
+    def base_action(self, k: int | None = None) -> np.ndarray:
+        """The schedule's normalized action (3,) float32 at step ``k`` (default: the next step)."""
+        return self.base_agent.action_at(self.steps if k is None else k)
+
+    def residual_to_env(self, action) -> np.ndarray:
+        """The environment action (3,) float64 of the residual ``action`` at the next step."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (3,):
+            raise ValueError(f"residual action of shape {a.shape}: expected (3,), the correction to "
+                             f"schedule {self.schedule!r} in units of {self.scale:g} v_max")
+        if np.isnan(a).any():
+            raise ValueError(f"residual action {a.tolist()} contains NaN: expected numbers in [-1, 1]")
+        base = self.base_action().astype(np.float64)
+        return np.clip(base + self.scale * np.clip(a, -1.0, 1.0), -1.0, 1.0)
+
+    def reset(self, **kwargs):
+        self.steps = 0
+        return self.env.reset(**kwargs)
+
+    def step(self, action):
+        env_action = self.residual_to_env(action)
+        base = self.base_action().astype(np.float64)
+        obs, reward, terminated, truncated, info = self.env.step(env_action)
+        self.steps += 1
+        info = dict(info)
+        info["base_action"] = base
+        info["env_action"] = env_action
+        return obs, reward, terminated, truncated, info
+
+    def __str__(self) -> str:
+        return f"<ResidualWrapper[{self.schedule}, scale={self.scale:g}]{self.env}>"
+
+
+def find_residual(env) -> ResidualWrapper | None:
+    """The :class:`ResidualWrapper` in ``env``'s wrapper chain, or None."""
+    while isinstance(env, gym.Wrapper):
+        if isinstance(env, ResidualWrapper):
+            return env
+        env = env.env
+    return None
