@@ -60,19 +60,21 @@ def _vec_env(scene, n_envs, seed, subproc, overrides=(), env_kwargs=None, residu
 
 
 class ProgressCallback:
-    """A tqdm bar over timesteps (stable-baselines3's own bar needs ``rich``)."""
+    """A tqdm bar over timesteps (stable-baselines3's own bar needs ``rich``);
+    with ``max_seconds`` it also stops training once that wall time has passed."""
 
-    def __new__(cls, total):
+    def __new__(cls, total, max_seconds: float | None = None):
         from stable_baselines3.common.callbacks import BaseCallback
         from tqdm import tqdm
 
         class _Bar(BaseCallback):
             def _on_training_start(self):
                 self.bar = tqdm(total=total, unit="step", desc="train")
+                self.t0 = time.perf_counter()
 
             def _on_step(self):
                 self.bar.update(self.training_env.num_envs)
-                return True
+                return max_seconds is None or time.perf_counter() - self.t0 < max_seconds
 
             def _on_training_end(self):
                 self.bar.close()
@@ -84,8 +86,12 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
           eval_freq: int = 2000, eval_episodes: int = 10, tensorboard: bool = False,
           force: bool = False, subproc: bool = True, overrides=(), n_steps: int | None = None,
           resume: Path | None = None, observe_hook: bool = False, observe_time: bool = False,
-          residual: str | None = None, residual_scale: float | None = None):
+          residual: str | None = None, residual_scale: float | None = None,
+          max_minutes: float | None = None):
     """Train and save; returns the trained model.
+
+    ``max_minutes`` stops training after that much wall time (the model is
+    saved as usual; ``config.json`` records the steps reached).
 
     ``overrides`` are ``section.key=value`` strings applied to the scene;
     ``n_steps`` PPO's rollout length per environment (default 512 / n_envs);
@@ -96,7 +102,7 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
     residual policy on (:class:`agents.residual.ResidualWrapper`, scale
     ``residual_scale``, default 0.3). Writes ``out/config.json`` at the start
     (``"complete": false``) and again at the end (``wall_time_s`` of
-    ``learn`` and ``steps_per_s = steps / wall_time_s``, evaluations included).
+    ``learn`` and ``steps_per_s`` = timesteps reached / ``wall_time_s``, evaluations included).
     """
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
@@ -177,13 +183,15 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
     evaluator = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=max(1, eval_freq // n_envs),
                              log_path=str(out), best_model_save_path=None, deterministic=True, verbose=0)
     start = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=CallbackList([ProgressCallback(steps), evaluator]),
+    budget = None if max_minutes is None else 60.0 * max_minutes
+    model.learn(total_timesteps=steps, callback=CallbackList([ProgressCallback(steps, budget), evaluator]),
                 reset_num_timesteps=resume is None)
     wall = time.perf_counter() - start
     model.save(out / "model.zip")
     venv.save(str(out / "vecnormalize.pkl"))
     config.update(total_timesteps=int(model.num_timesteps), wall_time_s=round(wall, 3),
-                  steps_per_s=round(steps / wall, 2) if wall > 0 else None, complete=True,
+                  steps_per_s=round(model.num_timesteps / wall, 2) if wall > 0 else None, complete=True,
+                  max_minutes=max_minutes,
                   finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
     write_config(out, config)
     write_curve(out, wall)
@@ -357,7 +365,11 @@ def main(argv=None) -> int:
                     help="change a scene value (repeatable), e.g. --set gripper.ramp=0.01")
     ap.add_argument("--n-steps", type=int, default=None, help="PPO's rollout length per environment "
                     "(default 512 / n_envs, at least 64)")
+    ap.add_argument("--max-minutes", type=float, default=None,
+                    help="stop training after this much wall time (the model is saved)")
     args = ap.parse_args(argv)
+    if args.max_minutes is not None and not (args.max_minutes > 0 and np.isfinite(args.max_minutes)):
+        ap.error(f"--max-minutes {args.max_minutes}: expected a number of minutes > 0")
     for flag, value in (("--steps", args.steps), ("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
                         ("--eval-episodes", args.eval_episodes)):
         if value < 1:
@@ -384,7 +396,8 @@ def main(argv=None) -> int:
               overrides=tuple(args.overrides), n_steps=args.n_steps,
               resume=Path(args.resume) if args.resume else None,
               observe_hook=args.observe_hook, observe_time=args.observe_time,
-              residual=args.residual, residual_scale=args.residual_scale)
+              residual=args.residual, residual_scale=args.residual_scale,
+              max_minutes=args.max_minutes)
     except (FileExistsError, ValueError, YarnEnvError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2

@@ -187,6 +187,20 @@ def test_tiny_residual_training_records_its_config_and_evaluates(tmp_path, capsy
     assert not (tmp_path / "more").exists()
 
 
+def test_time_budget_stops_training_early_and_saves(tmp_path):
+    """--max-minutes: training ends at the first step past the budget; the model is saved
+    and config.json records how far it got."""
+    import json
+
+    from agents import train as train_cli
+    run = tmp_path / "budget"
+    flags = [("100000" if f == "64" and TINY[i - 1] == "--steps" else f) for i, f in enumerate(TINY)]
+    assert train_cli.main(flags + ["--out", str(run), "--max-minutes", "1e-4"]) == 0
+    cfg = json.loads((run / "config.json").read_text())
+    assert (run / "model.zip").is_file() and cfg["complete"] and cfg["max_minutes"] == 1e-4
+    assert 0 < cfg["total_timesteps"] < 100000
+
+
 @pytest.mark.parametrize("flags, message", [
     (["--residual", "tabel3"], "--residual 'tabel3': expected a schedule name, one of ['table3', "
                                "'table3_late']; did you mean 'table3'?"),
@@ -200,6 +214,7 @@ def test_tiny_residual_training_records_its_config_and_evaluates(tmp_path, capsy
     (["--set", "gripper.ramp"], "--set 'gripper.ramp': expected SECTION.KEY=VALUE"),
     (["--algo", "sac", "--n-steps", "32"], "--n-steps 32: PPO's rollout length"),
     (["--eval-episodes", "0"], "--eval-episodes 0: expected a positive integer"),
+    (["--max-minutes", "0"], "--max-minutes 0.0: expected a number of minutes > 0"),
 ])
 def test_bad_train_flags_exit_2_with_a_message(tmp_path, capsys, flags, message):
     from agents.train import main
