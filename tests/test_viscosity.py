@@ -109,6 +109,14 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
                     run={"t_end": 0.01})
     m = build_model(sc)
     assert [t.name for t in m.terms] == ["elastic", "gravity"]
+    # the fused evaluation carries the absent effects as empty arrays: their loops never run
+    _, kv_w, _ = m.fused._kv
+    _, fb_w, _, _ = m.fused._fibre_args()
+    assert kv_w.size == 0 and fb_w.size == 0 and m.fused._drag[2].size == 0
+    tr = simulate(sc, model=m)
+    assert tr.steps >= 10
+    # the term-by-term path calls no kernel of an absent effect either
+    object.__setattr__(m, "fused", None)
     tr = simulate(sc, model=m)
     assert tr.steps >= 10
 
@@ -133,3 +141,26 @@ def test_paper_drop_other_viscosity_models_complete(model):
     tr = simulate(sc, record=False)
     assert tr.steps >= 100
     assert np.all(np.isfinite(tr.snapshots))
+
+
+@pytest.mark.parametrize("viscosity", ["continuum", "axial", "relaxation"])
+def test_fused_evaluation_equals_the_sum_of_the_terms(viscosity, rng):
+    """The one-call force and Newton matrix equal the term-by-term sums bit for bit."""
+    from yarn_env.scene import load_scene
+    sc = load_scene("scenes/paper_piecing.toml", [f'effects.viscosity.model="{viscosity}"',
+                                                  'yarn.nu_LT=0.3', 'yarn.nu_TT=0.3'])
+    m = build_model(sc)
+    assert m.fused is not None
+    q = m.q0 + 1e-3 * rng.standard_normal(m.n_dof)
+    v = 0.3 * rng.standard_normal(m.n_dof)
+    state = m.initial_state()
+    m.begin_step(q, state.aux + 1e-4, 1e-3)
+    Qf = m.force(q, v, 0.0)
+    bf = m.new_band()
+    m.newton_matrix(bf, q, v, 0.0, 1.0, 2e-7, 8e-4)
+    object.__setattr__(m, "fused", None)
+    Qt = m.force(q, v, 0.0)
+    bt = m.new_band()
+    m.newton_matrix(bt, q, v, 0.0, 1.0, 2e-7, 8e-4)
+    np.testing.assert_array_equal(Qf, Qt)
+    np.testing.assert_array_equal(bf.ab, bt.ab)

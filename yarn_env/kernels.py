@@ -120,7 +120,11 @@ def elastic_energy(q, n_el, sx, sy, sz, w, D):
 
 @njit(cache=CACHE)
 def elastic_force(q, n_el, sx, sy, sz, w, D, out):
-    """Add the elastic generalized force ``Q_e = -dU/de`` into ``out (n_dof,)`` [N]."""
+    """Add the elastic generalized force ``Q_e = -dU/de`` into ``out (n_dof,)`` [N].
+
+    ``D (n_gp, 6, 6)`` is the law at each point (several integration sets,
+    e.g. the ECM volume and axis sets, are summed as one list of points).
+    """
     J = np.empty((3, 3))
     gam = np.empty(6)
     sig = np.empty(6)
@@ -133,7 +137,7 @@ def elastic_force(q, n_el, sx, sy, sz, w, D, out):
             szg = sz[g]
             _gradients(q, base, sxg, syg, szg, J)
             _green_lagrange(J, gam)
-            _stress(D, gam, sig)
+            _stress(D[g], gam, sig)
             # first Piola-Kirchhoff P = J S (S symmetric 3x3 from Voigt sig)
             for a in range(3):
                 P[a, 0] = J[a, 0] * sig[0] + J[a, 1] * sig[3] + J[a, 2] * sig[4]

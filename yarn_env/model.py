@@ -100,6 +100,8 @@ class Model:
     free_index : (n_dof,) int, free index of each coordinate or -1
     drive : (3,) int or empty, the gripper's position coordinates
     terms : tuple of ForceTerm
+    fused : :class:`~yarn_env.fused.FusedTerms` or None
+        The same terms as one compiled call (None if a term is not a standard one).
     mass : BandMatrix of ``M_ff``, factorized
     M : (n_dof, n_dof) sparse full mass matrix
     """
@@ -121,6 +123,7 @@ class Model:
     half: int
     aux_terms: tuple = ()
     M_fd: np.ndarray | None = None
+    fused: object = None
 
     @property
     def free_sel(self):
@@ -162,6 +165,9 @@ class Model:
     def force(self, q, v, t, out=None, load_factor=1.0) -> np.ndarray:
         """Sum of all terms ``Q (n_dof,)`` [N]; loads scaled by ``load_factor``."""
         out = np.zeros(self.n_dof) if out is None else out
+        if load_factor == 1.0 and self.fused is not None:
+            self.fused.force(q, v, out)
+            return out
         out[:] = 0.0
         if load_factor == 1.0:
             for term in self.terms:
@@ -182,6 +188,9 @@ class Model:
 
     def newton_matrix(self, band: BandMatrix, q, v, t, cm: float, cq: float, cv: float) -> None:
         """Fill ``band = cm M_ff + cq K_ff + cv C_ff`` (``K = -dQ/dq``, ``C = -dQ/dv``)."""
+        if self.fused is not None:
+            self.fused.newton_matrix(band, self.mass, q, v, cm, cq, cv)
+            return
         band.copy_scaled_from(self.mass, cm)
         for term in self.terms:
             term.add_jacobian(q, v, t, cq, cv, band)
@@ -343,8 +352,10 @@ def build_model(scene: Scene) -> Model:
         if size:
             aux_terms.append((term, slice(start, start + size)))
             start += size
+    from .fused import FusedTerms
     return Model(scene=scene, n_el=n_el, n_nodes=n_nodes, n_dof=n_dof, l=l, q0=q0,
                  free=free, prescribed=prescribed, free_index=free_index,
                  drive=np.array(driven, dtype=np.int64), terms=tuple(terms), mass=mass,
                  M=M, M_fp=M_fp, half=half, aux_terms=tuple(aux_terms),
-                 M_fd=(M[free][:, driven].toarray() if driven else np.zeros((free.size, 0))))
+                 M_fd=(M[free][:, driven].toarray() if driven else np.zeros((free.size, 0))),
+                 fused=FusedTerms.build(n_el, n_dof, terms))

@@ -47,8 +47,8 @@ class ElasticTerm(ForceTerm):
         return cls(n_el, [(disk, D0), (axis, Dv)])
 
     def add_force(self, q, v, t, out):
-        for qs, D in self.sets:
-            kernels.elastic_force(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, out)
+        inv = self.invariants
+        kernels.elastic_force(q, self.n_el, inv.sx, inv.sy, inv.sz, inv.w, inv.D, out)
 
     def add_jacobian(self, q, v, t, cq, cv, band):
         if cq == 0.0:
