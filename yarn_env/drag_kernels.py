@@ -56,8 +56,8 @@ def _point_state(q, v, base, Sg, sxg, wind, a, u):
 
 
 @njit(cache=CACHE)
-def _paper_point(a, u, par, g, Gu, Ga, jac):
-    """``g = -c |a x u| u`` and, if ``jac``, ``Gu = dg/du``, ``Ga = dg/da``.
+def _paper_point(a, u, par, g, Gu, Ga):
+    """``g = -c |a x u| u``, ``Gu = dg/du`` and ``Ga = dg/da``.
 
     Returns the power ``-g . u >= 0`` [W/m]."""
     c = par[0]
@@ -69,28 +69,27 @@ def _paper_point(a, u, par, g, Gu, Ga, jac):
     uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
     for i in range(3):
         g[i] = -c * m * u[i]
-    if jac:
-        # dm/du = (p x a) / m,  dm/da = (u x p) / m
-        du0 = (p1 * a[2] - p2 * a[1]) / m
-        du1 = (p2 * a[0] - p0 * a[2]) / m
-        du2 = (p0 * a[1] - p1 * a[0]) / m
-        da0 = (u[1] * p2 - u[2] * p1) / m
-        da1 = (u[2] * p0 - u[0] * p2) / m
-        da2 = (u[0] * p1 - u[1] * p0) / m
-        for i in range(3):
-            cu = -c * u[i]
-            Gu[i, 0] = cu * du0
-            Gu[i, 1] = cu * du1
-            Gu[i, 2] = cu * du2
-            Gu[i, i] -= c * m
-            Ga[i, 0] = cu * da0
-            Ga[i, 1] = cu * da1
-            Ga[i, 2] = cu * da2
+    # dm/du = (p x a) / m,  dm/da = (u x p) / m
+    du0 = (p1 * a[2] - p2 * a[1]) / m
+    du1 = (p2 * a[0] - p0 * a[2]) / m
+    du2 = (p0 * a[1] - p1 * a[0]) / m
+    da0 = (u[1] * p2 - u[2] * p1) / m
+    da1 = (u[2] * p0 - u[0] * p2) / m
+    da2 = (u[0] * p1 - u[1] * p0) / m
+    for i in range(3):
+        cu = -c * u[i]
+        Gu[i, 0] = cu * du0
+        Gu[i, 1] = cu * du1
+        Gu[i, 2] = cu * du2
+        Gu[i, i] -= c * m
+        Ga[i, 0] = cu * da0
+        Ga[i, 1] = cu * da1
+        Ga[i, 2] = cu * da2
     return c * m * uu
 
 
 @njit(cache=CACHE)
-def _crossflow_point(a, u, par, g, Gu, Ga, jac):
+def _crossflow_point(a, u, par, g, Gu, Ga):
     """Normal cylinder drag plus tangential skin friction; see the module docstring.
 
     ``C_n(Re) = 1 + 10 Re^(-2/3)`` for ``Re >= 1`` and ``11`` below.
@@ -128,35 +127,34 @@ def _crossflow_point(a, u, par, g, Gu, Ga, jac):
     g[0] = s * G0
     g[1] = s * G1
     g[2] = s * G2
-    if jac:
-        un = (un0, un1, un2)
-        ut = (ut0, ut1, ut2)
-        G = (G0, G1, G2)
-        kn = cn * hp / n
-        kt = ct / tau
-        rn = r / n
-        rt = r / tau
-        for i in range(3):
-            for j in range(3):
-                aa = a[i] * a[j] / s2
-                dij = 1.0 if i == j else 0.0
-                # dg/du = s [-c_n (h P + h'/n un un^T) - c_t (tau T + ut ut^T / tau)]
-                Gu[i, j] = s * (-cn * h * (dij - aa) - kn * un[i] * un[j]
-                                - ct * tau * aa - kt * ut[i] * ut[j])
-                # D_t = d ut / da = a u^T / s2 + r I - 2 r a a^T / s2; d un / da = -D_t
-                Dt = a[i] * u[j] / s2 + r * dij - 2.0 * r * aa
-                # dn/da = -r un / n,  dtau/da = r un / tau
-                dG = (cn * h * Dt + cn * hp * un[i] * rn * un[j]
-                      - ct * tau * Dt - ct * ut[i] * rt * un[j])
-                Ga[i, j] = G[i] * a[j] / s + s * dG
+    un = (un0, un1, un2)
+    ut = (ut0, ut1, ut2)
+    G = (G0, G1, G2)
+    kn = cn * hp / n
+    kt = ct / tau
+    rn = r / n
+    rt = r / tau
+    for i in range(3):
+        for j in range(3):
+            aa = a[i] * a[j] / s2
+            dij = 1.0 if i == j else 0.0
+            # dg/du = s [-c_n (h P + h'/n un un^T) - c_t (tau T + ut ut^T / tau)]
+            Gu[i, j] = s * (-cn * h * (dij - aa) - kn * un[i] * un[j]
+                            - ct * tau * aa - kt * ut[i] * ut[j])
+            # D_t = d ut / da = a u^T / s2 + r I - 2 r a a^T / s2; d un / da = -D_t
+            Dt = a[i] * u[j] / s2 + r * dij - 2.0 * r * aa
+            # dn/da = -r un / n,  dtau/da = r un / tau
+            dG = (cn * h * Dt + cn * hp * un[i] * rn * un[j]
+                  - ct * tau * Dt - ct * ut[i] * rt * un[j])
+            Ga[i, j] = G[i] * a[j] / s + s * dG
     return s * (cn * h * unn + ct * tau * utt)
 
 
 @njit(cache=CACHE)
-def _point(model, a, u, par, g, Gu, Ga, jac):
+def _point(model, a, u, par, g, Gu, Ga):
     if model == PAPER:
-        return _paper_point(a, u, par, g, Gu, Ga, jac)
-    return _crossflow_point(a, u, par, g, Gu, Ga, jac)
+        return _paper_point(a, u, par, g, Gu, Ga)
+    return _crossflow_point(a, u, par, g, Gu, Ga)
 
 
 @njit(cache=CACHE)
@@ -172,7 +170,7 @@ def drag_force(q, v, n_el, S, sx, w, model, par, wind, out):
         for p in range(w.shape[0]):
             Sg = S[p]
             _point_state(q, v, base, Sg, sx[p], wind, a, u)
-            _point(model, a, u, par, g, Gu, Ga, False)
+            _point(model, a, u, par, g, Gu, Ga)
             for k in range(8):
                 wk = w[p] * Sg[k]
                 for i in range(3):
@@ -197,7 +195,7 @@ def drag_power(q, v, n_el, S, sx, w, model, par, wind):
         for p in range(w.shape[0]):
             Sg = S[p]
             _point_state(q, v, base, Sg, sx[p], wind, a, u)
-            pu = _point(model, a, u, par, g, Gu, Ga, False)
+            pu = _point(model, a, u, par, g, Gu, Ga)
             if still:
                 total += w[p] * pu
             else:
@@ -221,7 +219,7 @@ def _element_matrix(q, v, base, S, sx, w, model, par, wind, cq, cv, ke, a, u, g,
         Sg = S[p]
         sxg = sx[p]
         _point_state(q, v, base, Sg, sxg, wind, a, u)
-        _point(model, a, u, par, g, Gu, Ga, True)
+        _point(model, a, u, par, g, Gu, Ga)
         wp = w[p]
         # M[l] = cv S_l Gu + cq sx_l Ga  (3x3 per block l)
         for l in range(8):
