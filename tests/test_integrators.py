@@ -104,3 +104,49 @@ def test_gripper_motion_met_to_round_off():
     expect.append(expect[0] + 0.03 * np.array([-1.0, 0.0, 0.3]))
     expect.append(expect[1])
     np.testing.assert_allclose(tr.snapshots[:, -1], expect, atol=1e-14)
+
+
+class _CheckedGeneralizedAlpha(GeneralizedAlpha):
+    """Records, after each converged Newton iteration, the correction that a Jacobian
+    built at the accepted iterate still asks for [m, -]."""
+
+    def reset(self):
+        super().reset()
+        self.left = []
+
+    def _newton(self, model, system, x, h):
+        x, it = super()._newton(model, system, x, h)
+        band = model.new_band()
+        q, v = system.at(x)
+        model.newton_matrix(band, q, v, system.t, 1.0, system.cq, system.cv)
+        assert band.factor()
+        self.left.append(system.cq * np.max(np.abs(band.solve(system.residual(x)))))
+        system.at(x)
+        return x, it
+
+
+def test_accepted_newton_iterates_pass_a_fresh_check():
+    """Case 1 with the axial viscosity (the free end whips at 3 m/s, the Jacobian changes
+    along the iteration): every accepted iterate is within 10 newton_tol of the step's
+    solution by a fresh Newton correction, and no step is rejected."""
+    from yarn_env.scene import load_scene
+    from yarn_env.simulate import simulate
+    sc = load_scene("scenes/paper_drop.toml", ['effects.viscosity.model="axial"', "run.t_end=0.08",
+                                               "run.report_times=[0.08]"])
+    s = sc.solver
+    integ = _CheckedGeneralizedAlpha(dt=s.dt, rho_inf=s.rho_inf, newton_tol=s.newton_tol,
+                                     max_iter=s.newton_max_iter, jacobian_reuse=s.jacobian_reuse)
+    tr = simulate(sc, integrator=integ, record=False)
+    assert tr.rejected == 0 and len(integ.left) == tr.steps == 80
+    assert max(integ.left) <= 10 * s.newton_tol
+
+
+def test_paper_piecing_undamped_bending_rejects_few_steps():
+    """Case 2 with the axial viscosity: bending and torsion undamped, section gradients
+    turning by up to 0.3 per step; a few steps still need more than the scene's 25
+    Newton corrections (385 rejected before the Newton changes)."""
+    from yarn_env.scene import load_scene
+    from yarn_env.simulate import simulate
+    sc = load_scene("scenes/paper_piecing.toml", ['effects.viscosity.model="axial"'])
+    tr = simulate(sc, record=False)
+    assert tr.rejected <= 40 and np.all(np.isfinite(tr.snapshots))

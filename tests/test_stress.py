@@ -262,8 +262,9 @@ CASES = {
                        "pinned-free released horizontally, 0.4 s: past the bottom of the swing"),
     "thin": Case(_thin(0.04), gravity_strain, undamped=True,
                  what="d = 0.1 mm (EA L^2 / EI = 1.6e8), pinned-free released, 0.04 s"),
-    "thin-onset": Case(_thin(0.048), gravity_strain, undamped=True,
-                       what="the same, 0.048 s: past the section-mode onset at 0.044 s"),
+    "thin-long": Case(_thin(0.1), gravity_strain, undamped=True,
+                      what="the same over 0.1 s: past 0.044 s, where a Newton started from the "
+                           "extrapolated section accelerations collapsed the step"),
     "fast-sharp": Case(_fast(0.0), impact_strain(20.0), gripper=True,
                        what="gripper +10, -10, +10 m/s in y, 10 ms each, sharp reversals, 4 elements"),
     "fast-ramp": Case(_fast(1e-3), impact_strain(20.0), gripper=True,
@@ -304,16 +305,7 @@ def measure(name: str) -> dict:
     return out
 
 
-XFAIL_THIN = pytest.mark.xfail(strict=True, reason=(
-    "thin yarn (d = 0.1 mm, l/d = 400), undamped: from t = 0.044 s the section gradients "
-    "r_y, r_z oscillate (rates of 1e3-1e4 1/s while the nodes move at 0.5 m/s), the step "
-    "collapses to ~1e-5 s with about one rejection per accepted step, and the energy grows "
-    "beyond the Newton bound: at 0.048 s, max E - E0 = 1.8e-9 J (2.5e-4 lambda g L^2) against "
-    "n_steps W newton_tol = 3.4e-11 J (151 steps, 112 rejected). Over 0.1 s: 6251 steps, "
-    "6213 rejected, 87 s wall; with rho_inf = 0.8 or a clamped start a ConvergenceError "
-    "near t = 0.06-0.07 s"))
-
-CASE_PARAMS = [pytest.param(n, marks=[XFAIL_THIN] if n == "thin-onset" else [], id=n) for n in CASES]
+CASE_PARAMS = [pytest.param(n, id=n) for n in CASES]
 
 
 @stress

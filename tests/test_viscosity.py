@@ -131,16 +131,33 @@ def test_paper_drop_continuum_viscosity_without_step_failures(drag):
     assert np.all(np.isfinite(tr.snapshots))
 
 
+@pytest.mark.parametrize("drag", ["paper", "crossflow"])
 @pytest.mark.parametrize("model", ["axial", "relaxation"])
-def test_paper_drop_other_viscosity_models_complete(model):
+def test_paper_drop_other_viscosity_models_without_step_failures(model, drag):
     """The readings that leave bending undamped let the free end whip (about 3 m/s);
-    the step control cuts steps there, and the run completes with finite states."""
+    Newton still converges at dt = 1e-3 (first 0.2 s: the whip and the swing)."""
     from yarn_env.scene import load_scene
-    sc = load_scene("scenes/paper_drop.toml", [f'effects.viscosity.model="{model}"', "run.t_end=0.1",
-                                               "run.report_times=[0.1]"])
+    sc = load_scene("scenes/paper_drop.toml", [f'effects.viscosity.model="{model}"',
+                                               f'effects.drag.model="{drag}"', "run.t_end=0.2",
+                                               "run.report_times=[0.2]"])
     tr = simulate(sc, record=False)
-    assert tr.steps >= 100
+    assert tr.steps == 200 and tr.rejected == 0
     assert np.all(np.isfinite(tr.snapshots))
+
+
+@pytest.mark.parametrize("drag", ["paper", "crossflow"])
+def test_paper_piecing_continuum_without_step_failures(drag):
+    """Case 2 with its gripper velocity jumps (t = 0, 0.08, 0.13 s) at dt = 1e-3: no
+    step is rejected; after each jump the step starts short and grows back."""
+    from yarn_env.scene import load_scene
+    sc = load_scene("scenes/paper_piecing.toml", [f'effects.drag.model="{drag}"'])
+    tr = simulate(sc)
+    assert tr.rejected == 0 and np.all(np.isfinite(tr.snapshots))
+    h = np.diff(tr.times)
+    for t_jump in (0.0, 0.08, 0.13):
+        first = h[np.searchsorted(tr.times, t_jump + 1e-12) - 1]
+        assert first < 0.5 * sc.solver.dt
+    assert np.isclose(h.max(), sc.solver.dt)
 
 
 @pytest.mark.parametrize("viscosity", ["continuum", "axial", "relaxation"])

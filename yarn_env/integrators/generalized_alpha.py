@@ -15,10 +15,25 @@ far above ``1/h`` by the factor ``rho_inf`` per step.
 
 The nonlinear step is solved by Newton's method on ``q''_{n+1}`` with the
 analytic Jacobian ``M + h gamma' C + h^2 beta' K`` factorized as a band
-matrix. The factorization is reused over steps while Newton converges fast
-(modified Newton); a slow or diverging iteration first refreshes it, then
-halves the step; below ``dt / 2^max_cuts`` a
-:class:`~yarn_env.errors.ConvergenceError` is raised.
+matrix:
+
+- the start is the last acceleration where the motion is smooth and the
+  velocity-only prediction where the unresolved section modes make the
+  acceleration history rough (:meth:`GeneralizedAlpha._predict`);
+- the Jacobian is rebuilt at the current iterate whenever the one in hand
+  contracts the corrections too slowly (full Newton where the step is hard,
+  modified Newton where it is easy), and it may serve several steps
+  (``jacobian_reuse``);
+- a correction beyond ``max_correction`` is shortened by a
+  Levenberg-Marquardt shift of the Newton matrix;
+- the iteration has converged when a correction is at most ``newton_tol``
+  in coordinate units.
+
+A step whose Newton iteration does not converge in ``max_iter`` corrections
+(or turns non-finite) is rejected and halved, and the step grows back after
+``grow_after`` accepted steps; below ``dt / 2^max_cuts`` a
+:class:`~yarn_env.errors.ConvergenceError` is raised. After a jump of the
+gripper's velocity the step also starts small (``jump_tol``).
 """
 from __future__ import annotations
 
@@ -48,14 +63,29 @@ class GeneralizedAlpha(Integrator):
     rho_inf : float in [0, 1]
         Spectral radius at infinite frequency.
     newton_tol : float
-        Tolerance on the estimated error of the Newton iterate, in coordinate
-        units (m for positions, - for gradients).
+        Tolerance on the last Newton correction, in coordinate units (m for
+        positions, - for gradients).
     max_iter : int
-        Newton iterations per attempt.
+        Newton corrections per attempt.
     jacobian_reuse : int
         Steps a factorization may serve (1: refresh every step).
     max_cuts : int
         Halvings of the step allowed before giving up.
+
+    Attributes
+    ----------
+    theta_refresh : float
+        Contraction of the corrections up to which the Jacobian in hand is kept.
+    max_correction : float [m, -]
+        Largest Newton correction taken as it is.
+    lm_mu0, lm_tries : float, int
+        First relative shift of the Levenberg-Marquardt limit and its tenfold steps.
+    predict_ratio : float
+        How much closer the constant-acceleration start must be estimated to be.
+    jump_tol : float [-]
+        Turn of the gripper's element per step allowed after a velocity jump.
+    grow_after : int
+        Accepted steps before a shortened step doubles again.
     """
 
     name = "generalized-alpha"
@@ -77,8 +107,11 @@ class GeneralizedAlpha(Integrator):
         self.jacobian_reuse = int(jacobian_reuse)
         self.max_cuts = int(max_cuts)
         self.theta_refresh = 0.3
-        self.max_correction = 0.02
-        self.max_backtracks = 3
+        self.max_correction = 0.1
+        self.lm_mu0 = 1e-6
+        self.lm_tries = 6
+        self.predict_ratio = 0.1
+        self.jump_tol = 0.01
         self.grow_after = 3
         self.reset()
 
@@ -90,10 +123,36 @@ class GeneralizedAlpha(Integrator):
         self._model = None
         self.newton_iterations = 0
         self.factorizations = 0
+        self._acc_prev = None
+        self._acc_prev_t = None
+        self._acc_prev_h = None
+        self._v_drive = None
 
     # ------------------------------------------------------------------
     def prepare(self, model, state):
         self._start(model, state)
+        self._acc_prev = None
+        self._v_drive = state.v[model.drive].copy()
+
+    def _restart_cuts(self, model, state) -> int:
+        """Halvings of the step after a jump of the gripper's velocity (0 without one).
+
+        The free coordinates keep their velocities through the jump ``dv``
+        [m/s] (:meth:`~yarn_env.model.Model.set_drive_velocity`), so the
+        element at the gripper turns by about ``|dv| h / l`` [-] in the first
+        step and a kink runs into the yarn. The step starts small enough for
+        that to stay below ``jump_tol`` (at most ``max_cuts // 2`` halvings) and
+        grows back as after a rejected step.
+        """
+        v = state.v[model.drive]
+        if self._v_drive is None or self._v_drive.shape != v.shape:
+            return 0
+        turn = float(np.linalg.norm(v - self._v_drive)) * self.dt / model.l
+        cuts = 0
+        while turn > self.jump_tol and cuts < self.max_cuts // 2:
+            turn /= 2
+            cuts += 1
+        return cuts
 
     def _start(self, model, state):
         if self._model is not model:
@@ -119,91 +178,157 @@ class GeneralizedAlpha(Integrator):
         self._band_age = 0
         self.factorizations += 1
 
-    def _step(self, model, state, h):
-        """One step of size ``h``; returns the new state or raises _StepFailed."""
+    def _system(self, model, state, h) -> "_StepSystem":
+        """The step's equations in the unknown ``x = q''_{n+1}`` of the free coordinates."""
         am, af, g, b = self.alpha_m, self.alpha_f, self.gamma, self.beta
         f = self._free
-        bp = b * (1 - af) / (1 - am)
-        gp = g * (1 - af) / (1 - am)
-        acc_n, alg_n = state.acc, state.alg
-        hist = (af * acc_n - am * alg_n) / (1 - am)
-        q_base = state.q[f] + h * state.v[f] + h * h * ((0.5 - b) * alg_n + b * hist)
-        v_base = state.v[f] + h * ((1 - g) * alg_n + g * hist)
-
-        t1 = state.t + h
+        hist = (af * state.acc - am * state.alg) / (1 - am)
+        drift = (0.5 - b) * state.alg + b * hist
         if model.aux_terms:
             model.begin_step(state.q, state.aux, h)
         q = state.q.copy()
         v = state.v.copy()
         a_drive = model.advance_prescribed(state, q, v, h)
-        inertia_p = model.M_fd @ a_drive if a_drive.any() else None
-        x = acc_n.copy()            # predictor: the last acceleration
-        Q = self._Q
-        fresh = False
-        if self._band_h != h or self._band_age >= self.jacobian_reuse:
-            q[f] = q_base + h * h * bp * x
-            v[f] = v_base + h * gp * x
-            self._refresh(model, q, v, t1, h)
-            fresh = True
-        def residual(x):
-            q[f] = q_base + h * h * bp * x
-            v[f] = v_base + h * gp * x
-            model.force(q, v, t1, out=Q)
-            r = model.mass.matvec(x) - Q[f]
-            if inertia_p is not None:
-                r += inertia_p
-            return r, float(np.max(np.abs(r)))
+        bp = b * (1 - af) / (1 - am)
+        return _StepSystem(
+            model, f, q, v, state.t + h,
+            q_base=state.q[f] + h * state.v[f] + h * h * drift,
+            v_base=state.v[f] + h * ((1 - g) * state.alg + g * hist),
+            cq=h * h * bp, cv=h * g * (1 - af) / (1 - am),
+            x_coast=drift * (-1.0 / bp),
+            inertia_p=model.M_fd @ a_drive if a_drive.any() else None, out=self._Q)
 
-        r, r_norm = residual(x)
-        prev = None
-        it = 0
-        while True:
-            if not np.isfinite(r_norm):
-                raise _StepFailed(np.inf)
-            dx = self._band.solve(r)
-            corr = h * h * bp * float(np.max(np.abs(dx)))
-            if not np.isfinite(corr):
-                raise _StepFailed(corr)
-            if corr > self.max_correction:
-                # damped Newton: a linearized rotation of a gradient beyond a
-                # few degrees leaves the valley of the stiff section modes
-                dx *= self.max_correction / corr
-            theta = corr / prev if prev else None
-            if corr <= self.newton_tol or (theta is not None and theta < 0.5
-                                           and corr * theta / (1 - theta) <= self.newton_tol):
-                x -= dx
-                it += 1
-                break
-            # backtracking: the residual must not grow much (the soft
-            # directions of a slender yarn make the full step overshoot)
-            lam = 1.0
-            for _ in range(self.max_backtracks + 1):
-                x_new = x - lam * dx
-                r_new, rn_new = residual(x_new)
-                if rn_new <= 2.0 * r_norm:
-                    break
-                lam *= 0.5
-            x, r, r_prev, r_norm = x_new, r_new, r_norm, rn_new
-            it += 1
-            growing = r_norm > 2.0 * r_prev
-            if it >= self.max_iter or (fresh and growing):
-                raise _StepFailed(corr)
-            if (theta is not None and theta > self.theta_refresh) or growing or lam < 1.0:
-                # slow convergence: a new Jacobian at the current iterate (full Newton)
-                if not fresh or it > 1:
-                    self._refresh(model, q, v, t1, h)
-                    fresh = True
+    def _predict(self, model, system, state, h) -> np.ndarray:
+        """Start of Newton: the last acceleration where the motion is smooth,
+        else the ``x`` that moves the free coordinates at their velocity.
+
+        ``x_a = a_n`` (constant acceleration) is off by about ``|a_n - a_{n-1}|``,
+        ``x_v`` (``q_{n+1} = q_n + h v_n``) by about ``|a_n - x_v|`` (2-norms);
+        ``x_a`` is taken when its estimate is below ``predict_ratio`` times the
+        other. In a whipping yarn the section gradients ``r_y, r_z`` carry
+        modes near 1e4-1e6 rad/s that the step does not resolve; their
+        accelerations alternate from step to step and, extrapolated, put strain
+        rates of 10 1/s into the yarn: a viscous stress of 1e9 Pa (1e6 Pa in the
+        solution) whose geometric stiffness makes the first Newton matrix
+        indefinite. ``x_v`` is the limit of the scheme for those modes. The
+        Newton matrix is built here, at the prediction, when the step needs one.
+        """
+        x = system.x_coast
+        if self._acc_prev is not None and abs(self._acc_prev_t - state.t) <= 1e-9 * h:
+            d_a = (state.acc - self._acc_prev) * (h / self._acc_prev_h)
+            d_v = state.acc - x
+            if d_a @ d_a < self.predict_ratio ** 2 * (d_v @ d_v):
+                x = state.acc
+        if self._band_h != h or self._band_age >= self.jacobian_reuse:
+            self._refresh(model, *system.at(x), system.t, h)
+        return x
+
+    def _newton(self, model, system, x, h):
+        """Newton on ``x`` from the prediction; returns (x, iterations) or raises _StepFailed.
+
+        The Jacobian is rebuilt at the current iterate after a limited
+        correction and whenever the one in hand contracts the corrections too
+        slowly (:meth:`_slow`): Newton is full where the step is hard and
+        modified where it is easy. A correction larger than ``max_correction``
+        is limited (:meth:`_limit`). The iterate has converged when a
+        correction is at most ``newton_tol`` [m, -]. Neither the residual nor a
+        contraction estimate decides: the residual's entries span thirteen
+        orders of magnitude (axial viscous forces to section moments) and grow
+        near the solution of a whipping step while the iterate converges; the
+        estimate ``corr theta / (1 - theta)`` from two corrections accepts
+        iterates 100-1000 times off when the Jacobian changes along the
+        iteration (found by a fresh Newton correction after acceptance).
+        """
+        r = system.residual(x)
+        dx, corr = self._correction(system, r)
+        prev = np.inf
+        for it in range(1, self.max_iter + 1):
+            if self._converged(corr, prev):
+                return x - dx, it
             prev = corr
-        q[f] = q_base + h * h * bp * x
-        v[f] = v_base + h * gp * x
+            limited = corr > self.max_correction
+            if limited:
+                dx = self._limit(system, r, dx, corr)
+            x = x - dx
+            r = system.residual(x)
+            if not limited:
+                dx_new, corr_new = self._correction(system, r)
+            if limited or self._slow(corr_new, corr, self.max_iter - it):
+                self._refresh(model, *system.at(x), system.t, h)
+                dx_new, corr_new = self._correction(system, r)
+            dx, corr = dx_new, corr_new
+        if self._converged(corr, prev):
+            return x - dx, self.max_iter
+        raise _StepFailed(corr)
+
+    def _slow(self, corr, prev, left) -> bool:
+        """Whether the Jacobian in hand contracts the corrections (``prev`` to
+        ``corr``) too slowly: by less than ``theta_refresh``, or too slowly to
+        reach ``newton_tol`` in the ``left`` iterations."""
+        theta = corr / prev
+        return theta > self.theta_refresh or corr * theta ** left > self.newton_tol
+
+    def _converged(self, corr, prev) -> bool:
+        """Whether the correction ``corr`` [m, -] ends the iteration (``prev``: the one before).
+
+        ``corr <= newton_tol``, or round-off: within ``10 newton_tol`` a
+        correction that no longer halves cannot be improved on (the residual's
+        rounding, amplified by the soft section modes, sets a floor that a
+        tight ``newton_tol`` can reach).
+        """
+        return corr <= self.newton_tol or (corr <= 10.0 * self.newton_tol and corr > 0.5 * prev)
+
+    def _limit(self, system, r, dx, corr):
+        """A correction of at most ``max_correction`` [m, -] for the residual ``r``.
+
+        A linearized rotation of a gradient by more than a few degrees
+        stretches it, and the stiff section modes answer. The Newton matrix is
+        shifted by ``mu J_ii`` (Levenberg-Marquardt), ``mu`` growing tenfold
+        from ``lm_mu0``, until the correction fits: the shift shortens the
+        nearly singular directions (the spin of a free end's section) and keeps
+        the well-determined ones at their Newton values. A correction that
+        still does not fit is scaled down. The band is left with a shifted
+        factorization; the caller rebuilds it.
+        """
+        band = self._band
+        diag = band.ab[band.off].copy()
+        mu = self.lm_mu0
+        try:
+            for _ in range(self.lm_tries):
+                band.ab[band.off] = diag * (1.0 + mu)
+                if not band.factor():
+                    break
+                dx, corr = self._correction(system, r)
+                if corr <= self.max_correction:
+                    return dx
+                mu *= 10.0
+        finally:
+            band.ab[band.off] = diag
+        return dx * (self.max_correction / corr)
+
+    def _correction(self, system, r):
+        """Newton correction of ``x`` for residual ``r`` and its size in coordinates [m, -]."""
+        dx = self._band.solve(r)
+        corr = system.cq * float(np.max(np.abs(dx)))
+        if not np.isfinite(corr):
+            raise _StepFailed(corr)
+        return dx, corr
+
+    def _step(self, model, state, h):
+        """One step of size ``h``; returns the new state or raises _StepFailed."""
+        am, af = self.alpha_m, self.alpha_f
+        system = self._system(model, state, h)
+        x, it = self._newton(model, system, self._predict(model, system, state, h), h)
+        q, v = system.at(x)
         self.newton_iterations += it
         self._band_age += 1
         if it > 4:
             self._band_age = self.jacobian_reuse  # refresh at the next step
+        t1 = system.t
         ramp_over = state.ramping and t1 >= state.drive_until - 1e-12 * max(1.0, abs(state.drive_until))
         return State(t1, q, v, x,
                      model.end_step(q, state.aux) if model.aux_terms else state.aux,
-                     (af * acc_n - am * alg_n + (1 - af) * x) / (1 - am),
+                     (af * state.acc - am * state.alg + (1 - af) * x) / (1 - am),
                      np.zeros(3) if ramp_over else state.drive_acc,
                      -np.inf if ramp_over else state.drive_until,
                      state.drive_target)
@@ -211,8 +336,8 @@ class GeneralizedAlpha(Integrator):
     def advance(self, model, state, t_target, on_step=None):
         self._start(model, state)
         h_max = self.dt
-        h = min(h_max, t_target - state.t)
-        cuts = 0
+        cuts = self._restart_cuts(model, state)
+        h = min(h_max / 2 ** cuts, t_target - state.t)
         streak = 0
         while t_target - state.t > 1e-12 * max(1.0, abs(t_target)):
             remaining = t_target - state.t
@@ -240,6 +365,8 @@ class GeneralizedAlpha(Integrator):
                 self._band_h = None
                 streak = 0
                 continue
+            self._acc_prev, self._acc_prev_t, self._acc_prev_h = state.acc, new.t, h_try
+            self._v_drive = new.v[model.drive].copy()
             state.t, state.q, state.v = new.t, new.q, new.v
             state.acc, state.alg, state.aux = new.acc, new.alg, new.aux
             state.drive_acc, state.drive_until = new.drive_acc, new.drive_until
@@ -253,3 +380,44 @@ class GeneralizedAlpha(Integrator):
                 cuts = max(0, cuts - 1)
                 h = min(h_max, 2 * h)
                 streak = 0
+
+
+class _StepSystem:
+    """The equations of one step: ``r(x) = M x - Q(q(x), v(x)) (+ drive inertia)`` on the
+    free coordinates, with ``q = q_base + cq x``, ``v = v_base + cv x``.
+
+    ``q, v`` are full-size work arrays that hold the prescribed coordinates at
+    the end of the step; ``cq`` [s^2] and ``cv`` [s] are ``h^2 beta'`` and
+    ``h gamma'``; ``x_coast`` is the ``x`` with ``q_{n+1} = q_n + h v_n``.
+    """
+
+    def __init__(self, model, free, q, v, t, q_base, v_base, cq, cv, x_coast, inertia_p, out):
+        self.model, self.free, self.q, self.v, self.t = model, free, q, v, t
+        self.q_base, self.v_base, self.cq, self.cv = q_base, v_base, cq, cv
+        self.x_coast = x_coast
+        self.inertia_p = inertia_p
+        self._Q = out
+        # views into q, v when the free coordinates are a slice (the usual case)
+        self._views = (q[free], v[free]) if isinstance(free, slice) else None
+
+    def at(self, x):
+        """``q, v`` (the work arrays) at the iterate ``x``."""
+        if self._views is None:
+            self.q[self.free] = self.q_base + self.cq * x
+            self.v[self.free] = self.v_base + self.cv * x
+        else:
+            qf, vf = self._views
+            np.multiply(x, self.cq, out=qf)
+            qf += self.q_base
+            np.multiply(x, self.cv, out=vf)
+            vf += self.v_base
+        return self.q, self.v
+
+    def residual(self, x) -> np.ndarray:
+        """``r(x)`` [N, N m] on the free coordinates."""
+        q, v = self.at(x)
+        self.model.force(q, v, self.t, out=self._Q)
+        r = self.model.mass.matvec(x) - self._Q[self.free]
+        if self.inertia_p is not None:
+            r += self.inertia_p
+        return r
