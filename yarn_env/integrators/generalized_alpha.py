@@ -42,6 +42,7 @@ import logging
 import numpy as np
 
 from ..errors import BlowUpError, ConvergenceError
+from ..fused import fused_residual
 from ..model import State
 from .base import Integrator, check_finite
 
@@ -382,6 +383,18 @@ class GeneralizedAlpha(Integrator):
                 streak = 0
 
 
+_ZEROS: dict[int, np.ndarray] = {}
+
+
+def _zeros(n: int) -> np.ndarray:
+    """A shared read-only zero vector of length ``n``."""
+    z = _ZEROS.get(n)
+    if z is None:
+        z = _ZEROS[n] = np.zeros(n)
+        z.flags.writeable = False
+    return z
+
+
 class _StepSystem:
     """The equations of one step: ``r(x) = M x - Q(q(x), v(x)) (+ drive inertia)`` on the
     free coordinates, with ``q = q_base + cq x``, ``v = v_base + cv x``.
@@ -415,6 +428,14 @@ class _StepSystem:
 
     def residual(self, x) -> np.ndarray:
         """``r(x)`` [N, N m] on the free coordinates."""
+        model = self.model
+        if model.fused is not None:   # one compiled call (yarn_env.fused)
+            r = np.empty(x.size)
+            inertia = self.inertia_p if self.inertia_p is not None else _zeros(x.size)
+            fused_residual(x, model.free, self.q, self.v, self.q_base, self.v_base, self.cq,
+                           self.cv, model.mass.ab, model.mass.off, inertia, self._Q, r,
+                           *model.fused.args())
+            return r
         q, v = self.at(x)
         self.model.force(q, v, self.t, out=self._Q)
         r = self.model.mass.matvec(x) - self._Q[self.free]
