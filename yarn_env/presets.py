@@ -15,7 +15,7 @@ from .errors import SceneError
 #: chosen from the measured work-precision frontier (``yarn-env bench accuracy``,
 #: docs/bench/): the mesh sets the error, so each preset takes the largest step
 #: that does not add to it. Case 1 / Case 2 error against the converged reference:
-#: fast 0.061 m / 0.16 m, balanced 7.0e-3 m / 0.078 m, accurate 6.2e-4 m / 0.032 m.
+#: fast 0.061 m / 0.18 m, balanced 7.0e-3 m / 0.075 m, accurate 6.2e-4 m / 0.031 m.
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "fast": {"model": {"elements": 8}, "solver": {"dt": 4e-3, "rho_inf": 0.5}},
     "balanced": {"model": {"elements": 16}, "solver": {"dt": 2e-3, "rho_inf": 0.5}},
