@@ -141,12 +141,16 @@ def test_accepted_newton_iterates_pass_a_fresh_check():
     assert max(integ.left) <= 10 * s.newton_tol
 
 
-def test_paper_piecing_undamped_bending_rejects_few_steps():
-    """Case 2 with the axial viscosity: bending and torsion undamped, section gradients
-    turning by up to 0.3 per step; a few steps still need more than the scene's 25
-    Newton corrections (385 rejected before the Newton changes)."""
+@pytest.mark.parametrize("viscosity, drag", [("axial", "paper"), ("axial", "crossflow"),
+                                             ("relaxation", "paper"), ("relaxation", "crossflow")])
+def test_paper_piecing_undamped_bending_without_step_failures(viscosity, drag):
+    """Case 2 with a viscosity that leaves bending and torsion undamped: the section
+    gradients turn by up to 0.3 per step after the velocity jumps and some steps need
+    up to about 60 Newton corrections (385 rejected steps before the Newton changes;
+    2-10 with the old limit of 25 corrections); none is rejected."""
     from yarn_env.scene import load_scene
     from yarn_env.simulate import simulate
-    sc = load_scene("scenes/paper_piecing.toml", ['effects.viscosity.model="axial"'])
+    sc = load_scene("scenes/paper_piecing.toml", [f'effects.viscosity.model="{viscosity}"',
+                                                  f'effects.drag.model="{drag}"'])
     tr = simulate(sc, record=False)
-    assert tr.rejected <= 40 and np.all(np.isfinite(tr.snapshots))
+    assert tr.rejected == 0 and np.all(np.isfinite(tr.snapshots))
