@@ -434,9 +434,8 @@ class SolverSpec:
     (scipy's Dormand-Prince, the paper's ODE45). ``dt`` [s] the implicit step
     (the largest for ``rk45``, which adapts), ``rho_inf`` the spectral radius
     at infinite frequency (1: no numerical damping), Newton's ``newton_tol``
-    (on the correction) and ``newton_max_iter`` (default 100: the steps after a
-    velocity jump of a yarn whose bending is undamped need up to about 60
-    corrections; a step that fails is halved), ``jacobian_reuse``:
+    (on the correction) and ``newton_max_iter`` (default 25; a step that fails
+    is halved, which also keeps violent steps short), ``jacobian_reuse``:
     how many steps a factorized Newton matrix may serve while Newton converges
     fast (1: a fresh Jacobian every step), ``rtol``/``atol`` for ``rk45``.
     """
@@ -463,7 +462,7 @@ class SolverSpec:
                           hint_big="steps are in seconds"),
                    _float(s, t, "rho_inf", default=0.5, lo=0.0, hi=1.0),
                    _float(s, t, "newton_tol", default=1e-8, lo=1e-15, hi=1e-2),
-                   _int(s, t, "newton_max_iter", default=100, lo=1, hi=500),
+                   _int(s, t, "newton_max_iter", default=25, lo=1, hi=500),
                    _int(s, t, "jacobian_reuse", default=1, lo=1, hi=100000),
                    _float(s, t, "rtol", default=1e-6, lo=1e-13, hi=1e-1),
                    _float(s, t, "atol", default=1e-9, lo=1e-16, hi=1.0),
