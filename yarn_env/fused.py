@@ -116,7 +116,6 @@ class FusedTerms:
             self._drag = (_EMPTY2, _EMPTY2, _EMPTY1, 0, np.zeros(4), np.zeros(3))
         self._ke_all = np.zeros((self.n_el, 24, 24))
         self._ke = np.zeros((24, 24))
-        self._empty_b = np.zeros(0)
 
     @classmethod
     def build(cls, n_el: int, n_dof: int, terms) -> "FusedTerms | None":
@@ -139,7 +138,7 @@ class FusedTerms:
     def _fibre_args(self):
         f = self._fibre
         if f is None:
-            return _EMPTY2, _EMPTY1, 0.0, self._empty_b
+            return _EMPTY2, _EMPTY1, 0.0, _EMPTY1
         return f.qs.sx, f.qs.w, float(f._k), f._b
 
     def args(self) -> tuple:

@@ -40,7 +40,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernels import CACHE, scatter_band
+from .kernels import CACHE, _gradients, _green_lagrange, _stress, scatter_band
 
 
 
@@ -99,9 +99,9 @@ def _local_blocks(q, base, E):
 
 
 @njit(cache=CACHE)
-def _phi(q, base, sx, sy, sz, w, D, Phi, J, sig):
+def _phi(q, base, sx, sy, sz, w, D, Phi, J, gam, sig):
     """``Phi (8, 8) = dU/dG = 1/2 sum_g w_g s_k^T S_g s_l`` of the element at ``base``
-    (``J (3, 3)``, ``sig (6,)``: work arrays)."""
+    (``J (3, 3)``, ``gam (6,)``, ``sig (6,)``: work arrays)."""
     for k in range(8):
         for l in range(8):
             Phi[k, l] = 0.0
@@ -109,31 +109,12 @@ def _phi(q, base, sx, sy, sz, w, D, Phi, J, sig):
         sxg = sx[g]
         syg = sy[g]
         szg = sz[g]
-        for a in range(3):
-            s0 = 0.0
-            s1 = 0.0
-            s2 = 0.0
-            for k in range(8):
-                ek = q[base + 3 * k + a]
-                s0 += sxg[k] * ek
-                s1 += syg[k] * ek
-                s2 += szg[k] * ek
-            J[a, 0] = s0
-            J[a, 1] = s1
-            J[a, 2] = s2
-        c00 = J[0, 0] * J[0, 0] + J[1, 0] * J[1, 0] + J[2, 0] * J[2, 0]
-        c11 = J[0, 1] * J[0, 1] + J[1, 1] * J[1, 1] + J[2, 1] * J[2, 1]
-        c22 = J[0, 2] * J[0, 2] + J[1, 2] * J[1, 2] + J[2, 2] * J[2, 2]
-        c01 = J[0, 0] * J[0, 1] + J[1, 0] * J[1, 1] + J[2, 0] * J[2, 1]
-        c02 = J[0, 0] * J[0, 2] + J[1, 0] * J[1, 2] + J[2, 0] * J[2, 2]
-        c12 = J[0, 1] * J[0, 2] + J[1, 1] * J[1, 2] + J[2, 1] * J[2, 2]
-        gam = (0.5 * (c00 - 1.0), 0.5 * (c11 - 1.0), 0.5 * (c22 - 1.0), c01, c02, c12)
-        Dg = D[g]
+        _gradients(q, base, sxg, syg, szg, J)
+        _green_lagrange(J, gam)
+        _stress(D[g], gam, sig)
+        c = 0.5 * w[g]
         for m in range(6):
-            acc = 0.0
-            for n in range(6):
-                acc += Dg[m, n] * gam[n]
-            sig[m] = 0.5 * w[g] * acc
+            sig[m] = c * sig[m]
         for k in range(8):
             t0 = sig[0] * sxg[k] + sig[3] * syg[k] + sig[4] * szg[k]
             t1 = sig[3] * sxg[k] + sig[1] * syg[k] + sig[5] * szg[k]
@@ -152,12 +133,13 @@ def invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all):
     Phi = np.empty((8, 8))
     Y = np.empty((8, 3))
     J = np.empty((3, 3))
+    gam = np.empty(6)
     sig = np.empty(6)
     for e in range(n_el):
         base = 12 * e
         ke = ke_all[e]
         _local_blocks(q, base, E)
-        _phi(q, base, sx, sy, sz, w, D, Phi, J, sig)
+        _phi(q, base, sx, sy, sz, w, D, Phi, J, gam, sig)
         for k in range(8):
             for l in range(k, 8):
                 # Y = T_kl E with T_kl[p, s] = C2[k, p, l, s]
