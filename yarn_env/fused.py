@@ -26,45 +26,43 @@ from .kernels import CACHE
 
 
 @njit(cache=CACHE)
-def fused_force(q, v, n_el, e_sx, e_sy, e_sz, e_w, e_D, fg, kv_sx, kv_w, kv_eta,
-                fb_sx, fb_w, fb_k, fb_b, d_S, d_sx, d_w, d_model, d_par, d_wind, out):
-    """``out (n_dof,) = Q(q, v)`` [N]: the sum of all terms."""
+def fused_force(q, v, data, out):
+    """``out (n_dof,) = Q(q, v)`` [N]: the sum of all terms; ``data``: :meth:`FusedTerms.data`."""
+    n_el, el, fg, kv, fb, d = data
     for i in range(out.shape[0]):
         out[i] = 0.0
-    kn.elastic_force(q, n_el, e_sx, e_sy, e_sz, e_w, e_D, out)
+    kn.elastic_force(q, n_el, el[0], el[1], el[2], el[3], el[4], out)
     for i in range(out.shape[0]):
         out[i] += fg[i]
-    if kv_w.shape[0]:
-        kn.kv_force(q, v, n_el, kv_sx, kv_w, kv_eta, out)
-    if fb_w.shape[0]:
-        kn.fibre_force(q, n_el, fb_sx, fb_w, fb_k, fb_b, out)
-    if d_w.shape[0]:
-        dk.drag_force(q, v, n_el, d_S, d_sx, d_w, d_model, d_par, d_wind, out)
+    if kv[1].shape[0]:
+        kn.kv_force(q, v, n_el, kv[0], kv[1], kv[2], out)
+    if fb[1].shape[0]:
+        kn.fibre_force(q, n_el, fb[0], fb[1], fb[2], fb[3], out)
+    if d[2].shape[0]:
+        dk.drag_force(q, v, n_el, d[0], d[1], d[2], d[3], d[4], d[5], out)
 
 
 @njit(cache=CACHE)
-def fused_newton_matrix(q, v, n_el, e_sx, e_sy, e_sz, e_w, e_D, C2, kv_sx, kv_w, kv_eta,
-                        fb_sx, fb_w, fb_k, fb_b, d_S, d_sx, d_w, d_model, d_par, d_wind,
-                        mass_ab, cm, cq, cv, free_index, ab, off, ke_all, ke):
+def fused_newton_matrix(q, v, data, mass_ab, cm, cq, cv, free_index, ab, off, ke_all, ke):
     """``ab = cm M + cq K + cv C`` in LAPACK band layout (``K = -dQ/dq``, ``C = -dQ/dv``)."""
+    n_el, el, fg, kv, fb, d = data
     for r in range(ab.shape[0]):
         for j in range(ab.shape[1]):
             ab[r, j] = cm * mass_ab[r, j]
     if cq != 0.0:
-        invariant_assemble(q, n_el, C2, e_sx, e_sy, e_sz, e_w, e_D, free_index, cq, ab, off, ke_all)
-    if kv_w.shape[0]:
-        kn.kv_jacobian(q, v, n_el, kv_sx, kv_w, kv_eta, cq, cv, free_index, ab, off, ke)
-    if fb_w.shape[0] and cq != 0.0:
-        kn.fibre_tangent(q, n_el, fb_sx, fb_w, fb_k, fb_b, cq, free_index, ab, off, ke)
-    if d_w.shape[0] and (cq != 0.0 or cv != 0.0):
-        dk.drag_add_jacobian(q, v, n_el, d_S, d_sx, d_w, d_model, d_par, d_wind, cq, cv,
+        invariant_assemble(q, n_el, el[5], el[0], el[1], el[2], el[3], el[4], free_index, cq,
+                           ab, off, ke_all)
+    if kv[1].shape[0]:
+        kn.kv_jacobian(q, v, n_el, kv[0], kv[1], kv[2], cq, cv, free_index, ab, off, ke)
+    if fb[1].shape[0] and cq != 0.0:
+        kn.fibre_tangent(q, n_el, fb[0], fb[1], fb[2], fb[3], cq, free_index, ab, off, ke)
+    if d[2].shape[0] and (cq != 0.0 or cv != 0.0):
+        dk.drag_add_jacobian(q, v, n_el, d[0], d[1], d[2], d[3], d[4], d[5], cq, cv,
                              free_index, ab, off)
 
 
 @njit(cache=CACHE)
-def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_ab, moff, inertia, Q, r,
-                   n_el, e_sx, e_sy, e_sz, e_w, e_D, fg, kv_sx, kv_w, kv_eta,
-                   fb_sx, fb_w, fb_k, fb_b, d_S, d_sx, d_w, d_model, d_par, d_wind):
+def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_ab, moff, inertia, Q, r, data):
     """The generalized-alpha residual at the acceleration iterate ``x (n_free,)``.
 
     Sets ``q[free] = q_base + cqx x``, ``v[free] = v_base + cvx x``, evaluates
@@ -75,8 +73,7 @@ def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_ab, moff, inert
         j = free[i]
         q[j] = q_base[i] + cqx * x[i]
         v[j] = v_base[i] + cvx * x[i]
-    fused_force(q, v, n_el, e_sx, e_sy, e_sz, e_w, e_D, fg, kv_sx, kv_w, kv_eta,
-                fb_sx, fb_w, fb_k, fb_b, d_S, d_sx, d_w, d_model, d_par, d_wind, Q)
+    fused_force(q, v, data, Q)
     kn.band_matvec(mass_ab, moff, x, r)
     big = 0.0
     for i in range(n):
@@ -105,8 +102,7 @@ class FusedTerms:
     def __init__(self, n_el, n_dof, elastic, gravity, kv, fibre, drag):
         inv = elastic.invariants
         self.n_el = int(n_el)
-        self._elastic = (inv.sx, inv.sy, inv.sz, inv.w, inv.D)
-        self.C2 = inv.C2
+        self._elastic = (inv.sx, inv.sy, inv.sz, inv.w, inv.D, inv.C2)
         self.fg = gravity.Q.copy() if gravity is not None else np.zeros(n_dof)
         self._kv = ((kv.qs.sx, kv.qs.w, kv.eta) if kv is not None else (_EMPTY2, _EMPTY1, 0.0))
         self._fibre = fibre
@@ -141,15 +137,16 @@ class FusedTerms:
             return _EMPTY2, _EMPTY1, 0.0, _EMPTY1
         return f.qs.sx, f.qs.w, float(f._k), f._b
 
-    def args(self) -> tuple:
-        """The data tuple the kernels take after their own leading arguments."""
-        return (self.n_el, *self._elastic, self.fg, *self._kv, *self._fibre_args(), *self._drag)
+    def data(self) -> tuple:
+        """The kernels' ``data``: ``(n_el, elastic, fg, kv, fibre, drag)`` with the
+        tuples ``elastic = (sx, sy, sz, w, D, C2)``, ``kv = (sx, w, eta)``,
+        ``fibre = (sx, w, k, b)``, ``drag = (S, sx, w, model, par, wind)``
+        (read at every call: the relaxation branch changes ``k, b`` every step)."""
+        return (self.n_el, self._elastic, self.fg, self._kv, self._fibre_args(), self._drag)
 
     def force(self, q, v, out) -> None:
-        fused_force(q, v, *self.args(), out)
+        fused_force(q, v, self.data(), out)
 
     def newton_matrix(self, band, mass, q, v, cm, cq, cv) -> None:
-        e = self._elastic
-        fused_newton_matrix(q, v, self.n_el, *e, self.C2, *self._kv, *self._fibre_args(),
-                            *self._drag, mass.ab, float(cm), float(cq), float(cv),
+        fused_newton_matrix(q, v, self.data(), mass.ab, float(cm), float(cq), float(cv),
                             band.free_index, band.ab, band.off, self._ke_all, self._ke)

@@ -434,7 +434,7 @@ class _StepSystem:
             inertia = self.inertia_p if self.inertia_p is not None else _zeros(x.size)
             fused_residual(x, model.free, self.q, self.v, self.q_base, self.v_base, self.cq,
                            self.cv, model.mass.ab, model.mass.off, inertia, self._Q, r,
-                           *model.fused.args())
+                           model.fused.data())
             return r
         q, v = self.at(x)
         self.model.force(q, v, self.t, out=self._Q)
