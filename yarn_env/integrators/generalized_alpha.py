@@ -45,6 +45,7 @@ from ..errors import BlowUpError, ConvergenceError
 from ..fused import fused_residual
 from ..model import State
 from .base import Integrator, check_finite
+from .ga_kernel import ga_step
 
 log = logging.getLogger(__name__)
 
@@ -87,6 +88,11 @@ class GeneralizedAlpha(Integrator):
         Turn of the gripper's element per step allowed after a velocity jump.
     grow_after : int
         Accepted steps before a shortened step doubles again.
+    compiled : bool
+        Run the Newton iteration as one compiled call
+        (:mod:`~yarn_env.integrators.ga_kernel`) where the model's terms allow
+        it (:attr:`~yarn_env.model.Model.fused`); False: the Python loop of
+        :meth:`_newton` (same rules, LAPACK's band LU).
     """
 
     name = "generalized-alpha"
@@ -114,6 +120,7 @@ class GeneralizedAlpha(Integrator):
         self.predict_ratio = 0.1
         self.jump_tol = 0.01
         self.grow_after = 3
+        self.compiled = True
         self.reset()
 
     def reset(self):
@@ -162,6 +169,12 @@ class GeneralizedAlpha(Integrator):
             self._band_h = None
             self._free = model.free_sel
             self._Q = np.empty(model.n_dof)
+            n, ldab = self._band.n, self._band.ab.shape[0]
+            self._lu = np.zeros((n, ldab))
+            self._piv = np.zeros(n, dtype=np.int64)
+            self._s = np.ones(n)
+            self._work = np.zeros((7, n))
+            self._stats = np.zeros(2)
         if state.acc is None:
             model.use_aux(state.aux)
             Q = model.force(state.q, state.v, state.t)
@@ -214,15 +227,55 @@ class GeneralizedAlpha(Integrator):
         indefinite. ``x_v`` is the limit of the scheme for those modes. The
         Newton matrix is built here, at the prediction, when the step needs one.
         """
+        x = self._start_value(system, state, h)
+        if self._needs_refresh(h):
+            self._refresh(model, *system.at(x), system.t, h)
+        return x
+
+    def _start_value(self, system, state, h) -> np.ndarray:
+        """The prediction of :meth:`_predict`, without the Newton matrix."""
         x = system.x_coast
         if self._acc_prev is not None and abs(self._acc_prev_t - state.t) <= 1e-9 * h:
             d_a = (state.acc - self._acc_prev) * (h / self._acc_prev_h)
             d_v = state.acc - x
             if d_a @ d_a < self.predict_ratio ** 2 * (d_v @ d_v):
                 x = state.acc
-        if self._band_h != h or self._band_age >= self.jacobian_reuse:
-            self._refresh(model, *system.at(x), system.t, h)
         return x
+
+    def _needs_refresh(self, h) -> bool:
+        return self._band_h != h or self._band_age >= self.jacobian_reuse
+
+    def _step_compiled(self, model, state, h):
+        """:meth:`_system`, :meth:`_predict` and :meth:`_newton` in one compiled call
+        (:func:`~yarn_env.integrators.ga_kernel.ga_step`); returns ``(q, v, x, alg, it)``."""
+        if model.aux_terms:
+            model.begin_step(state.q, state.aux, h)
+        q = state.q.copy()
+        v = state.v.copy()
+        a_drive = model.advance_prescribed(state, q, v, h)
+        band, fused = self._band, model.fused
+        n = band.n
+        inertia = model.M_fd @ a_drive if a_drive.any() else _zeros(n)
+        use_prev = self._acc_prev is not None and abs(self._acc_prev_t - state.t) <= 1e-9 * h
+        x = np.empty(n)
+        alg = np.empty(n)
+        it = ga_step(state.q, state.v, state.acc, state.alg,
+                     self._acc_prev if use_prev else _zeros(0),
+                     h / self._acc_prev_h if use_prev else 0.0, self.predict_ratio, h,
+                     self.alpha_m, self.alpha_f, self.gamma, self.beta, q, v, model.free,
+                     inertia, model.mass.ab, model.mass.off, fused.data(), band.ab, band.kl,
+                     band.ku, band.free_index, self._lu, self._piv, self._s, self._work,
+                     fused._ke_all, fused._ke, self._Q, self._needs_refresh(h), self.max_iter,
+                     self.newton_tol, self.max_correction, self.theta_refresh, self.lm_mu0,
+                     self.lm_tries, self._stats, x, alg)
+        made = int(self._stats[0])
+        if made:
+            self.factorizations += made
+            self._band_h = h
+            self._band_age = 0
+        if it == 0:
+            raise _StepFailed(float(self._stats[1]))
+        return q, v, x, alg, it
 
     def _newton(self, model, system, x, h):
         """Newton on ``x`` from the prediction; returns (x, iterations) or raises _StepFailed.
@@ -318,18 +371,21 @@ class GeneralizedAlpha(Integrator):
     def _step(self, model, state, h):
         """One step of size ``h``; returns the new state or raises _StepFailed."""
         am, af = self.alpha_m, self.alpha_f
-        system = self._system(model, state, h)
-        x, it = self._newton(model, system, self._predict(model, system, state, h), h)
-        q, v = system.at(x)
+        if self.compiled and model.fused is not None:
+            q, v, x, alg, it = self._step_compiled(model, state, h)
+        else:
+            system = self._system(model, state, h)
+            x, it = self._newton(model, system, self._predict(model, system, state, h), h)
+            q, v = system.at(x)
+            alg = (af * state.acc - am * state.alg + (1 - af) * x) / (1 - am)
         self.newton_iterations += it
         self._band_age += 1
         if it > 4:
             self._band_age = self.jacobian_reuse  # refresh at the next step
-        t1 = system.t
+        t1 = state.t + h
         ramp_over = state.ramping and t1 >= state.drive_until - 1e-12 * max(1.0, abs(state.drive_until))
         return State(t1, q, v, x,
-                     model.end_step(q, state.aux) if model.aux_terms else state.aux,
-                     (af * state.acc - am * state.alg + (1 - af) * x) / (1 - am),
+                     model.end_step(q, state.aux) if model.aux_terms else state.aux, alg,
                      np.zeros(3) if ramp_over else state.drive_acc,
                      -np.inf if ramp_over else state.drive_until,
                      state.drive_target)

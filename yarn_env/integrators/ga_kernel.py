@@ -1,0 +1,205 @@
+"""The Newton iteration of a generalized-alpha step as one compiled call.
+
+:class:`~yarn_env.integrators.generalized_alpha.GeneralizedAlpha` solves each
+step's equations ``r(x) = M_ff x - Q_f(q(x), v(x)) + inertia = 0`` for the
+acceleration ``x``. For a model whose terms are all standard
+(:class:`~yarn_env.fused.FusedTerms`) the whole iteration runs here: residuals,
+Newton matrices, their band LU (:mod:`yarn_env.band_lu`), the Levenberg-Marquardt
+limit and the convergence tests, with no return to Python in between. The
+rules are those of :meth:`GeneralizedAlpha._newton` (documented there); this
+module is their compiled form, and ``tests/test_integrators.py`` checks that
+both forms take the same iterations to the same solution.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from ..band_lu import band_lu_factor, band_lu_solve
+from ..fused import fused_newton_matrix, fused_residual
+from ..kernels import CACHE
+
+#: ``stats`` slots written by :func:`ga_newton`
+STAT_FACTORIZATIONS, STAT_CORRECTION = 0, 1
+
+
+@njit(cache=CACHE)
+def _correction(lu, piv, s, kl, ku, r, dx, cq):
+    """``dx = J^-1 r``; returns its size ``cq max |dx|`` [m, -] (inf if not finite)."""
+    band_lu_solve(lu, piv, s, kl, ku, r, dx)
+    big = 0.0
+    for i in range(dx.shape[0]):
+        a = abs(dx[i])
+        if not (a <= big):
+            if a != a:
+                return np.inf
+            big = a
+    c = cq * big
+    return c if c < np.inf else np.inf
+
+
+@njit(cache=CACHE)
+def _set_state(x, free, q, v, q_base, v_base, cq, cv):
+    """``q[free] = q_base + cq x``, ``v[free] = v_base + cv x``."""
+    for i in range(free.shape[0]):
+        j = free[i]
+        q[j] = q_base[i] + cq * x[i]
+        v[j] = v_base[i] + cv * x[i]
+
+
+@njit(cache=CACHE)
+def _converged(corr, prev, tol):
+    return corr <= tol or (corr <= 10.0 * tol and corr > 0.5 * prev)
+
+
+@njit(cache=CACHE)
+def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, data,
+              ab, kl, ku, free_index, lu, piv, s, work, ke_all, ke, Q,
+              refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries, stats):
+    """Newton on the step's acceleration ``x (n_free,)`` in place.
+
+    Parameters
+    ----------
+    x : (n_free,) in: the prediction; out: the solution [m/s^2, 1/s^2]
+    q, v : (n_dof,) work arrays holding the prescribed coordinates at the end
+        of the step; out: the state at the solution
+    q_base, v_base, cq, cv : ``q = q_base + cq x``, ``v = v_base + cv x`` on the
+        free coordinates; ``cq = h^2 beta'`` [s^2], ``cv = h gamma'`` [s]
+    inertia : (n_free,) drive inertia ``M_fd a_drive`` [N] (zeros without a ramp)
+    data : :meth:`FusedTerms.data`
+    ab : (2 kl + ku + 1, n_free) the Newton matrix (LAPACK band layout, rebuilt here)
+    lu, piv, s : the factorization of ``ab`` (:func:`~yarn_env.band_lu.band_lu_factor`);
+        valid on entry unless ``refresh_first``
+    work : (4, n_free) scratch; Q : (n_dof,) scratch
+    refresh_first : bool
+        Build and factorize the Newton matrix at the prediction first.
+    stats : (2,) out: factorizations made, last correction [m, -]
+
+    Returns the number of corrections (>= 1), or 0 if the iteration failed
+    (a singular matrix, a non-finite correction, or no convergence in ``max_iter``).
+    """
+    r, dx, dxn, diag = work[0], work[1], work[2], work[3]
+    nf = 0
+    stats[0] = 0.0
+    stats[1] = np.inf
+    if refresh_first:
+        _set_state(x, free, q, v, q_base, v_base, cq, cv)
+        fused_newton_matrix(q, v, data, mass_ab, 1.0, cq, cv, free_index, ab, kl + ku, ke_all, ke)
+        if not band_lu_factor(ab, kl, ku, lu, piv, s):
+            return 0
+        nf += 1
+    fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
+    corr = _correction(lu, piv, s, kl, ku, r, dx, cq)
+    n = x.shape[0]
+    prev = np.inf
+    for it in range(1, max_iter + 2):
+        stats[0] = nf
+        stats[1] = corr
+        if corr == np.inf:
+            return 0
+        if _converged(corr, prev, tol):
+            for i in range(n):
+                x[i] -= dx[i]
+            _set_state(x, free, q, v, q_base, v_base, cq, cv)
+            return min(it, max_iter)
+        if it > max_iter:
+            return 0
+        prev = corr
+        limited = corr > max_corr
+        if limited:
+            # Levenberg-Marquardt: shift the diagonal until the correction fits
+            for i in range(n):
+                diag[i] = ab[kl + ku, i]
+            mu = lm_mu0
+            c = corr
+            fit = False
+            for _ in range(lm_tries):
+                for i in range(n):
+                    ab[kl + ku, i] = diag[i] * (1.0 + mu)
+                if not band_lu_factor(ab, kl, ku, lu, piv, s):
+                    break
+                c = _correction(lu, piv, s, kl, ku, r, dx, cq)
+                if c == np.inf:
+                    stats[1] = c
+                    return 0
+                if c <= max_corr:
+                    fit = True
+                    break
+                mu *= 10.0
+            for i in range(n):
+                ab[kl + ku, i] = diag[i]
+            if not fit:
+                f = max_corr / c
+                for i in range(n):
+                    dx[i] *= f
+        for i in range(n):
+            x[i] -= dx[i]
+        fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
+        slow = limited
+        if not limited:
+            corr_new = _correction(lu, piv, s, kl, ku, r, dxn, cq)
+            if corr_new == np.inf:
+                stats[1] = corr_new
+                return 0
+            theta = corr_new / corr
+            slow = theta > theta_refresh or corr_new * theta ** (max_iter - it) > tol
+        if slow:
+            fused_newton_matrix(q, v, data, mass_ab, 1.0, cq, cv, free_index, ab, kl + ku,
+                                ke_all, ke)
+            if not band_lu_factor(ab, kl, ku, lu, piv, s):
+                stats[0] = nf
+                stats[1] = np.inf
+                return 0
+            nf += 1
+            corr_new = _correction(lu, piv, s, kl, ku, r, dxn, cq)
+        dx, dxn = dxn, dx
+        corr = corr_new
+    return 0
+
+
+@njit(cache=CACHE)
+def ga_step(q0, v0, acc, alg, acc_prev, prev_scale, predict_ratio, h, am, af, gamma, beta,
+            q, v, free, inertia, mass_ab, moff, data, ab, kl, ku, free_index, lu, piv, s,
+            work, ke_all, ke, Q, refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0,
+            lm_tries, stats, x, alg_new):
+    """One generalized-alpha step of size ``h`` [s] from ``(q0, v0, acc, alg)``.
+
+    The step's equations (:meth:`GeneralizedAlpha._system`), the prediction
+    (:meth:`GeneralizedAlpha._start_value`; ``acc_prev`` empty when there is no
+    usable history, ``prev_scale = h / h_prev``) and :func:`ga_newton`.
+    ``q, v (n_dof,)`` come with the prescribed coordinates at the end of the
+    step and leave with the whole new state; ``x`` and ``alg_new (n_free,)``
+    receive the new acceleration and algorithmic acceleration. ``work`` is
+    ``(7, n_free)`` scratch. Returns :func:`ga_newton`'s count (0: failed).
+    """
+    n = free.shape[0]
+    q_base, v_base, x_coast = work[4], work[5], work[6]
+    bp = beta * (1.0 - af) / (1.0 - am)
+    cq = h * h * bp
+    cv = h * gamma * (1.0 - af) / (1.0 - am)
+    for i in range(n):
+        hist = (af * acc[i] - am * alg[i]) / (1.0 - am)
+        drift = (0.5 - beta) * alg[i] + beta * hist
+        j = free[i]
+        q_base[i] = q0[j] + h * v0[j] + h * h * drift
+        v_base[i] = v0[j] + h * ((1.0 - gamma) * alg[i] + gamma * hist)
+        x_coast[i] = drift * (-1.0 / bp)
+    use_acc = False
+    if acc_prev.shape[0] == n:
+        da = 0.0
+        dv = 0.0
+        for i in range(n):
+            a = (acc[i] - acc_prev[i]) * prev_scale
+            b = acc[i] - x_coast[i]
+            da += a * a
+            dv += b * b
+        use_acc = da < predict_ratio ** 2 * dv
+    for i in range(n):
+        x[i] = acc[i] if use_acc else x_coast[i]
+    it = ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, data,
+                   ab, kl, ku, free_index, lu, piv, s, work, ke_all, ke, Q, refresh_first,
+                   max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries, stats)
+    if it:
+        for i in range(n):
+            alg_new[i] = (af * acc[i] - am * alg[i] + (1.0 - af) * x[i]) / (1.0 - am)
+    return it
