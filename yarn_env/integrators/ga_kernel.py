@@ -4,7 +4,7 @@
 step's equations ``r(x) = M_ff x - Q_f(q(x), v(x)) + inertia = 0`` for the
 acceleration ``x``. For a model whose terms are all standard
 (:class:`~yarn_env.fused.FusedTerms`) the whole iteration runs here: residuals,
-Newton matrices, their band LU (:mod:`yarn_env.band_lu`), the Levenberg-Marquardt
+Newton matrices, their LU (:mod:`yarn_env.band_lu`), the Levenberg-Marquardt
 limit and the convergence tests, with no return to Python in between. The
 rules are those of :meth:`GeneralizedAlpha._newton` (documented there); this
 module is their compiled form, and ``tests/test_integrators.py`` checks that
@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..band_lu import band_lu_factor, band_lu_solve
+from ..band_lu import factor, solve
 from ..fused import fused_newton_matrix, fused_residual
 from ..kernels import CACHE
 
@@ -24,9 +24,9 @@ STAT_FACTORIZATIONS, STAT_CORRECTION = 0, 1
 
 
 @njit(cache=CACHE)
-def _correction(lu, piv, s, kl, ku, r, dx, cq):
+def _correction(fac, kl, ku, r, dx, cq):
     """``dx = J^-1 r``; returns its size ``cq max |dx|`` [m, -] (inf if not finite)."""
-    band_lu_solve(lu, piv, s, kl, ku, r, dx)
+    solve(fac, kl, ku, r, dx)
     big = 0.0
     for i in range(dx.shape[0]):
         a = abs(dx[i])
@@ -54,7 +54,7 @@ def _converged(corr, prev, tol):
 
 @njit(cache=CACHE)
 def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, data,
-              ab, kl, ku, free_index, lu, piv, s, work, ke_all, ke, Q,
+              ab, kl, ku, free_index, fac, work, ke_all, ke, Q,
               refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries, stats):
     """Newton on the step's acceleration ``x (n_free,)`` in place.
 
@@ -68,8 +68,8 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     inertia : (n_free,) drive inertia ``M_fd a_drive`` [N] (zeros without a ramp)
     data : :meth:`FusedTerms.data`
     ab : (2 kl + ku + 1, n_free) the Newton matrix (LAPACK band layout, rebuilt here)
-    lu, piv, s : the factorization of ``ab`` (:func:`~yarn_env.band_lu.band_lu_factor`);
-        valid on entry unless ``refresh_first``
+    fac : the factorization of ``ab`` (:class:`~yarn_env.band_lu.Factors`); valid on
+        entry unless ``refresh_first``
     work : (4, n_free) scratch; Q : (n_dof,) scratch
     refresh_first : bool
         Build and factorize the Newton matrix at the prediction first.
@@ -85,11 +85,11 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     if refresh_first:
         _set_state(x, free, q, v, q_base, v_base, cq, cv)
         fused_newton_matrix(q, v, data, mass_ab, 1.0, cq, cv, free_index, ab, kl + ku, ke_all, ke)
-        if not band_lu_factor(ab, kl, ku, lu, piv, s):
+        if not factor(ab, kl, ku, fac):
             return 0
         nf += 1
     fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
-    corr = _correction(lu, piv, s, kl, ku, r, dx, cq)
+    corr = _correction(fac, kl, ku, r, dx, cq)
     n = x.shape[0]
     prev = np.inf
     for it in range(1, max_iter + 2):
@@ -116,9 +116,9 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
             for _ in range(lm_tries):
                 for i in range(n):
                     ab[kl + ku, i] = diag[i] * (1.0 + mu)
-                if not band_lu_factor(ab, kl, ku, lu, piv, s):
+                if not factor(ab, kl, ku, fac):
                     break
-                c = _correction(lu, piv, s, kl, ku, r, dx, cq)
+                c = _correction(fac, kl, ku, r, dx, cq)
                 if c == np.inf:
                     stats[1] = c
                     return 0
@@ -137,7 +137,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
         fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
         slow = limited
         if not limited:
-            corr_new = _correction(lu, piv, s, kl, ku, r, dxn, cq)
+            corr_new = _correction(fac, kl, ku, r, dxn, cq)
             if corr_new == np.inf:
                 stats[1] = corr_new
                 return 0
@@ -146,12 +146,12 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
         if slow:
             fused_newton_matrix(q, v, data, mass_ab, 1.0, cq, cv, free_index, ab, kl + ku,
                                 ke_all, ke)
-            if not band_lu_factor(ab, kl, ku, lu, piv, s):
+            if not factor(ab, kl, ku, fac):
                 stats[0] = nf
                 stats[1] = np.inf
                 return 0
             nf += 1
-            corr_new = _correction(lu, piv, s, kl, ku, r, dxn, cq)
+            corr_new = _correction(fac, kl, ku, r, dxn, cq)
         dx, dxn = dxn, dx
         corr = corr_new
     return 0
@@ -159,7 +159,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
 
 @njit(cache=CACHE)
 def ga_step(q0, v0, acc, alg, acc_prev, prev_scale, predict_ratio, h, am, af, gamma, beta,
-            q, v, free, inertia, mass_ab, moff, data, ab, kl, ku, free_index, lu, piv, s,
+            q, v, free, inertia, mass_ab, moff, data, ab, kl, ku, free_index, fac,
             work, ke_all, ke, Q, refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0,
             lm_tries, stats, x, alg_new):
     """One generalized-alpha step of size ``h`` [s] from ``(q0, v0, acc, alg)``.
@@ -197,7 +197,7 @@ def ga_step(q0, v0, acc, alg, acc_prev, prev_scale, predict_ratio, h, am, af, ga
     for i in range(n):
         x[i] = acc[i] if use_acc else x_coast[i]
     it = ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, data,
-                   ab, kl, ku, free_index, lu, piv, s, work, ke_all, ke, Q, refresh_first,
+                   ab, kl, ku, free_index, fac, work, ke_all, ke, Q, refresh_first,
                    max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries, stats)
     if it:
         for i in range(n):

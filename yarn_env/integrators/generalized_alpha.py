@@ -14,8 +14,11 @@ order, unconditionally stable for linear problems, and damping frequencies
 far above ``1/h`` by the factor ``rho_inf`` per step.
 
 The nonlinear step is solved by Newton's method on ``q''_{n+1}`` with the
-analytic Jacobian ``M + h gamma' C + h^2 beta' K`` factorized as a band
-matrix:
+analytic Jacobian ``M + h gamma' C + h^2 beta' K`` (a band matrix; block
+tridiagonal over the nodes). For a model of standard terms the whole step is
+one compiled call (:mod:`~yarn_env.integrators.ga_kernel`, block LU of
+:mod:`~yarn_env.band_lu`); otherwise the Python loop below runs with LAPACK's
+band LU. The rules are the same:
 
 - the start is the last acceleration where the motion is smooth and the
   velocity-only prediction where the unresolved section modes make the
@@ -41,6 +44,7 @@ import logging
 
 import numpy as np
 
+from ..band_lu import Factors
 from ..errors import BlowUpError, ConvergenceError
 from ..fused import fused_residual
 from ..model import State
@@ -91,8 +95,9 @@ class GeneralizedAlpha(Integrator):
     compiled : bool
         Run the Newton iteration as one compiled call
         (:mod:`~yarn_env.integrators.ga_kernel`) where the model's terms allow
-        it (:attr:`~yarn_env.model.Model.fused`); False: the Python loop of
-        :meth:`_newton` (same rules, LAPACK's band LU).
+        it (:attr:`~yarn_env.model.Model.fused`), with a block-tridiagonal LU
+        (:mod:`~yarn_env.band_lu`); False: the Python loop of :meth:`_newton`
+        (same rules, LAPACK's band LU).
     """
 
     name = "generalized-alpha"
@@ -169,10 +174,9 @@ class GeneralizedAlpha(Integrator):
             self._band_h = None
             self._free = model.free_sel
             self._Q = np.empty(model.n_dof)
-            n, ldab = self._band.n, self._band.ab.shape[0]
-            self._lu = np.zeros((n, ldab))
-            self._piv = np.zeros(n, dtype=np.int64)
-            self._s = np.ones(n)
+            n = self._band.n
+            self._factors = Factors(model.free_index, model.n_nodes, self._band.kl,
+                                    self._band.ku).arrays
             self._work = np.zeros((7, n))
             self._stats = np.zeros(2)
         if state.acc is None:
@@ -264,7 +268,7 @@ class GeneralizedAlpha(Integrator):
                      h / self._acc_prev_h if use_prev else 0.0, self.predict_ratio, h,
                      self.alpha_m, self.alpha_f, self.gamma, self.beta, q, v, model.free,
                      inertia, model.mass.ab, model.mass.off, fused.data(), band.ab, band.kl,
-                     band.ku, band.free_index, self._lu, self._piv, self._s, self._work,
+                     band.ku, band.free_index, self._factors, self._work,
                      fused._ke_all, fused._ke, self._Q, self._needs_refresh(h), self.max_iter,
                      self.newton_tol, self.max_correction, self.theta_refresh, self.lm_mu0,
                      self.lm_tries, self._stats, x, alg)
