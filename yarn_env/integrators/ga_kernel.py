@@ -6,8 +6,10 @@ acceleration ``x``. For a model whose terms are all standard
 (:class:`~yarn_env.fused.FusedTerms`) the whole iteration runs here: residuals,
 Newton matrices, their LU (:mod:`yarn_env.band_lu`), the Levenberg-Marquardt
 limit and the convergence tests, with no return to Python in between. The
-rules are those of :meth:`GeneralizedAlpha._newton` (documented there); this
-module is their compiled form, and ``tests/test_integrators.py`` checks that
+rules are those of :meth:`GeneralizedAlpha._newton` (documented there);
+:func:`ga_prepare` sets up the step's equations and prediction as
+:meth:`GeneralizedAlpha._system` and ``_start_value`` do. This module is their
+compiled form, and ``tests/test_integrators.py`` checks that
 both forms take the same iterations to the same solution.
 """
 from __future__ import annotations
@@ -18,9 +20,6 @@ from numba import njit
 from ..band_lu import factor, solve
 from ..fused import fused_newton_matrix, fused_residual
 from ..kernels import CACHE
-
-#: ``stats`` slots written by :func:`ga_newton`
-STAT_FACTORIZATIONS, STAT_CORRECTION = 0, 1
 
 
 @njit(cache=CACHE)
@@ -47,6 +46,15 @@ def _set_state(x, free, q, v, q_base, v_base, cq, cv):
         v[j] = v_base[i] + cv * x[i]
 
 
+@njit(cache=CACHE, inline="always")
+def _refresh(x, free, q, v, q_base, v_base, cq, cv, data, mass_ab, ab, kl, ku, free_index, fac,
+             ke_all, ke):
+    """The Newton matrix at ``x`` and its factorization; False if it is singular."""
+    _set_state(x, free, q, v, q_base, v_base, cq, cv)
+    fused_newton_matrix(q, v, data, mass_ab, 1.0, cq, cv, free_index, ab, kl + ku, ke_all, ke)
+    return factor(ab, kl, ku, fac)
+
+
 @njit(cache=CACHE)
 def _converged(corr, prev, tol):
     return corr <= tol or (corr <= 10.0 * tol and corr > 0.5 * prev)
@@ -70,7 +78,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     ab : (2 kl + ku + 1, n_free) the Newton matrix (LAPACK band layout, rebuilt here)
     fac : the factorization of ``ab`` (:class:`~yarn_env.band_lu.Factors`); valid on
         entry unless ``refresh_first``
-    work : (4, n_free) scratch; Q : (n_dof,) scratch
+    work : (>= 4, n_free) scratch (rows 0-3); Q : (n_dof,) scratch
     refresh_first : bool
         Build and factorize the Newton matrix at the prediction first.
     stats : (2,) out: factorizations made, last correction [m, -]
@@ -83,9 +91,8 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     stats[0] = 0.0
     stats[1] = np.inf
     if refresh_first:
-        _set_state(x, free, q, v, q_base, v_base, cq, cv)
-        fused_newton_matrix(q, v, data, mass_ab, 1.0, cq, cv, free_index, ab, kl + ku, ke_all, ke)
-        if not factor(ab, kl, ku, fac):
+        if not _refresh(x, free, q, v, q_base, v_base, cq, cv, data, mass_ab, ab, kl, ku,
+                        free_index, fac, ke_all, ke):
             return 0
         nf += 1
     fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
@@ -144,9 +151,8 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
             theta = corr_new / corr
             slow = theta > theta_refresh or corr_new * theta ** (max_iter - it) > tol
         if slow:
-            fused_newton_matrix(q, v, data, mass_ab, 1.0, cq, cv, free_index, ab, kl + ku,
-                                ke_all, ke)
-            if not factor(ab, kl, ku, fac):
+            if not _refresh(x, free, q, v, q_base, v_base, cq, cv, data, mass_ab, ab, kl, ku,
+                            free_index, fac, ke_all, ke):
                 stats[0] = nf
                 stats[1] = np.inf
                 return 0
@@ -158,25 +164,19 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
 
 
 @njit(cache=CACHE)
-def ga_step(q0, v0, acc, alg, acc_prev, prev_scale, predict_ratio, h, am, af, gamma, beta,
-            q, v, free, inertia, mass_ab, moff, data, ab, kl, ku, free_index, fac,
-            work, ke_all, ke, Q, refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0,
-            lm_tries, stats, x, alg_new):
-    """One generalized-alpha step of size ``h`` [s] from ``(q0, v0, acc, alg)``.
+def ga_prepare(q0, v0, acc, alg, acc_prev, prev_scale, predict_ratio, h, am, af, gamma, beta,
+               free, q_base, v_base, x):
+    """The equations of a step of size ``h`` [s] from ``(q0, v0, acc, alg)`` and its prediction.
 
-    The step's equations (:meth:`GeneralizedAlpha._system`), the prediction
-    (:meth:`GeneralizedAlpha._start_value`; ``acc_prev`` empty when there is no
-    usable history, ``prev_scale = h / h_prev``) and :func:`ga_newton`.
-    ``q, v (n_dof,)`` come with the prescribed coordinates at the end of the
-    step and leave with the whole new state; ``x`` and ``alg_new (n_free,)``
-    receive the new acceleration and algorithmic acceleration. ``work`` is
-    ``(7, n_free)`` scratch. Returns :func:`ga_newton`'s count (0: failed).
+    Writes ``q_base, v_base (n_free,)`` of :func:`ga_newton` and the start ``x``:
+    the last acceleration ``acc`` or the coasting ``x`` (``q = q0 + h v0``), by the
+    rule of :meth:`GeneralizedAlpha._start_value` (``acc_prev`` empty when there is
+    no usable history; ``prev_scale = h / h_prev``). The drift ``x_coast`` passes
+    through ``x``.
     """
     n = free.shape[0]
-    q_base, v_base, x_coast = work[4], work[5], work[6]
+    x_coast = x
     bp = beta * (1.0 - af) / (1.0 - am)
-    cq = h * h * bp
-    cv = h * gamma * (1.0 - af) / (1.0 - am)
     for i in range(n):
         hist = (af * acc[i] - am * alg[i]) / (1.0 - am)
         drift = (0.5 - beta) * alg[i] + beta * hist
@@ -194,12 +194,6 @@ def ga_step(q0, v0, acc, alg, acc_prev, prev_scale, predict_ratio, h, am, af, ga
             da += a * a
             dv += b * b
         use_acc = da < predict_ratio ** 2 * dv
-    for i in range(n):
-        x[i] = acc[i] if use_acc else x_coast[i]
-    it = ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, data,
-                   ab, kl, ku, free_index, fac, work, ke_all, ke, Q, refresh_first,
-                   max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries, stats)
-    if it:
+    if use_acc:
         for i in range(n):
-            alg_new[i] = (af * acc[i] - am * alg[i] + (1.0 - af) * x[i]) / (1.0 - am)
-    return it
+            x[i] = acc[i]

@@ -49,7 +49,7 @@ from ..errors import BlowUpError, ConvergenceError
 from ..fused import fused_residual
 from ..model import State
 from .base import Integrator, check_finite
-from .ga_kernel import ga_step
+from .ga_kernel import ga_newton, ga_prepare
 
 log = logging.getLogger(__name__)
 
@@ -177,7 +177,7 @@ class GeneralizedAlpha(Integrator):
             n = self._band.n
             self._factors = Factors(model.free_index, model.n_nodes, self._band.kl,
                                     self._band.ku).arrays
-            self._work = np.zeros((7, n))
+            self._work = np.zeros((6, n))
             self._stats = np.zeros(2)
         if state.acc is None:
             model.use_aux(state.aux)
@@ -250,28 +250,29 @@ class GeneralizedAlpha(Integrator):
         return self._band_h != h or self._band_age >= self.jacobian_reuse
 
     def _step_compiled(self, model, state, h):
-        """:meth:`_system`, :meth:`_predict` and :meth:`_newton` in one compiled call
-        (:func:`~yarn_env.integrators.ga_kernel.ga_step`); returns ``(q, v, x, alg, it)``."""
+        """:meth:`_system`, :meth:`_predict` and :meth:`_newton` as compiled calls
+        (:mod:`~yarn_env.integrators.ga_kernel`); returns ``(q, v, x, alg, it)``."""
+        am, af, g, b = self.alpha_m, self.alpha_f, self.gamma, self.beta
         if model.aux_terms:
             model.begin_step(state.q, state.aux, h)
         q = state.q.copy()
         v = state.v.copy()
         a_drive = model.advance_prescribed(state, q, v, h)
-        band, fused = self._band, model.fused
-        n = band.n
-        inertia = model.M_fd @ a_drive if a_drive.any() else _zeros(n)
+        band, fused, w = self._band, model.fused, self._work
+        inertia = model.M_fd @ a_drive if a_drive.any() else _zeros(band.n)
         use_prev = self._acc_prev is not None and abs(self._acc_prev_t - state.t) <= 1e-9 * h
-        x = np.empty(n)
-        alg = np.empty(n)
-        it = ga_step(state.q, state.v, state.acc, state.alg,
-                     self._acc_prev if use_prev else _zeros(0),
-                     h / self._acc_prev_h if use_prev else 0.0, self.predict_ratio, h,
-                     self.alpha_m, self.alpha_f, self.gamma, self.beta, q, v, model.free,
-                     inertia, model.mass.ab, model.mass.off, fused.data(), band.ab, band.kl,
-                     band.ku, band.free_index, self._factors, self._work,
-                     fused._ke_all, fused._ke, self._Q, self._needs_refresh(h), self.max_iter,
-                     self.newton_tol, self.max_correction, self.theta_refresh, self.lm_mu0,
-                     self.lm_tries, self._stats, x, alg)
+        x = np.empty(band.n)
+        ga_prepare(state.q, state.v, state.acc, state.alg,
+                   self._acc_prev if use_prev else _zeros(0),
+                   h / self._acc_prev_h if use_prev else 0.0, self.predict_ratio, h,
+                   am, af, g, b, model.free, w[4], w[5], x)
+        bp = b * (1 - af) / (1 - am)
+        it = ga_newton(x, model.free, q, v, w[4], w[5], h * h * bp, h * g * (1 - af) / (1 - am),
+                       inertia, model.mass.ab, model.mass.off, fused.data(), band.ab, band.kl,
+                       band.ku, band.free_index, self._factors, w, fused._ke_all, fused._ke,
+                       self._Q, self._needs_refresh(h), self.max_iter, self.newton_tol,
+                       self.max_correction, self.theta_refresh, self.lm_mu0, self.lm_tries,
+                       self._stats)
         made = int(self._stats[0])
         if made:
             self.factorizations += made
@@ -279,6 +280,7 @@ class GeneralizedAlpha(Integrator):
             self._band_age = 0
         if it == 0:
             raise _StepFailed(float(self._stats[1]))
+        alg = (af * state.acc - am * state.alg + (1 - af) * x) / (1 - am)
         return q, v, x, alg, it
 
     def _newton(self, model, system, x, h):
