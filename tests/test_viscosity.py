@@ -91,8 +91,12 @@ def test_relaxation_is_a_maxwell_branch():
 
 
 def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
-    """No drag or viscosity object is built, and their kernels are never called."""
+    """No drag or viscosity object is built, and their kernels are never called: the
+    fused kernels are compiled without their code, and no term calls them."""
+    import numba
+
     import yarn_env.drag_kernels as dk
+    import yarn_env.fused as fused
     import yarn_env.kernels as k
 
     def boom(*a, **kw):
@@ -100,8 +104,9 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
 
     for name in ("kv_force", "kv_jacobian", "fibre_force", "fibre_tangent"):
         monkeypatch.setattr(k, name, boom)
+        monkeypatch.setattr(k, "_" + name, boom)
     for name in dir(dk):
-        if not name.startswith("_") and callable(getattr(dk, name)) and name not in ("njit", "np"):
+        if callable(getattr(dk, name)) and not name.startswith("__") and name != "njit":
             monkeypatch.setattr(dk, name, boom)
     sc = make_scene(effects={"gravity": {"g": [0, 0, -9.81]}},
                     ends={"start": "free", "end": "gripper"},
@@ -109,10 +114,17 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
                     run={"t_end": 0.01})
     m = build_model(sc)
     assert [t.name for t in m.terms] == ["elastic", "gravity"]
-    # the fused evaluation carries the absent effects as empty arrays: their loops never run
-    _, kv_w, _ = m.fused._kv
-    _, fb_w, _, _ = m.fused._fibre_args()
-    assert kv_w.size == 0 and fb_w.size == 0 and m.fused._drag[2].size == 0
+    # the fused evaluation carries None for the absent effects: compiled afresh (the
+    # kernels in use may come from the cache), the fused kernels resolve none of the
+    # replaced names
+    data = m.fused.data()
+    n_el, el, fg, kv, fb, d = data
+    assert kv is None and fb is None and d is None
+    q, v, out, band = m.q0.copy(), np.zeros(m.n_dof), np.zeros(m.n_dof), m.new_band()
+    numba.njit(fused.terms_force.py_func)(q, v, *data, out)
+    numba.njit(fused.terms_newton_matrix.py_func)(q, v, n_el, el, kv, fb, d, m.mass.ab, 1.0,
+                                                  1e-6, 1e-3, band.free_index, band.ab,
+                                                  band.off, m.fused._ke_all, m.fused._ke)
     tr = simulate(sc, model=m)
     assert tr.steps >= 10
     # the term-by-term path calls no kernel of an absent effect either

@@ -17,11 +17,13 @@ force is ``Q_k = sum_p w_p S_k g``. The derivatives of ``g`` are analytic:
 
     dQ_k/dv_l = sum_p w_p S_k S_l  dg/du,    dQ_k/dq_l = sum_p w_p S_k sx_l dg/da.
 
-Parameters of a model come packed in ``par (4,)``:
+Every kernel takes the model as two arguments ``paper, crossflow``: the
+parameters ``par (4,)`` of the model in use and None for the other. The
+choice is made when a kernel is compiled: only the model in use is compiled.
 
-- ``model = PAPER``: ``par = [c, 0, 0, eps]`` with ``c = C_r rho d / 2`` [kg/m^2];
+- ``paper``: ``par = [c, 0, 0, eps]`` with ``c = C_r rho d / 2`` [kg/m^2];
   ``g = -c m u``, ``m = sqrt(|a x u|^2 + eps^2)``.
-- ``model = CROSSFLOW``: ``par = [c_n, c_t, d / nu, eps]`` with ``c_n = rho d / 2``,
+- ``crossflow``: ``par = [c_n, c_t, d / nu, eps]`` with ``c_n = rho d / 2``,
   ``c_t = rho pi d C_t / 2`` [kg/m^2]; ``g = |a| (-c_n C_n(Re) n u_n - c_t tau u_t)``,
   ``n = sqrt(|u_n|^2 + eps^2)``, ``tau = sqrt(|u_t|^2 + eps^2)``, ``Re = n d / nu``.
 
@@ -35,15 +37,18 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import CACHE, scatter_band
-
-PAPER = 0
-CROSSFLOW = 1
+from .kernels import CACHE, INNER, scatter_band
 
 
-@njit(cache=CACHE)
-def _point_state(q, v, base, Sg, sxg, wind, a, u):
-    """Tangent ``a = r_x`` and relative velocity ``u = r_dot - wind`` at a point."""
+@njit(**INNER)
+def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
+    """The paper's drag at a point of the element at ``base`` (shape functions
+    ``Sg (8,)``, x-derivatives ``sxg (8,)``): the tangent ``a = r_x`` and the
+    relative velocity ``u = r_dot - wind`` into ``a, u (3,)``, then
+    ``g = -c |a x u| u``, ``Gu = dg/du`` and ``Ga = dg/da`` into ``g (3,)``,
+    ``Gu, Ga (3, 3)``.
+
+    Returns the power ``-g . u >= 0`` [W/m]."""
     for i in range(3):
         sa = 0.0
         su = 0.0
@@ -53,13 +58,6 @@ def _point_state(q, v, base, Sg, sxg, wind, a, u):
             su += Sg[k] * v[j]
         a[i] = sa
         u[i] = su - wind[i]
-
-
-@njit(cache=CACHE)
-def _paper_point(a, u, par, g, Gu, Ga):
-    """``g = -c |a x u| u``, ``Gu = dg/du`` and ``Ga = dg/da``.
-
-    Returns the power ``-g . u >= 0`` [W/m]."""
     c = par[0]
     eps = par[3]
     p0 = a[1] * u[2] - a[2] * u[1]
@@ -88,12 +86,22 @@ def _paper_point(a, u, par, g, Gu, Ga):
     return c * m * uu
 
 
-@njit(cache=CACHE)
-def _crossflow_point(a, u, par, g, Gu, Ga):
-    """Normal cylinder drag plus tangential skin friction; see the module docstring.
+@njit(**INNER)
+def _crossflow_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
+    """Normal cylinder drag plus tangential skin friction (see the module docstring)
+    at a point; arguments as for :func:`_paper_point`.
 
     ``C_n(Re) = 1 + 10 Re^(-2/3)`` for ``Re >= 1`` and ``11`` below.
     Returns the power ``-g . u >= 0`` [W/m]."""
+    for i in range(3):
+        sa = 0.0
+        su = 0.0
+        for k in range(8):
+            j = base + 3 * k + i
+            sa += sxg[k] * q[j]
+            su += Sg[k] * v[j]
+        a[i] = sa
+        u[i] = su - wind[i]
     cn = par[0]
     ct = par[1]
     d_nu = par[2]
@@ -150,15 +158,8 @@ def _crossflow_point(a, u, par, g, Gu, Ga):
     return s * (cn * h * unn + ct * tau * utt)
 
 
-@njit(cache=CACHE)
-def _point(model, a, u, par, g, Gu, Ga):
-    if model == PAPER:
-        return _paper_point(a, u, par, g, Gu, Ga)
-    return _crossflow_point(a, u, par, g, Gu, Ga)
-
-
-@njit(cache=CACHE)
-def drag_force(q, v, n_el, S, sx, w, model, par, wind, out):
+@njit(**INNER)
+def _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
     """Add the drag generalized force ``Q (n_dof,)`` [N] into ``out``."""
     a = np.empty(3)
     u = np.empty(3)
@@ -169,8 +170,10 @@ def drag_force(q, v, n_el, S, sx, w, model, par, wind, out):
         base = 12 * e
         for p in range(w.shape[0]):
             Sg = S[p]
-            _point_state(q, v, base, Sg, sx[p], wind, a, u)
-            _point(model, a, u, par, g, Gu, Ga)
+            if paper is not None:
+                _paper_point(q, v, base, Sg, sx[p], wind, paper, a, u, g, Gu, Ga)
+            if crossflow is not None:
+                _crossflow_point(q, v, base, Sg, sx[p], wind, crossflow, a, u, g, Gu, Ga)
             for k in range(8):
                 wk = w[p] * Sg[k]
                 for i in range(3):
@@ -178,7 +181,13 @@ def drag_force(q, v, n_el, S, sx, w, model, par, wind, out):
 
 
 @njit(cache=CACHE)
-def drag_power(q, v, n_el, S, sx, w, model, par, wind):
+def drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
+    """:func:`_drag_force` for Python callers."""
+    _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out)
+
+
+@njit(cache=CACHE)
+def drag_power(q, v, n_el, S, sx, w, paper, crossflow, wind):
     """``-Q . v`` [W]: the power drawn from the yarn (``>= 0`` in still air).
 
     In still air it is summed as ``sum_p w_p (-g . u)`` with ``-g . u`` in its
@@ -194,8 +203,11 @@ def drag_power(q, v, n_el, S, sx, w, model, par, wind):
         base = 12 * e
         for p in range(w.shape[0]):
             Sg = S[p]
-            _point_state(q, v, base, Sg, sx[p], wind, a, u)
-            pu = _point(model, a, u, par, g, Gu, Ga)
+            pu = 0.0
+            if paper is not None:
+                pu = _paper_point(q, v, base, Sg, sx[p], wind, paper, a, u, g, Gu, Ga)
+            if crossflow is not None:
+                pu = _crossflow_point(q, v, base, Sg, sx[p], wind, crossflow, a, u, g, Gu, Ga)
             if still:
                 total += w[p] * pu
             else:
@@ -209,54 +221,12 @@ def drag_power(q, v, n_el, S, sx, w, model, par, wind):
     return total
 
 
-@njit(cache=CACHE)
-def _element_matrix(q, v, base, S, sx, w, model, par, wind, cq, cv, ke, a, u, g, Gu, Ga, M):
-    """``ke (24, 24) = cq dQ_e/dq_e + cv dQ_e/dv_e`` of the element at ``base``."""
-    for i in range(24):
-        for j in range(24):
-            ke[i, j] = 0.0
-    for p in range(w.shape[0]):
-        Sg = S[p]
-        sxg = sx[p]
-        _point_state(q, v, base, Sg, sxg, wind, a, u)
-        _point(model, a, u, par, g, Gu, Ga)
-        wp = w[p]
-        # M[l] = cv S_l Gu + cq sx_l Ga  (3x3 per block l)
-        for l in range(8):
-            fv = cv * Sg[l]
-            fq = cq * sxg[l]
-            for i in range(3):
-                for j in range(3):
-                    M[l, i, j] = fv * Gu[i, j] + fq * Ga[i, j]
-        for k in range(8):
-            wk = wp * Sg[k]
-            if wk == 0.0:
-                continue
-            for l in range(8):
-                if Sg[l] == 0.0 and sxg[l] == 0.0:
-                    continue            # the y, z gradient blocks on the axis
-                for i in range(3):
-                    for j in range(3):
-                        ke[3 * k + i, 3 * l + j] += wk * M[l, i, j]
+@njit(**INNER)
+def _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, free_index, ab, off):
+    """Add ``-cq dQ/dq - cv dQ/dv`` on the free coordinates into band ``ab``.
 
-
-@njit(cache=CACHE)
-def drag_element_matrices(q, v, n_el, S, sx, w, model, par, wind, cq, cv, ke_all):
-    """``ke_all[e] = cq dQ_e/dq_e + cv dQ_e/dv_e`` for every element, ``(n_el, 24, 24)``."""
-    a = np.empty(3)
-    u = np.empty(3)
-    g = np.empty(3)
-    Gu = np.empty((3, 3))
-    Ga = np.empty((3, 3))
-    M = np.empty((8, 3, 3))
-    for e in range(n_el):
-        _element_matrix(q, v, 12 * e, S, sx, w, model, par, wind, cq, cv, ke_all[e],
-                        a, u, g, Gu, Ga, M)
-
-
-@njit(cache=CACHE)
-def drag_add_jacobian(q, v, n_el, S, sx, w, model, par, wind, cq, cv, free_index, ab, off):
-    """Add ``-cq dQ/dq - cv dQ/dv`` on the free coordinates into band ``ab``."""
+    Element by element: ``ke (24, 24) = cq dQ_e/dq_e + cv dQ_e/dv_e``, then
+    ``-ke`` into the band."""
     a = np.empty(3)
     u = np.empty(3)
     g = np.empty(3)
@@ -266,5 +236,38 @@ def drag_add_jacobian(q, v, n_el, S, sx, w, model, par, wind, cq, cv, free_index
     ke = np.empty((24, 24))
     for e in range(n_el):
         base = 12 * e
-        _element_matrix(q, v, base, S, sx, w, model, par, wind, cq, cv, ke, a, u, g, Gu, Ga, M)
+        for i in range(24):
+            for j in range(24):
+                ke[i, j] = 0.0
+        for p in range(w.shape[0]):
+            Sg = S[p]
+            sxg = sx[p]
+            if paper is not None:
+                _paper_point(q, v, base, Sg, sxg, wind, paper, a, u, g, Gu, Ga)
+            if crossflow is not None:
+                _crossflow_point(q, v, base, Sg, sxg, wind, crossflow, a, u, g, Gu, Ga)
+            wp = w[p]
+            # M[l] = cv S_l Gu + cq sx_l Ga  (3x3 per block l)
+            for l in range(8):
+                fv = cv * Sg[l]
+                fq = cq * sxg[l]
+                for i in range(3):
+                    for j in range(3):
+                        M[l, i, j] = fv * Gu[i, j] + fq * Ga[i, j]
+            for k in range(8):
+                wk = wp * Sg[k]
+                if wk == 0.0:
+                    continue
+                for l in range(8):
+                    if Sg[l] == 0.0 and sxg[l] == 0.0:
+                        continue            # the y, z gradient blocks on the axis
+                    for i in range(3):
+                        for j in range(3):
+                            ke[3 * k + i, 3 * l + j] += wk * M[l, i, j]
         scatter_band(ke, free_index, base, -1.0, ab, off)
+
+
+@njit(cache=CACHE)
+def drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, free_index, ab, off):
+    """:func:`_drag_add_jacobian` for Python callers."""
+    _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, free_index, ab, off)

@@ -40,7 +40,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernels import CACHE, _gradients, _green_lagrange, _stress, scatter_band
+from .kernels import CACHE, INNER, _point_stress, scatter_band
 
 
 
@@ -87,47 +87,8 @@ class ElasticInvariants:
             [np.broadcast_to(D, (qs.w.size, 6, 6)) for qs, D in sets]))
 
 
-@njit(cache=CACHE)
-def _local_blocks(q, base, E):
-    """Element blocks ``E (8, 3)`` with positions relative to the first node."""
-    for k in range(8):
-        for a in range(3):
-            E[k, a] = q[base + 3 * k + a]
-    for a in range(3):
-        E[4, a] -= E[0, a]
-        E[0, a] = 0.0
-
-
-@njit(cache=CACHE)
-def _phi(q, base, sx, sy, sz, w, D, Phi, J, gam, sig):
-    """``Phi (8, 8) = dU/dG = 1/2 sum_g w_g s_k^T S_g s_l`` of the element at ``base``
-    (``J (3, 3)``, ``gam (6,)``, ``sig (6,)``: work arrays)."""
-    for k in range(8):
-        for l in range(8):
-            Phi[k, l] = 0.0
-    for g in range(w.shape[0]):
-        sxg = sx[g]
-        syg = sy[g]
-        szg = sz[g]
-        _gradients(q, base, sxg, syg, szg, J)
-        _green_lagrange(J, gam)
-        _stress(D[g], gam, sig)
-        c = 0.5 * w[g]
-        for m in range(6):
-            sig[m] = c * sig[m]
-        for k in range(8):
-            t0 = sig[0] * sxg[k] + sig[3] * syg[k] + sig[4] * szg[k]
-            t1 = sig[3] * sxg[k] + sig[1] * syg[k] + sig[5] * szg[k]
-            t2 = sig[4] * sxg[k] + sig[5] * syg[k] + sig[2] * szg[k]
-            for l in range(k, 8):
-                Phi[k, l] += t0 * sxg[l] + t1 * syg[l] + t2 * szg[l]
-    for k in range(8):
-        for l in range(k + 1, 8):
-            Phi[l, k] = Phi[k, l]
-
-
-@njit(cache=CACHE)
-def invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all):
+@njit(**INNER)
+def _invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all):
     """Exact tangent stiffness ``d^2 U / de^2`` of every element into ``ke_all (n_el, 24, 24)``."""
     E = np.empty((8, 3))
     Phi = np.empty((8, 8))
@@ -138,8 +99,34 @@ def invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all):
     for e in range(n_el):
         base = 12 * e
         ke = ke_all[e]
-        _local_blocks(q, base, E)
-        _phi(q, base, sx, sy, sz, w, D, Phi, J, gam, sig)
+        # element blocks E (8, 3) with positions relative to the first node
+        for k in range(8):
+            for a in range(3):
+                E[k, a] = q[base + 3 * k + a]
+        for a in range(3):
+            E[4, a] -= E[0, a]
+            E[0, a] = 0.0
+        # Phi (8, 8) = dU/dG = 1/2 sum_g w_g s_k^T S_g s_l
+        for k in range(8):
+            for l in range(8):
+                Phi[k, l] = 0.0
+        for g in range(w.shape[0]):
+            sxg = sx[g]
+            syg = sy[g]
+            szg = sz[g]
+            _point_stress(q, base, sxg, syg, szg, D[g], J, gam, sig)
+            c = 0.5 * w[g]
+            for m in range(6):
+                sig[m] = c * sig[m]
+            for k in range(8):
+                t0 = sig[0] * sxg[k] + sig[3] * syg[k] + sig[4] * szg[k]
+                t1 = sig[3] * sxg[k] + sig[1] * syg[k] + sig[5] * szg[k]
+                t2 = sig[4] * sxg[k] + sig[5] * syg[k] + sig[2] * szg[k]
+                for l in range(k, 8):
+                    Phi[k, l] += t0 * sxg[l] + t1 * syg[l] + t2 * szg[l]
+        for k in range(8):
+            for l in range(k + 1, 8):
+                Phi[l, k] = Phi[k, l]
         for k in range(8):
             for l in range(k, 8):
                 # Y = T_kl E with T_kl[p, s] = C2[k, p, l, s]
@@ -169,8 +156,14 @@ def invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all):
 
 
 @njit(cache=CACHE)
+def invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all):
+    """:func:`_invariant_tangents` for Python callers."""
+    _invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all)
+
+
+@njit(cache=CACHE)
 def invariant_assemble(q, n_el, C2, sx, sy, sz, w, D, free_index, scale, ab, off, ke_all):
     """Add ``scale`` times the elastic tangent of every element into band ``ab``."""
-    invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all)
+    _invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all)
     for e in range(n_el):
         scatter_band(ke_all[e], free_index, 12 * e, scale, ab, off)

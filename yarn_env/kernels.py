@@ -18,6 +18,13 @@ Conventions shared by every kernel:
   matrix of an implicit step.
 
 The hot loops are written out by hand: no temporary arrays per point.
+
+Compile time: every compiled function costs its own compilation and is
+compiled again, with all it calls, into each function that calls it. The
+kernels that compiled code calls (a leading underscore) are therefore built
+without a Python entry point (:data:`INNER`), and the term classes call thin
+wrappers of them (``elastic_force`` for ``_elastic_force``, ...); small
+helpers used together are one function.
 """
 from __future__ import annotations
 
@@ -25,11 +32,19 @@ import numpy as np
 from numba import njit
 
 CACHE = True
+#: options of the functions that only compiled code calls: no Python entry point
+#: (calling one from Python crashes the interpreter)
+INNER = {"cache": CACHE, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 
 
-@njit(cache=CACHE)
-def _gradients(q, base, sxg, syg, szg, J):
-    """Deformation gradient ``J (3, 3)``: columns ``r_x, r_y, r_z`` at a point."""
+@njit(**INNER)
+def _point_stress(q, base, sxg, syg, szg, D, J, gam, sig):
+    """The state of the element at ``base`` at a point, into work arrays.
+
+    ``J (3, 3)``: deformation gradient, columns ``r_x, r_y, r_z``;
+    ``gam (6,)``: Voigt Green-Lagrange strain ``[e11, e22, e33, 2e12, 2e13, 2e23]``;
+    ``sig (6,) = D gam`` [Pa]: second Piola-Kirchhoff stress (``D (6, 6)``).
+    """
     for a in range(3):
         s0 = 0.0
         s1 = 0.0
@@ -42,11 +57,6 @@ def _gradients(q, base, sxg, syg, szg, J):
         J[a, 0] = s0
         J[a, 1] = s1
         J[a, 2] = s2
-
-
-@njit(cache=CACHE)
-def _green_lagrange(J, gam):
-    """Voigt Green-Lagrange strain ``[e11, e22, e33, 2e12, 2e13, 2e23]`` from ``J``."""
     c00 = J[0, 0] * J[0, 0] + J[1, 0] * J[1, 0] + J[2, 0] * J[2, 0]
     c11 = J[0, 1] * J[0, 1] + J[1, 1] * J[1, 1] + J[2, 1] * J[2, 1]
     c22 = J[0, 2] * J[0, 2] + J[1, 2] * J[1, 2] + J[2, 2] * J[2, 2]
@@ -59,10 +69,6 @@ def _green_lagrange(J, gam):
     gam[3] = c01
     gam[4] = c02
     gam[5] = c12
-
-
-@njit(cache=CACHE)
-def _stress(D, gam, sig):
     for m in range(6):
         s = 0.0
         for n in range(6):
@@ -70,7 +76,7 @@ def _stress(D, gam, sig):
         sig[m] = s
 
 
-@njit(cache=CACHE)
+@njit(**INNER)
 def _voigt_b(J, sxg, syg, szg, B):
     """``B[m, 3k + a] = d gamma_m / d e_{k,a}`` at a point, ``B (6, 24)``."""
     for k in range(8):
@@ -84,7 +90,7 @@ def _voigt_b(J, sxg, syg, szg, B):
             B[5, i] = J[a, 1] * szg[k] + J[a, 2] * syg[k]
 
 
-@njit(cache=CACHE)
+@njit(**INNER)
 def scatter_band(ke, free_index, base, scale, ab, off):
     """Add ``scale * ke (24, 24)`` of the element at ``base`` into band ``ab``."""
     for i in range(24):
@@ -108,9 +114,7 @@ def elastic_energy(q, n_el, sx, sy, sz, w, D):
     for e in range(n_el):
         base = 12 * e
         for g in range(w.shape[0]):
-            _gradients(q, base, sx[g], sy[g], sz[g], J)
-            _green_lagrange(J, gam)
-            _stress(D, gam, sig)
+            _point_stress(q, base, sx[g], sy[g], sz[g], D, J, gam, sig)
             s = 0.0
             for m in range(6):
                 s += gam[m] * sig[m]
@@ -118,8 +122,8 @@ def elastic_energy(q, n_el, sx, sy, sz, w, D):
     return U
 
 
-@njit(cache=CACHE)
-def elastic_force(q, n_el, sx, sy, sz, w, D, out):
+@njit(**INNER)
+def _elastic_force(q, n_el, sx, sy, sz, w, D, out):
     """Add the elastic generalized force ``Q_e = -dU/de`` into ``out (n_dof,)`` [N].
 
     ``D (n_gp, 6, 6)`` is the law at each point (several integration sets,
@@ -135,9 +139,7 @@ def elastic_force(q, n_el, sx, sy, sz, w, D, out):
             sxg = sx[g]
             syg = sy[g]
             szg = sz[g]
-            _gradients(q, base, sxg, syg, szg, J)
-            _green_lagrange(J, gam)
-            _stress(D[g], gam, sig)
+            _point_stress(q, base, sxg, syg, szg, D[g], J, gam, sig)
             # first Piola-Kirchhoff P = J S (S symmetric 3x3 from Voigt sig)
             for a in range(3):
                 P[a, 0] = J[a, 0] * sig[0] + J[a, 1] * sig[3] + J[a, 2] * sig[4]
@@ -147,6 +149,12 @@ def elastic_force(q, n_el, sx, sy, sz, w, D, out):
             for k in range(8):
                 for a in range(3):
                     out[base + 3 * k + a] -= wg * (P[a, 0] * sxg[k] + P[a, 1] * syg[k] + P[a, 2] * szg[k])
+
+
+@njit(cache=CACHE)
+def elastic_force(q, n_el, sx, sy, sz, w, D, out):
+    """:func:`_elastic_force` for Python callers."""
+    _elastic_force(q, n_el, sx, sy, sz, w, D, out)
 
 
 @njit(cache=CACHE)
@@ -166,9 +174,7 @@ def elastic_element_tangents(q, n_el, sx, sy, sz, w, D, ke_all):
             syg = sy[g]
             szg = sz[g]
             wg = w[g]
-            _gradients(q, base, sxg, syg, szg, J)
-            _green_lagrange(J, gam)
-            _stress(D, gam, sig)
+            _point_stress(q, base, sxg, syg, szg, D, J, gam, sig)
             _voigt_b(J, sxg, syg, szg, B)
             for m in range(6):
                 for i in range(24):
@@ -219,7 +225,7 @@ def band_matvec(ab, off, x, out):
 # longitudinal fibre kernels: forces that act through e11 = (|r_x|^2 - 1) / 2
 # ----------------------------------------------------------------------------
 
-@njit(cache=CACHE)
+@njit(**INNER)
 def _rx(q, base, sxg, out):
     for a in range(3):
         s = 0.0
@@ -239,8 +245,8 @@ def fibre_strain(q, n_el, sx, out):
             out[e * ng + g] = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
 
 
-@njit(cache=CACHE)
-def kv_force(q, v, n_el, sx, w, eta, out):
+@njit(**INNER)
+def _kv_force(q, v, n_el, sx, w, eta, out):
     """Kelvin-Voigt fibre force: stress ``eta * de11/dt``, ``Q_k -= w sigma J1 s1k``."""
     J1 = np.empty(3)
     V1 = np.empty(3)
@@ -259,7 +265,13 @@ def kv_force(q, v, n_el, sx, w, eta, out):
 
 
 @njit(cache=CACHE)
-def kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
+def kv_force(q, v, n_el, sx, w, eta, out):
+    """:func:`_kv_force` for Python callers."""
+    _kv_force(q, v, n_el, sx, w, eta, out)
+
+
+@njit(**INNER)
+def _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
     """Add ``cq K + cv C`` of the Kelvin-Voigt fibre force into band ``ab``.
 
     ``C_kl = w eta s1k s1l J1 J1^T`` and ``K_kl = w eta s1k s1l (J1 V1^T + e11_dot I)``.
@@ -299,7 +311,13 @@ def kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
 
 
 @njit(cache=CACHE)
-def fibre_force(q, n_el, sx, w, k_mod, b, out):
+def kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
+    """:func:`_kv_jacobian` for Python callers."""
+    _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke)
+
+
+@njit(**INNER)
+def _fibre_force(q, n_el, sx, w, k_mod, b, out):
     """Fibre stress ``sigma = k_mod e11 + b[point]``, ``Q_k -= w sigma J1 s1k``."""
     J1 = np.empty(3)
     ng = sx.shape[0]
@@ -317,7 +335,13 @@ def fibre_force(q, n_el, sx, w, k_mod, b, out):
 
 
 @njit(cache=CACHE)
-def fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
+def fibre_force(q, n_el, sx, w, k_mod, b, out):
+    """:func:`_fibre_force` for Python callers."""
+    _fibre_force(q, n_el, sx, w, k_mod, b, out)
+
+
+@njit(**INNER)
+def _fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
     """Add ``cq K`` of :func:`fibre_force`: ``w s1k s1l (k_mod J1 J1^T + sigma I)``."""
     J1 = np.empty(3)
     ng = sx.shape[0]
@@ -337,6 +361,12 @@ def fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
                             ke[3 * k + a, 3 * l + bb] += c * k_mod * J1[a] * J1[bb]
                         ke[3 * k + a, 3 * l + a] += c * sig
         scatter_band(ke, free_index, base, 1.0, ab, off)
+
+
+@njit(cache=CACHE)
+def fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
+    """:func:`_fibre_tangent` for Python callers."""
+    _fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke)
 
 
 @njit(cache=CACHE)

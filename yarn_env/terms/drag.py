@@ -60,7 +60,7 @@ from ..element import gauss_legendre_01, shape_derivatives, shape_functions
 from .base import ForceTerm
 
 EPS_VELOCITY = 1e-12   #: regularization of velocity norms [m/s]
-MODELS = {"paper": dk.PAPER, "crossflow": dk.CROSSFLOW}
+MODELS = ("paper", "crossflow")
 
 
 def crossflow_cd(re):
@@ -112,13 +112,14 @@ class DragTerm(ForceTerm):
         self.air_density = float(air_density)
         self.air_viscosity = float(air_viscosity)
         self.wind = np.ascontiguousarray(wind, dtype=float).reshape(3)
-        self._model_id = MODELS[model]
         rho, d = self.air_density, self.diameter
         if model == "paper":
             self.par = np.array([0.5 * self.C_r * rho * d, 0.0, 0.0, EPS_VELOCITY])
         else:
             self.par = np.array([0.5 * rho * d, 0.5 * rho * np.pi * d * self.C_t,
                                  d / self.air_viscosity, EPS_VELOCITY])
+        # the kernels' (paper, crossflow): the parameters of the model in use, None for the other
+        self._laws = (self.par, None) if model == "paper" else (None, self.par)
         xg, wg = gauss_legendre_01(n_gp)
         x = xg * self.l
         self.S = np.ascontiguousarray(shape_functions(x, 0.0, 0.0, self.l))
@@ -127,27 +128,36 @@ class DragTerm(ForceTerm):
         self._ke = np.zeros((self.n_el, 24, 24))
 
     def add_force(self, q, v, t, out):
-        dk.drag_force(q, v, self.n_el, self.S, self.sx, self.w, self._model_id, self.par,
-                      self.wind, out)
+        dk.drag_force(q, v, self.n_el, self.S, self.sx, self.w, *self._laws, self.wind, out)
 
     def add_jacobian(self, q, v, t, cq, cv, band):
         if cq == 0.0 and cv == 0.0:
             return
-        dk.drag_add_jacobian(q, v, self.n_el, self.S, self.sx, self.w, self._model_id,
-                             self.par, self.wind, float(cq), float(cv), band.free_index,
-                             band.ab, band.off)
+        dk.drag_add_jacobian(q, v, self.n_el, self.S, self.sx, self.w, *self._laws, self.wind,
+                             float(cq), float(cv), band.free_index, band.ab, band.off)
 
     def dissipation(self, q, v, t):
         """``-Q . v`` [W]; never negative in still air."""
-        return float(dk.drag_power(q, v, self.n_el, self.S, self.sx, self.w, self._model_id,
-                                   self.par, self.wind))
+        return float(dk.drag_power(q, v, self.n_el, self.S, self.sx, self.w, *self._laws,
+                                   self.wind))
 
     def element_jacobians(self, q, v):
-        """``(dQ/dq, dQ/dv)`` of every element, each ``(n_el, 24, 24)`` (for tests)."""
+        """``(dQ/dq, dQ/dv)`` of every element, each ``(n_el, 24, 24)`` (for tests).
+
+        Element by element through :func:`~yarn_env.drag_kernels.drag_add_jacobian`
+        into a band that holds the element's 24 coordinates, all free."""
+        free_index = np.arange(24)
+        ab = np.empty((70, 24))          # kl = ku = 23: every entry of a 24 x 24 block
+        off = 46
+        rows = off + np.arange(24)[:, None] - np.arange(24)[None, :]
         out = []
         for cq, cv in ((1.0, 0.0), (0.0, 1.0)):
-            dk.drag_element_matrices(q, v, self.n_el, self.S, self.sx, self.w, self._model_id,
-                                     self.par, self.wind, cq, cv, self._ke)
+            for e in range(self.n_el):
+                ab[:] = -0.0         # -0.0 + x = x for every x: -ab is the matrix exactly
+                dk.drag_add_jacobian(q[12 * e: 12 * e + 24], v[12 * e: 12 * e + 24], 1, self.S,
+                                     self.sx, self.w, *self._laws, self.wind, cq, cv, free_index,
+                                     ab, off)
+                self._ke[e] = -ab[rows, np.arange(24)[None, :]]
             out.append(self._ke.copy())
         return out[0], out[1]
 
