@@ -4,7 +4,7 @@
 step's equations ``r(x) = M_ff x - Q_f(q(x), v(x)) + inertia = 0`` for the
 acceleration ``x``. For a model whose terms are all standard
 (:class:`~yarn_env.fused.FusedTerms`) the whole iteration runs here: residuals,
-Newton matrices, their LU (:mod:`yarn_env.band_lu`), the Levenberg-Marquardt
+Newton matrices, their block LU (:mod:`yarn_env.block_lu`), the Levenberg-Marquardt
 limit and the convergence tests, with no return to Python in between. The
 rules are those of :meth:`GeneralizedAlpha._newton` (documented there);
 :func:`ga_prepare` sets up the step's equations and prediction as
@@ -17,15 +17,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..band_lu import factor, solve
+from ..block_lu import factor, solve
 from ..fused import fused_newton_matrix, fused_residual
 from ..kernels import CACHE
 
 
 @njit(cache=CACHE)
-def _correction(fac, kl, ku, r, dx, cq):
+def _correction(fac, r, dx, cq):
     """``dx = J^-1 r``; returns its size ``cq max |dx|`` [m, -] (inf if not finite)."""
-    solve(fac, kl, ku, r, dx)
+    solve(fac, r, dx)
     big = 0.0
     for i in range(dx.shape[0]):
         a = abs(dx[i])
@@ -76,7 +76,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     inertia : (n_free,) drive inertia ``M_fd a_drive`` [N] (zeros without a ramp)
     data : :meth:`FusedTerms.data`
     ab : (2 kl + ku + 1, n_free) the Newton matrix (LAPACK band layout, rebuilt here)
-    fac : the factorization of ``ab`` (:class:`~yarn_env.band_lu.Factors`); valid on
+    fac : the factorization of ``ab`` (:class:`~yarn_env.block_lu.Factors`); valid on
         entry unless ``refresh_first``
     work : (>= 4, n_free) scratch (rows 0-3); Q : (n_dof,) scratch
     refresh_first : bool
@@ -84,7 +84,8 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     stats : (2,) out: factorizations made, last correction [m, -]
 
     Returns the number of corrections (>= 1), or 0 if the iteration failed
-    (a singular matrix, a non-finite correction, or no convergence in ``max_iter``).
+    (a matrix the block LU refuses, a non-finite correction, or no convergence in
+    ``max_iter``).
     """
     r, dx, dxn, diag = work[0], work[1], work[2], work[3]
     nf = 0
@@ -96,7 +97,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
             return 0
         nf += 1
     fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
-    corr = _correction(fac, kl, ku, r, dx, cq)
+    corr = _correction(fac, r, dx, cq)
     n = x.shape[0]
     prev = np.inf
     for it in range(1, max_iter + 2):
@@ -125,7 +126,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
                     ab[kl + ku, i] = diag[i] * (1.0 + mu)
                 if not factor(ab, kl, ku, fac):
                     break
-                c = _correction(fac, kl, ku, r, dx, cq)
+                c = _correction(fac, r, dx, cq)
                 if c == np.inf:
                     stats[1] = c
                     return 0
@@ -144,7 +145,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
         fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
         slow = limited
         if not limited:
-            corr_new = _correction(fac, kl, ku, r, dxn, cq)
+            corr_new = _correction(fac, r, dxn, cq)
             if corr_new == np.inf:
                 stats[1] = corr_new
                 return 0
@@ -157,7 +158,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
                 stats[1] = np.inf
                 return 0
             nf += 1
-            corr_new = _correction(fac, kl, ku, r, dxn, cq)
+            corr_new = _correction(fac, r, dxn, cq)
         dx, dxn = dxn, dx
         corr = corr_new
     return 0

@@ -17,7 +17,7 @@ The nonlinear step is solved by Newton's method on ``q''_{n+1}`` with the
 analytic Jacobian ``M + h gamma' C + h^2 beta' K`` (a band matrix; block
 tridiagonal over the nodes). For a model of standard terms the whole step is
 one compiled call (:mod:`~yarn_env.integrators.ga_kernel`, block LU of
-:mod:`~yarn_env.band_lu`); otherwise the Python loop below runs with LAPACK's
+:mod:`~yarn_env.block_lu`); otherwise the Python loop below runs with LAPACK's
 band LU. The rules are the same:
 
 - the start is the last acceleration where the motion is smooth and the
@@ -44,7 +44,7 @@ import logging
 
 import numpy as np
 
-from ..band_lu import Factors
+from ..block_lu import Factors
 from ..errors import BlowUpError, ConvergenceError
 from ..fused import fused_residual
 from ..model import State
@@ -96,7 +96,7 @@ class GeneralizedAlpha(Integrator):
         Run the Newton iteration as one compiled call
         (:mod:`~yarn_env.integrators.ga_kernel`) where the model's terms allow
         it (:attr:`~yarn_env.model.Model.fused`), with a block-tridiagonal LU
-        (:mod:`~yarn_env.band_lu`); False: the Python loop of :meth:`_newton`
+        (:mod:`~yarn_env.block_lu`); False: the Python loop of :meth:`_newton`
         (same rules, LAPACK's band LU).
     """
 
@@ -175,8 +175,7 @@ class GeneralizedAlpha(Integrator):
             self._free = model.free_sel
             self._Q = np.empty(model.n_dof)
             n = self._band.n
-            self._factors = Factors(model.free_index, model.n_nodes, self._band.kl,
-                                    self._band.ku).arrays
+            self._factors = Factors(model.free_index, model.n_nodes).arrays
             self._work = np.zeros((6, n))
             self._stats = np.zeros(2)
         if state.acc is None:

@@ -1,15 +1,23 @@
-"""Band LU factorization and solve as compiled kernels.
+"""Block-tridiagonal LU of the Newton matrices, as compiled kernels.
 
-The same algorithm as LAPACK's unblocked ``dgbtf2`` / ``dgbtrs`` (partial
-pivoting by rows within the band, fill-in of ``kl`` extra superdiagonals), on a
-symmetrically equilibrated copy of the matrix (as
-:meth:`yarn_env.banded.BandMatrix.factor`), written so that compiled callers
-(the generalized-alpha Newton kernel) factorize without returning to Python.
+An element couples only its two nodes, so on the node-major free coordinates
+every matrix of the model is block tridiagonal with one block per node (at
+most 12 x 12). Block elimination, with partial pivoting inside each diagonal
+block and none between blocks, costs about ``4 * 12^3`` operations per node
+against about ``12 * 23 * 35`` for LAPACK's band LU (``dgbtrf``), and it is
+exact in exact arithmetic. Without exchanges between blocks it is as stable as
+the band LU only while the Schur complements stay well away from singular:
+:func:`block_lu_factor` reports the smallest pivot relative to the largest entry
+of its block, and :func:`factor` refuses a factorization below
+:data:`BLOCK_PIVOT_MIN`. The generalized-alpha step then fails and is halved; a
+shorter step weights the (positive definite) mass matrix more. Measured on the
+Newton matrices of Case 2 under random gripper actions the smallest relative
+pivot was 5e-6.
 
-Layout: the input is LAPACK's general band layout ``ab (2 kl + ku + 1, n)``
-with ``A[i, j]`` at ``ab[kl + ku + i - j, j]`` (as everywhere in the package).
-The factors are kept transposed, ``lu (n, 2 kl + ku + 1)`` with ``A[i, j]`` at
-``lu[j, kl + ku + i - j]``, so that the entries of a column are contiguous.
+The matrix comes in LAPACK's general band layout ``ab (2 kl + ku + 1, n)``
+with ``A[i, j]`` at ``ab[kl + ku + i - j, j]`` (as everywhere in the package),
+and is equilibrated symmetrically first, as
+:meth:`yarn_env.banded.BandMatrix.factor` does.
 """
 from __future__ import annotations
 
@@ -19,119 +27,8 @@ from numba import njit
 from .kernels import CACHE
 
 
-@njit(cache=CACHE)
-def band_lu_factor(ab, kl, ku, lu, piv, s):
-    """Factorize ``S A S = P L U`` with ``S = diag(s)``, ``s_i = 1 / sqrt(|A_ii|)``.
-
-    Parameters
-    ----------
-    ab : (2 kl + ku + 1, n) the matrix in LAPACK band layout (not changed)
-    lu : (n, 2 kl + ku + 1) out: the factors (transposed band layout)
-    piv : (n,) int64 out: the row exchanged with row ``j`` at step ``j``
-    s : (n,) out: the equilibration
-
-    Returns False when a diagonal entry or a pivot is zero or not finite.
-    """
-    n = ab.shape[1]
-    kv = kl + ku
-    for j in range(n):
-        d = abs(ab[kv, j])
-        if not (d > 0.0) or d == np.inf:
-            return False
-        s[j] = 1.0 / np.sqrt(d)
-    for j in range(n):
-        row = lu[j]
-        for r in range(kl):
-            row[r] = 0.0
-        lo = max(0, j - ku)
-        hi = min(n - 1, j + kl)
-        for r in range(kl, kv + kl + 1):
-            row[r] = 0.0
-        sj = s[j]
-        for i in range(lo, hi + 1):
-            row[kv + i - j] = ab[kv + i - j, j] * s[i] * sj
-    m = np.empty(kl)
-    ju = 0
-    for j in range(n):
-        km = min(kl, n - 1 - j)
-        col = lu[j]
-        p = 0
-        big = abs(col[kv])
-        for k in range(1, km + 1):
-            a = abs(col[kv + k])
-            if a > big:
-                big = a
-                p = k
-        piv[j] = j + p
-        if not (big > 0.0) or big == np.inf:
-            return False
-        ju = max(ju, min(j + ku + p, n - 1))
-        if p != 0:
-            for c in range(j, ju + 1):
-                rc = lu[c]
-                t = rc[kv + j + p - c]
-                rc[kv + j + p - c] = rc[kv + j - c]
-                rc[kv + j - c] = t
-        if km > 0:
-            inv = 1.0 / col[kv]
-            for k in range(1, km + 1):
-                col[kv + k] *= inv
-                m[k - 1] = col[kv + k]
-            for c in range(j + 1, ju + 1):
-                rc = lu[c]
-                base = kv + j - c + 1
-                f = rc[base - 1]
-                if f != 0.0:
-                    for k in range(km):
-                        rc[base + k] -= m[k] * f
-    return True
-
-
-@njit(cache=CACHE)
-def band_lu_solve(lu, piv, s, kl, ku, b, x):
-    """``x = A^-1 b`` from :func:`band_lu_factor`'s factors (``x`` may be ``b``)."""
-    n = lu.shape[0]
-    kv = kl + ku
-    for i in range(n):
-        x[i] = b[i] * s[i]
-    for j in range(n - 1):
-        p = piv[j]
-        if p != j:
-            t = x[p]
-            x[p] = x[j]
-            x[j] = t
-        xj = x[j]
-        if xj != 0.0:
-            col = lu[j]
-            for k in range(1, min(kl, n - 1 - j) + 1):
-                x[j + k] -= col[kv + k] * xj
-    for j in range(n - 1, -1, -1):
-        col = lu[j]
-        xj = x[j] / col[kv]
-        x[j] = xj
-        if xj != 0.0:
-            for i in range(max(0, j - kv), j):
-                x[i] -= col[kv + i - j] * xj
-    for i in range(n):
-        x[i] *= s[i]
-
-
-# ----------------------------------------------------------------------------
-# block-tridiagonal LU: the Newton matrices of a chain of elements
-# ----------------------------------------------------------------------------
-#
-# An element couples only its two nodes, so on the node-major free coordinates
-# every matrix of the model is block tridiagonal with one block per node (at
-# most 12 x 12). Block elimination without exchanges between blocks and with
-# partial pivoting inside each diagonal block costs about 4 * 12^3 operations
-# per node against about 12 * 23 * 35 for the band LU, and it is exact in
-# exact arithmetic; it is as stable as the band LU when the Schur complements
-# stay well away from singular, which :func:`block_lu_factor` checks (the
-# smallest pivot relative to the largest entry of its block). Where that check
-# fails the caller falls back to the band LU.
-
 #: smallest pivot, relative to the largest entry of its (equilibrated) block,
-#: that :func:`block_lu_factor` accepts
+#: that :func:`factor` accepts
 BLOCK_PIVOT_MIN = 1e-8
 
 
@@ -329,48 +226,30 @@ def block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x):
         x[i] *= s[i]
 
 
-# ----------------------------------------------------------------------------
-# the factorization a Newton iteration keeps: block LU, band LU where it must
-# ----------------------------------------------------------------------------
-
 class Factors:
     """Work arrays of :func:`factor` / :func:`solve` for a matrix on ``free_index``.
 
-    ``arrays`` is the tuple the kernels take: ``(bo, Dlu, Dpiv, G, Lb, lu, piv, s,
-    mode)``, ``mode[0]`` 1 after a block LU, 2 after a band LU, 0 when none holds.
+    ``arrays`` is the tuple the kernels take: ``(bo, Dlu, Dpiv, G, Lb, s)`` of
+    :func:`block_lu_factor`.
     """
 
-    def __init__(self, free_index, n_nodes, kl, ku):
+    def __init__(self, free_index, n_nodes):
         bo = node_blocks(free_index, n_nodes)
         nb = bo.size - 1
-        n = int(bo[-1])
         self.arrays = (bo, np.zeros((nb, 12, 12)), np.zeros((nb, 12), dtype=np.int64),
-                       np.zeros((nb, 12, 12)), np.zeros((nb, 12, 12)),
-                       np.zeros((n, 2 * kl + ku + 1)), np.zeros(n, dtype=np.int64), np.ones(n),
-                       np.zeros(1, dtype=np.int64))
+                       np.zeros((nb, 12, 12)), np.zeros((nb, 12, 12)), np.ones(int(bo[-1])))
 
 
 @njit(cache=CACHE)
 def factor(ab, kl, ku, fac):
-    """Factorize ``ab`` (LAPACK band layout) into ``fac`` (:class:`Factors`): the block
-    LU, or the band LU when a block pivot is below :data:`BLOCK_PIVOT_MIN`.
-    Returns False when the matrix is singular or not finite."""
-    bo, Dlu, Dpiv, G, Lb, lu, piv, s, mode = fac
-    mode[0] = 0
-    if block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s) >= BLOCK_PIVOT_MIN:
-        mode[0] = 1
-        return True
-    if band_lu_factor(ab, kl, ku, lu, piv, s):
-        mode[0] = 2
-        return True
-    return False
+    """Factorize ``ab`` into ``fac`` (:class:`Factors`); False when the matrix is singular,
+    not finite, or a block pivot is below :data:`BLOCK_PIVOT_MIN`."""
+    bo, Dlu, Dpiv, G, Lb, s = fac
+    return block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s) >= BLOCK_PIVOT_MIN
 
 
 @njit(cache=CACHE)
-def solve(fac, kl, ku, b, x):
+def solve(fac, b, x):
     """``x = A^-1 b`` with the factors of :func:`factor` (``x`` may be ``b``)."""
-    bo, Dlu, Dpiv, G, Lb, lu, piv, s, mode = fac
-    if mode[0] == 1:
-        block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x)
-    else:
-        band_lu_solve(lu, piv, s, kl, ku, b, x)
+    bo, Dlu, Dpiv, G, Lb, s = fac
+    block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x)
