@@ -164,12 +164,16 @@ class BenchRun:
         return self.scene.run.t_end
 
 
-def run_once(scene: Scene, cap_s: float | None = None) -> BenchRun:
+def run_once(scene: Scene, cap_s: float | None = None, compiled: bool = True) -> BenchRun:
     """Run ``scene`` as :func:`~yarn_env.simulate.simulate` does, keeping the
     coordinates at its report times; stop (``status = "capped"``) once the
-    wall time passes ``cap_s`` (checked after each accepted step)."""
+    wall time passes ``cap_s`` (checked after each accepted step).
+    ``compiled=False``: generalized-alpha's Newton loop in Python (its
+    ``compiled`` attribute), for comparison."""
     model = build_model(scene)
     integ = make_integrator(scene.solver)
+    if hasattr(integ, "compiled"):
+        integ.compiled = compiled
     integ.reset()
     t_end = scene.run.t_end
     report = [t for t in scene.run.report_times if t <= t_end]
@@ -214,14 +218,15 @@ def repeats_for(wall_s: float, quick: bool) -> int:
     return 2 if wall_s < 8.0 else 1
 
 
-def timed(scene: Scene, repeats: int | Callable[[float], int] = 1, cap_s: float | None = None) -> BenchRun:
+def timed(scene: Scene, repeats: int | Callable[[float], int] = 1, cap_s: float | None = None,
+          compiled: bool = True) -> BenchRun:
     """Run ``scene``, then repeat it; ``wall_s`` is the median of the repeats."""
-    run = run_once(scene, cap_s)
+    run = run_once(scene, cap_s, compiled)
     if not run.ok:
         return run
     n = repeats(run.wall_s) if callable(repeats) else int(repeats)
     for _ in range(max(0, n - 1)):
-        again = run_once(scene, cap_s)
+        again = run_once(scene, cap_s, compiled)
         if not again.ok:
             break
         run.walls.append(again.wall_s)
@@ -1091,13 +1096,14 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
         f"rho_inf {base.solver.rho_inf:g}, {base.run.t_end:g} s; wall = median of {reps} after "
         "warm-up")
     from .presets import PRESETS
-    runs_spec = [("gravity only (baseline)", variant(base, drop=("viscosity", "drag"))),
-                 (f"scene effects ({_effects_text(base)})", base)]
+    runs_spec = [("gravity only (baseline)", variant(base, drop=("viscosity", "drag")), True),
+                 (f"scene effects ({_effects_text(base)})", base, True),
+                 ("scene effects, Newton loop in Python (LAPACK band LU)", base, False)]
     for name, kv in PRESETS.items():
         ov = [f"{sec}.{k}={v!r}" for sec, kv2 in kv.items() for k, v in kv2.items()]
         desc = ", ".join(f"{k} {v:g}" for sec, kv2 in kv.items() for k, v in kv2.items())
-        runs_spec.append((f"preset {name} ({desc})", variant(case, ov)))
-    rep(f"warm-up: {warm_up(s for _, s in runs_spec):.1f} s")
+        runs_spec.append((f"preset {name} ({desc})", variant(case, ov), True))
+    rep(f"warm-up: {warm_up(s for _, s, _ in runs_spec):.1f} s")
 
     ref = None
     for tag in (st.tag, "full", "quick"):
@@ -1117,9 +1123,9 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
             rep(f"reference: computed here, {n} el, dt {dt:g}, rho {REF_RHO:g} ({ref.wall_s:.1f} s;"
                 " run bench accuracy first to reuse its reference)")
         rows, baseline = [], None
-        for label, sc in runs_spec:
+        for label, sc, compiled in runs_spec:
             bar.set_postfix_str(label, refresh=True)
-            r = timed(sc, reps)
+            r = timed(sc, reps, compiled=compiled)
             bar.update(1)
             if baseline is None:
                 baseline = r.wall_s
