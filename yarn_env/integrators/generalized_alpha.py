@@ -177,6 +177,10 @@ class GeneralizedAlpha(Integrator):
             n = self._band.n
             self._factors = Factors(model.free_index, model.n_nodes).arrays
             self._work = np.zeros((6, n))
+            # writable like the arrays they stand for: a read-only array is another
+            # numba type and would compile the step kernels twice
+            self._no_inertia = np.zeros(n)
+            self._no_history = np.zeros(0)
             self._stats = np.zeros(2)
         if state.acc is None:
             model.use_aux(state.aux)
@@ -258,11 +262,11 @@ class GeneralizedAlpha(Integrator):
         v = state.v.copy()
         a_drive = model.advance_prescribed(state, q, v, h)
         band, fused, w = self._band, model.fused, self._work
-        inertia = model.M_fd @ a_drive if a_drive.any() else _zeros(band.n)
+        inertia = model.M_fd @ a_drive if a_drive.any() else self._no_inertia
         use_prev = self._acc_prev is not None and abs(self._acc_prev_t - state.t) <= 1e-9 * h
         x = np.empty(band.n)
         ga_prepare(state.q, state.v, state.acc, state.alg,
-                   self._acc_prev if use_prev else _zeros(0),
+                   self._acc_prev if use_prev else self._no_history,
                    h / self._acc_prev_h if use_prev else 0.0, self.predict_ratio, h,
                    am, af, g, b, model.free, w[4], w[5], x)
         bp = b * (1 - af) / (1 - am)
