@@ -41,14 +41,8 @@ from .kernels import CACHE, INNER, scatter_band
 
 
 @njit(**INNER)
-def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
-    """The paper's drag at a point of the element at ``base`` (shape functions
-    ``Sg (8,)``, x-derivatives ``sxg (8,)``): the tangent ``a = r_x`` and the
-    relative velocity ``u = r_dot - wind`` into ``a, u (3,)``, then
-    ``g = -c |a x u| u``, ``Gu = dg/du`` and ``Ga = dg/da`` into ``g (3,)``,
-    ``Gu, Ga (3, 3)``.
-
-    Returns the power ``-g . u >= 0`` [W/m]."""
+def _point_state(q, v, base, Sg, sxg, wind, a, u):
+    """Tangent ``a = r_x`` and relative velocity ``u = r_dot - wind`` (3,) at a point."""
     for i in range(3):
         sa = 0.0
         su = 0.0
@@ -58,6 +52,18 @@ def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
             su += Sg[k] * v[j]
         a[i] = sa
         u[i] = su - wind[i]
+
+
+@njit(**INNER)
+def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
+    """The paper's drag at a point of the element at ``base`` (shape functions
+    ``Sg (8,)``, x-derivatives ``sxg (8,)``): the tangent ``a = r_x`` and the
+    relative velocity ``u = r_dot - wind`` into ``a, u (3,)``, then
+    ``g = -c |a x u| u``, ``Gu = dg/du`` and ``Ga = dg/da`` into ``g (3,)``,
+    ``Gu, Ga (3, 3)``.
+
+    Returns the power ``-g . u >= 0`` [W/m]."""
+    _point_state(q, v, base, Sg, sxg, wind, a, u)
     c = par[0]
     eps = par[3]
     p0 = a[1] * u[2] - a[2] * u[1]
@@ -93,15 +99,7 @@ def _crossflow_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
 
     ``C_n(Re) = 1 + 10 Re^(-2/3)`` for ``Re >= 1`` and ``11`` below.
     Returns the power ``-g . u >= 0`` [W/m]."""
-    for i in range(3):
-        sa = 0.0
-        su = 0.0
-        for k in range(8):
-            j = base + 3 * k + i
-            sa += sxg[k] * q[j]
-            su += Sg[k] * v[j]
-        a[i] = sa
-        u[i] = su - wind[i]
+    _point_state(q, v, base, Sg, sxg, wind, a, u)
     cn = par[0]
     ct = par[1]
     d_nu = par[2]

@@ -254,7 +254,7 @@ class GeneralizedAlpha(Integrator):
 
     def _step_compiled(self, model, state, h):
         """:meth:`_system`, :meth:`_predict` and :meth:`_newton` as compiled calls
-        (:mod:`~yarn_env.integrators.ga_kernel`); returns ``(q, v, x, alg, it)``."""
+        (:mod:`~yarn_env.integrators.ga_kernel`); returns ``(q, v, x, it)``."""
         am, af, g, b = self.alpha_m, self.alpha_f, self.gamma, self.beta
         if model.aux_terms:
             model.begin_step(state.q, state.aux, h)
@@ -283,8 +283,7 @@ class GeneralizedAlpha(Integrator):
             self._band_age = 0
         if it == 0:
             raise _StepFailed(float(self._stats[1]))
-        alg = (af * state.acc - am * state.alg + (1 - af) * x) / (1 - am)
-        return q, v, x, alg, it
+        return q, v, x, it
 
     def _newton(self, model, system, x, h):
         """Newton on ``x`` from the prediction; returns (x, iterations) or raises _StepFailed.
@@ -381,12 +380,12 @@ class GeneralizedAlpha(Integrator):
         """One step of size ``h``; returns the new state or raises _StepFailed."""
         am, af = self.alpha_m, self.alpha_f
         if self.compiled and model.fused is not None:
-            q, v, x, alg, it = self._step_compiled(model, state, h)
+            q, v, x, it = self._step_compiled(model, state, h)
         else:
             system = self._system(model, state, h)
             x, it = self._newton(model, system, self._predict(model, system, state, h), h)
             q, v = system.at(x)
-            alg = (af * state.acc - am * state.alg + (1 - af) * x) / (1 - am)
+        alg = (af * state.acc - am * state.alg + (1 - af) * x) / (1 - am)
         self.newton_iterations += it
         self._band_age += 1
         if it > 4:
