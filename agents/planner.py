@@ -86,7 +86,7 @@ class PlannerAgent:
 
     def plan(self, env) -> tuple:
         """Search a schedule for ``env``'s current scene; returns the best phases."""
-        from yarn_env.env import YarnPiecingEnv
+        from yarn_env.piecing.env import YarnPiecingEnv
         base = env.unwrapped
         sim = YarnPiecingEnv(scene=base.scene)         # the drawn scene, without randomization
         s = self.settings

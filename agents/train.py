@@ -116,7 +116,7 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
     if residual is not None and residual_scale is None:
         residual_scale = DEFAULT_SCALE
     if scene is None:
-        from yarn_env.env import DEFAULT_SCENE
+        from yarn_env.piecing.env import DEFAULT_SCENE
         scene = str(DEFAULT_SCENE)
     out = Path(out)
     if (out / "model.zip").exists() and not force:

@@ -30,9 +30,9 @@ import numpy as np
 
 def table3_motion(scene):
     """Centre-line samples ``(n_t, n_s, 3)`` [m] at every accepted sub-step and their times."""
-    from yarn_env.integrators import make_integrator
-    from yarn_env.model import build_model
-    from yarn_env.env import EnvSettings
+    from yarn_env.solvers import make_integrator
+    from yarn_env.physics.model import build_model
+    from yarn_env.piecing.env import EnvSettings
     model = build_model(scene)
     integ = make_integrator(scene.solver)
     state = model.initial_state()

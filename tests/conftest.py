@@ -6,7 +6,7 @@ import copy
 import numpy as np
 import pytest
 
-from yarn_env.model import build_model
+from yarn_env.physics.model import build_model
 from yarn_env.scene import parse_scene
 
 #: Table 1 polyester bundle (Li et al. 2019)

@@ -6,7 +6,7 @@ import pytest
 from agents.evaluate import evaluate, load_agent, make_env
 from agents.residual import ResidualWrapper, check_residual, find_residual
 from agents.planner import PlannerAgent, PlannerSettings, params_to_phases, schedule_params, score_schedule
-from yarn_env.randomize import draw_scene, parse_ranges
+from yarn_env.piecing.randomize import draw_scene, parse_ranges
 from yarn_env.scene import load_scene
 
 # smooth velocity changes make the physics cheap; these tests do not need Table 3 fidelity
@@ -74,7 +74,7 @@ def test_planner_improves_on_its_start():
     """Seed 0 of piecing_random: Table 3 touches the eye; the planner finds a better schedule."""
     env = make_env("scenes/piecing_random.toml")
     env.reset(seed=0)
-    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.piecing.env import YarnPiecingEnv
     sim = YarnPiecingEnv(scene=env.unwrapped.scene)
     start = score_schedule(sim, params_to_phases(schedule_params("table3"), 0.01, 5.0))[0]
     planner = PlannerAgent(PlannerSettings(population=6, elites=2, iterations=2, seed=0))

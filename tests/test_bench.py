@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from yarn_env import bench
-from yarn_env.model import build_model
+from yarn_env.physics.model import build_model
 
 
 def short(elements=4, t_end=0.01, extra=()):

@@ -1,9 +1,9 @@
-"""The compiled block-tridiagonal LU (yarn_env.block_lu) against dense solves."""
+"""The compiled block-tridiagonal LU (yarn_env.linalg.block_lu) against dense solves."""
 import numpy as np
 import pytest
 
-from yarn_env.banded import BandMatrix
-from yarn_env.block_lu import Factors, block_lu_factor, factor, node_blocks, solve
+from yarn_env.linalg.banded import BandMatrix
+from yarn_env.linalg.block_lu import Factors, block_lu_factor, factor, node_blocks, solve
 
 
 def _band(A, half):
@@ -87,8 +87,8 @@ def test_zero_or_non_finite_entries_are_refused(bad):
 
 def test_newton_matrix_of_a_whipping_yarn():
     """The block LU solves the Newton matrix of Case 2 at dt = 2 ms as accurately as LAPACK."""
-    from yarn_env.integrators import GeneralizedAlpha
-    from yarn_env.model import build_model
+    from yarn_env.solvers import GeneralizedAlpha
+    from yarn_env.physics.model import build_model
     from yarn_env.scene import load_scene
     from yarn_env.simulate import drive_to
     sc = load_scene("scenes/paper_piecing.toml", ["solver.dt=2e-3"])

@@ -8,7 +8,7 @@ import fcl
 import numpy as np
 import pytest
 
-from yarn_env.contact import (
+from yarn_env.piecing.contact import (
     ContactChecker,
     ContactInputError,
     ContactReport,
@@ -16,13 +16,13 @@ from yarn_env.contact import (
     crosses_eye,
     eye_crossing,
 )
-from yarn_env.hook import MESH_TOLERANCE, HookSpec, build_hook
+from yarn_env.piecing.hook import MESH_TOLERANCE, HookSpec, build_hook
 
 SPEC = HookSpec()  # defaults: wire d = 1.8 mm, eye 8 mm, gap 3 mm opposite the arm, arm 40 mm
 R_WIRE = 0.5 * SPEC.wire_diameter
 R_EYE = 0.5 * SPEC.eye_diameter  # inner rim radius
 R_CENTRE = R_EYE + R_WIRE  # wire centreline circle
-# angle between the two wire-end centres (gap definition in yarn_env.hook)
+# angle between the two wire-end centres (gap definition in yarn_env.piecing.hook)
 ALPHA = 2.0 * math.asin((SPEC.gap + SPEC.wire_diameter) / (2.0 * R_CENTRE))
 R_YARN = 2e-4
 SAG = MESH_TOLERANCE * R_WIRE  # largest chord sagitta of the eye centreline polyline

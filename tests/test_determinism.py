@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from yarn_env.integrators import make_integrator
-from yarn_env.model import build_model
+from yarn_env.solvers import make_integrator
+from yarn_env.physics.model import build_model
 from yarn_env.scene import load_scene
 from yarn_env.simulate import simulate
 

@@ -6,9 +6,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from yarn_env.model import build_model
+from yarn_env.physics.model import build_model
 from yarn_env.scene import parse_scene
-from yarn_env.terms.drag import DragTerm, build_drag
+from yarn_env.physics.terms.drag import DragTerm, build_drag
 
 L = 0.32            # yarn length [m]
 D = 0.00092         # diameter [m]

@@ -4,8 +4,8 @@ import pytest
 from scipy.linalg import eigh
 from scipy.spatial.transform import Rotation
 
-from yarn_env.model import build_model
-from yarn_env.static import solve_static
+from yarn_env.physics.model import build_model
+from yarn_env.solvers.static import solve_static
 
 from .conftest import make_scene
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from yarn_env.element import (QuadratureSet, disk_rule, gravity_shape_integral, mass_matrix_8,
+from yarn_env.physics.element import (QuadratureSet, disk_rule, gravity_shape_integral, mass_matrix_8,
                               shape_derivatives, shape_functions)
 
 L_EL, D = 0.04, 0.00092

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from agents import SCHEDULES, ScheduleAgent, get_agent
-from yarn_env.env import DEFAULT_SCENE, YarnPiecingEnv
+from yarn_env.piecing.env import DEFAULT_SCENE, YarnPiecingEnv
 from yarn_env.envs_registration import ENV_ID, register_envs
 from yarn_env.errors import BlowUpError, SceneError
 from yarn_env.scene import load_scene
-from yarn_env.task import TERM_NAMES
+from yarn_env.piecing.task import TERM_NAMES
 
 register_envs()  # until yarn_env/__init__.py does it
 
@@ -285,7 +285,7 @@ def test_scene_without_hook_is_refused():
 # --------------------------------------------------------------------------
 
 def test_rgb_array_and_gif(tmp_path):
-    from yarn_env.render import rollout_frames, write_gif
+    from yarn_env.piecing.render import rollout_frames, write_gif
     e = YarnPiecingEnv(render_mode="rgb_array", max_episode_time=0.02)
     agent = get_agent("table3", e.control_dt, e.v_max)
     frames = rollout_frames(e, agent)

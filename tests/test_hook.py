@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 import trimesh
 
-from yarn_env.hook import MESH_TOLERANCE, HookSpec, HookSpecError, build_hook
+from yarn_env.piecing.hook import MESH_TOLERANCE, HookSpec, HookSpecError, build_hook
 
 TOL = MESH_TOLERANCE  # polygon deviation from the true tube, fraction of the wire radius
 
 SPEC = HookSpec()  # defaults: d = 1.8 mm, eye 8 mm, gap 3 mm at 180 deg, arm 40 mm
 R_WIRE = 0.5 * SPEC.wire_diameter
 R_CENTRE = 0.5 * (SPEC.eye_diameter + SPEC.wire_diameter)  # wire centreline circle
-# angle between the two wire-end centres (gap definition in yarn_env.hook)
+# angle between the two wire-end centres (gap definition in yarn_env.piecing.hook)
 ALPHA = 2.0 * math.asin((SPEC.gap + SPEC.wire_diameter) / (2.0 * R_CENTRE))
 
 
@@ -276,6 +276,6 @@ def test_open_mesh_warns(tmp_path, caplog):
     holed = trimesh.Trimesh(mesh.vertices, mesh.faces[1:], process=False)
     holed.export(tmp_path / "arm_open.stl")
     spec = HookSpec(mesh_eye=tmp_path / "eye.stl", mesh_arm=tmp_path / "arm_open.stl")
-    with caplog.at_level("WARNING", logger="yarn_env.hook"):
+    with caplog.at_level("WARNING", logger="yarn_env.piecing.hook"):
         build_hook(spec)
     assert "not watertight" in caplog.text

@@ -4,8 +4,8 @@ import pytest
 from scipy.linalg import eigh
 
 from yarn_env.errors import BlowUpError
-from yarn_env.integrators import RK45, GeneralizedAlpha
-from yarn_env.model import build_model
+from yarn_env.solvers import RK45, GeneralizedAlpha
+from yarn_env.physics.model import build_model
 
 from .conftest import make_scene
 

@@ -16,7 +16,7 @@ import pytest
 
 from agents import SCHEDULES
 from yarn_env.cli import main
-from yarn_env.replay import replay
+from yarn_env.piecing.replay import replay
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 PIECING = SCENES / "paper_piecing.toml"
@@ -51,7 +51,7 @@ def test_late_schedule_strikes_the_support_arm():
 
 
 def test_cli_exit_code_on_failure(monkeypatch, capsys):
-    import yarn_env.replay as rp
+    import yarn_env.piecing.replay as rp
     fake = {"success": False, "contact": {"part": "arm", "t": 0.19}}
     monkeypatch.setattr(rp, "replay", lambda *a, **k: fake)
     assert main(["replay", str(LATE), "--agent", "table3_late", "--json"]) == 1

@@ -40,9 +40,9 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from yarn_env.model import State, build_model
+from yarn_env.physics.model import State, build_model
 from yarn_env.simulate import simulate
-from yarn_env.static import solve_static
+from yarn_env.solvers.static import solve_static
 
 from .conftest import POLYESTER, make_scene
 
@@ -390,7 +390,7 @@ def kicked(model, vz: float):
     initial condition; ``simulate`` starts from ``model.initial_state()``)."""
     from dataclasses import fields
 
-    from yarn_env.model import Model
+    from yarn_env.physics.model import Model
 
     class Kicked(Model):
         def initial_state(self):
@@ -411,7 +411,7 @@ def test_blow_up_is_a_typed_error():
     :class:`BlowUpError` with the time, the step, the quantity and finite
     coordinates, and returns nothing."""
     from yarn_env.errors import BlowUpError, SimulationError
-    from yarn_env.integrators.base import MAX_SPEED
+    from yarn_env.solvers.base import MAX_SPEED
     sc = _free_yarn()
     with pytest.raises(BlowUpError) as info:
         simulate(sc, model=kicked(build_model(sc), 1e6))
@@ -429,7 +429,7 @@ def test_blow_up_carries_the_last_accepted_state():
     fourth step crosses MAX_SPEED = 1e4 m/s. The error must describe the last
     good state: t = 3 ms, 3 accepted steps, speeds within MAX_SPEED."""
     from yarn_env.errors import BlowUpError
-    from yarn_env.integrators.base import MAX_SPEED
+    from yarn_env.solvers.base import MAX_SPEED
     sc = _free_yarn(g=-1000.0)
     with pytest.raises(BlowUpError) as info:
         simulate(sc, model=kicked(build_model(sc), -(MAX_SPEED - 3.0)))

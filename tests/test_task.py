@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from yarn_env.errors import SceneError
-from yarn_env.hook import HookSpec, build_hook
-from yarn_env.model import build_model
-from yarn_env.task import (TERM_NAMES, CentrelineSampler, PiecingTask, RewardWeights,
+from yarn_env.piecing.hook import HookSpec, build_hook
+from yarn_env.physics.model import build_model
+from yarn_env.piecing.task import (TERM_NAMES, CentrelineSampler, PiecingTask, RewardWeights,
                            point_polyline_distance)
 from tests.conftest import make_scene
 

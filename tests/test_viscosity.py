@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from yarn_env.model import build_model
+from yarn_env.physics.model import build_model
 from yarn_env.simulate import simulate
 
 from .conftest import make_scene
@@ -95,9 +95,9 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
     fused kernels are compiled without their code, and no term calls them."""
     import numba
 
-    import yarn_env.drag_kernels as dk
-    import yarn_env.fused as fused
-    import yarn_env.kernels as k
+    import yarn_env.physics.drag_kernels as dk
+    import yarn_env.physics.fused as fused
+    import yarn_env.physics.kernels as k
 
     def boom(*a, **kw):
         raise AssertionError("kernel of an absent effect was called")

@@ -49,10 +49,10 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from .element import shape_functions
+from .physics.element import shape_functions
 from .errors import SimulationError
-from .integrators import make_integrator
-from .model import build_model
+from .solvers import make_integrator
+from .physics.model import build_model
 from .scene import Scene, load_scene, parse_scene, with_changes
 from .simulate import drive_to
 
@@ -1155,8 +1155,8 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
         n_env_steps = 20 if quick else 120
         try:
             import importlib.util
-            if importlib.util.find_spec("yarn_env.env") is None:
-                raise ImportError("yarn_env.env does not exist")
+            if importlib.util.find_spec("yarn_env.piecing.env") is None:
+                raise ImportError("yarn_env.piecing.env does not exist")
             import gymnasium as gym
             import yarn_env  # noqa: F401
             gym.spec("yarn_env/YarnPiecing-v0")

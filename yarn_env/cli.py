@@ -91,7 +91,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_static(args) -> int:
     from .scene import load_scene
-    from .static import solve_static
+    from .solvers.static import solve_static
     scene = load_scene(args.scene, args.overrides)
     res = solve_static(scene)
     if args.json:
@@ -115,7 +115,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from .replay import replay
+    from .piecing.replay import replay
     gif = _check_out(args.gif, args.force) if args.gif else None
     result = replay(args.scene, args.agent, args.overrides, gif=gif)
     if args.json:

@@ -19,5 +19,5 @@ def register_envs() -> None:
 
     if ENV_ID in registry:
         return
-    register(id=ENV_ID, entry_point="yarn_env.env:YarnPiecingEnv",
+    register(id=ENV_ID, entry_point="yarn_env.piecing.env:YarnPiecingEnv",
              disable_env_checker=False, order_enforce=True)

@@ -8,7 +8,7 @@
   model (``"none"`` switches the effect off) and puts the X-Z shapes side by
   side on the same axes.
 
-The yarn is drawn with :meth:`Model.centreline <yarn_env.model.Model.centreline>`
+The yarn is drawn with :meth:`Model.centreline <yarn_env.physics.model.Model.centreline>`
 (the element's own shape functions between the nodes), the nodes as dots.
 Figures are drawn with the Agg canvas on :class:`matplotlib.figure.Figure`,
 never through ``pyplot``, so no global figure state is left behind.
@@ -31,7 +31,7 @@ from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 
 from .errors import YarnEnvError
-from .model import Model, build_model
+from .physics.model import Model, build_model
 from .scene import Scene, load_scene, parse_scene
 from .simulate import simulate
 
@@ -210,11 +210,11 @@ def draw_shapes_3d(ax, shapes: Shapes) -> None:
 
 
 def load_hook(scene: Scene):
-    """The scene's guide hook (:class:`yarn_env.hook.Hook`) or ``None`` without a ``[hook]`` table."""
+    """The scene's guide hook (:class:`yarn_env.piecing.hook.Hook`) or ``None`` without a ``[hook]`` table."""
     table = scene.raw.get("hook") if scene.raw else None
     if not table:
         return None
-    from .hook import HookSpec, HookSpecError, build_hook
+    from .piecing.hook import HookSpec, HookSpecError, build_hook
     base = Path(scene.source).parent if scene.source else None
     try:
         return build_hook(HookSpec.from_dict(table, base_dir=base))

@@ -205,7 +205,7 @@ class YarnSpec:
         return spec
 
     def material(self):
-        from .material import TransverselyIsotropic
+        from .physics.material import TransverselyIsotropic
         return TransverselyIsotropic.from_paper(self.E_L, self.E_T, self.nu_LT, self.nu_TT,
                                                 self.G_LT, self.G_TT)
 

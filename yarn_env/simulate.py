@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .integrators import make_integrator
-from .model import Model, State, build_model
+from .solvers import make_integrator
+from .physics.model import Model, State, build_model
 from .scene import Scene
 
 

@@ -16,8 +16,8 @@ far above ``1/h`` by the factor ``rho_inf`` per step.
 The nonlinear step is solved by Newton's method on ``q''_{n+1}`` with the
 analytic Jacobian ``M + h gamma' C + h^2 beta' K`` (a band matrix; block
 tridiagonal over the nodes). For a model of standard terms the whole step is
-one compiled call (:mod:`~yarn_env.integrators.ga_kernel`, block LU of
-:mod:`~yarn_env.block_lu`); otherwise the Python loop below runs with LAPACK's
+one compiled call (:mod:`~yarn_env.solvers.ga_kernel`, block LU of
+:mod:`~yarn_env.linalg.block_lu`); otherwise the Python loop below runs with LAPACK's
 band LU. The rules are the same:
 
 - the start is the last acceleration where the motion is smooth and the
@@ -44,10 +44,10 @@ import logging
 
 import numpy as np
 
-from ..block_lu import Factors
+from ..linalg.block_lu import Factors
 from ..errors import BlowUpError, ConvergenceError
-from ..fused import fused_residual
-from ..model import State
+from ..physics.fused import fused_residual
+from ..physics.model import State
 from .base import Integrator, check_finite
 from .ga_kernel import ga_newton, ga_prepare
 
@@ -94,9 +94,9 @@ class GeneralizedAlpha(Integrator):
         Accepted steps before a shortened step doubles again.
     compiled : bool
         Run the Newton iteration as one compiled call
-        (:mod:`~yarn_env.integrators.ga_kernel`) where the model's terms allow
-        it (:attr:`~yarn_env.model.Model.fused`), with a block-tridiagonal LU
-        (:mod:`~yarn_env.block_lu`); False: the Python loop of :meth:`_newton`
+        (:mod:`~yarn_env.solvers.ga_kernel`) where the model's terms allow
+        it (:attr:`~yarn_env.physics.model.Model.fused`), with a block-tridiagonal LU
+        (:mod:`~yarn_env.linalg.block_lu`); False: the Python loop of :meth:`_newton`
         (same rules, LAPACK's band LU).
     """
 
@@ -151,7 +151,7 @@ class GeneralizedAlpha(Integrator):
         """Halvings of the step after a jump of the gripper's velocity (0 without one).
 
         The free coordinates keep their velocities through the jump ``dv``
-        [m/s] (:meth:`~yarn_env.model.Model.set_drive_velocity`), so the
+        [m/s] (:meth:`~yarn_env.physics.model.Model.set_drive_velocity`), so the
         element at the gripper turns by about ``|dv| h / l`` [-] in the first
         step and a kink runs into the yarn. The step starts small enough for
         that to stay below ``jump_tol`` (at most ``max_cuts // 2`` halvings) and
@@ -254,7 +254,7 @@ class GeneralizedAlpha(Integrator):
 
     def _step_compiled(self, model, state, h):
         """:meth:`_system`, :meth:`_predict` and :meth:`_newton` as compiled calls
-        (:mod:`~yarn_env.integrators.ga_kernel`); returns ``(q, v, x, it)``."""
+        (:mod:`~yarn_env.solvers.ga_kernel`); returns ``(q, v, x, it)``."""
         am, af, g, b = self.alpha_m, self.alpha_f, self.gamma, self.beta
         if model.aux_terms:
             model.begin_step(state.q, state.aux, h)
@@ -493,7 +493,7 @@ class _StepSystem:
     def residual(self, x) -> np.ndarray:
         """``r(x)`` [N, N m] on the free coordinates."""
         model = self.model
-        if model.fused is not None:   # one compiled call (yarn_env.fused)
+        if model.fused is not None:   # one compiled call (yarn_env.physics.fused)
             r = np.empty(x.size)
             inertia = self.inertia_p if self.inertia_p is not None else _zeros(x.size)
             fused_residual(x, model.free, self.q, self.v, self.q_base, self.v_base, self.cq,

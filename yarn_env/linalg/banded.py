@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-from . import kernels
+from ..physics import kernels
 
 
 class BandMatrix:

@@ -19,7 +19,7 @@ class ElasticTerm(ForceTerm):
       Poisson coupling) on the beam axis only, which removes Poisson locking.
 
     The force and the energy are summed point by point; the tangent from the
-    element invariants of all sets together (:mod:`yarn_env.invariant_kernels`:
+    element invariants of all sets together (:mod:`yarn_env.physics.invariant_kernels`:
     the same integrals at a third of the work).
 
     Parameters

@@ -10,7 +10,7 @@ and ``r(x, y, z) = S(x, y, z) e`` with ``S = [S1 I, ..., S8 I]`` (paper eq. 4),
 This module holds the constants of the element: shape functions, quadrature
 rules, the constant mass matrix and the gravity force in closed form.
 Everything that depends on the state lives in compiled kernels
-(:mod:`yarn_env.kernels`).
+(:mod:`yarn_env.physics.kernels`).
 """
 from __future__ import annotations
 

@@ -26,7 +26,7 @@ class Renderer:
 
     Parameters
     ----------
-    hook : yarn_env.hook.Hook
+    hook : yarn_env.piecing.hook.Hook
     scene : yarn_env.scene.Scene
         For the overview limits (the yarn's length and start).
     size : (int, int)
@@ -110,7 +110,7 @@ class Renderer:
     def draw(self, points: np.ndarray, t: float, task=None) -> np.ndarray:
         """One frame ``(height, width, 3) uint8`` of the yarn at ``points (n, 3)`` [m], time ``t`` [s].
 
-        ``task`` (a :class:`~yarn_env.task.PiecingTask`) adds its contact and
+        ``task`` (a :class:`~yarn_env.piecing.task.PiecingTask`) adds its contact and
         clearances to the picture.
         """
         from .contact import eye_crossing

@@ -45,7 +45,7 @@ the tangent of a sound element never vanishes.
 The generalized force ``Q_k = int S_k g dx`` is integrated with ``n_gp``
 Gauss points per element on the centre line; its Jacobians with respect to
 ``q`` and ``v`` are exact (analytic ``dg/da``, ``dg/du``), see
-:mod:`yarn_env.drag_kernels`.
+:mod:`yarn_env.physics.drag_kernels`.
 
 With a non-zero wind the force does not vanish at ``v = 0``: the term still
 reports ``uses_velocity = True`` (drag is a velocity-dependent force), so a
@@ -144,7 +144,7 @@ class DragTerm(ForceTerm):
     def element_jacobians(self, q, v):
         """``(dQ/dq, dQ/dv)`` of every element, each ``(n_el, 24, 24)`` (for tests).
 
-        Element by element through :func:`~yarn_env.drag_kernels.drag_add_jacobian`
+        Element by element through :func:`~yarn_env.physics.drag_kernels.drag_add_jacobian`
         into a band that holds the element's 24 coordinates, all free."""
         free_index = np.arange(24)
         ab = np.empty((70, 24))          # kl = ku = 23: every entry of a 24 x 24 block

@@ -2,7 +2,7 @@
 
 Example::
 
-    from yarn_env.replay import replay
+    from yarn_env.piecing.replay import replay
     result = replay("scenes/paper_piecing.toml", "table3")
     result["success"], result["min_clearance_m"]
 """

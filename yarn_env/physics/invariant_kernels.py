@@ -26,7 +26,7 @@ summed from the second Piola-Kirchhoff stress ``S`` at the points, and only
 the material part of the tangent (no cancellation) uses ``C2``.
 
 These are the same integrals as the point-by-point kernels of
-:mod:`yarn_env.kernels` (the tensors are built with the same quadrature), at a
+:mod:`yarn_env.physics.kernels` (the tensors are built with the same quadrature), at a
 fraction of the work: the material tangent costs 36 blocks of ``E^T T E``
 (8 x 3 ``E``) instead of a ``B^T D B`` per point, and every integration set
 (the volume and the ECM axis set) folds into one tensor.

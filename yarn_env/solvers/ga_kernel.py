@@ -1,10 +1,10 @@
 """The Newton iteration of a generalized-alpha step as one compiled call.
 
-:class:`~yarn_env.integrators.generalized_alpha.GeneralizedAlpha` solves each
+:class:`~yarn_env.solvers.generalized_alpha.GeneralizedAlpha` solves each
 step's equations ``r(x) = M_ff x - Q_f(q(x), v(x)) + inertia = 0`` for the
 acceleration ``x``. For a model whose terms are all standard
-(:class:`~yarn_env.fused.FusedTerms`) the whole iteration runs here: residuals,
-Newton matrices, their block LU (:mod:`yarn_env.block_lu`), the Levenberg-Marquardt
+(:class:`~yarn_env.physics.fused.FusedTerms`) the whole iteration runs here: residuals,
+Newton matrices, their block LU (:mod:`yarn_env.linalg.block_lu`), the Levenberg-Marquardt
 limit and the convergence tests, with no return to Python in between. The
 rules are those of :meth:`GeneralizedAlpha._newton` (documented there);
 :func:`ga_prepare` sets up the step's equations and prediction as
@@ -17,9 +17,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..block_lu import factor, solve
-from ..fused import fused_newton_matrix, fused_residual
-from ..kernels import CACHE
+from ..linalg.block_lu import factor, solve
+from ..physics.fused import fused_newton_matrix, fused_residual
+from ..physics.kernels import CACHE
 
 
 @njit(cache=CACHE)
@@ -76,7 +76,7 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     inertia : (n_free,) drive inertia ``M_fd a_drive`` [N] (zeros without a ramp)
     data : :meth:`FusedTerms.data`
     ab : (2 kl + ku + 1, n_free) the Newton matrix (LAPACK band layout, rebuilt here)
-    fac : the factorization of ``ab`` (:class:`~yarn_env.block_lu.Factors`); valid on
+    fac : the factorization of ``ab`` (:class:`~yarn_env.linalg.block_lu.Factors`); valid on
         entry unless ``refresh_first``
     work : (>= 4, n_free) scratch (rows 0-3); Q : (n_dof,) scratch
     refresh_first : bool

@@ -18,8 +18,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .errors import SceneError
-from .scene import Scene, apply_overrides, parse_scene
+from ..errors import SceneError
+from ..scene import Scene, apply_overrides, parse_scene
 
 ALLOWED_SECTIONS = ("yarn", "hook")
 

@@ -1,6 +1,6 @@
 """Compiled kernels of the air-drag term (numba), on plain arrays.
 
-Same conventions as :mod:`yarn_env.kernels`: ``q, v (n_dof,)``, element ``e``
+Same conventions as :mod:`yarn_env.physics.kernels`: ``q, v (n_dof,)``, element ``e``
 owns ``q[12 e : 12 e + 24]``, shape block ``k`` is ``q[12 e + 3 k : 12 e + 3 k + 3]``;
 forces are *added* into ``out``; Jacobians ``-cq dQ/dq - cv dQ/dv`` are added
 into a LAPACK band ``ab`` through ``free_index``.

@@ -1,8 +1,8 @@
 """The Gymnasium environment: a gripper pulls the yarn through the guide hook.
 
-Three roles (dm_control's split): the physics (:class:`~yarn_env.model.Model`
+Three roles (dm_control's split): the physics (:class:`~yarn_env.physics.model.Model`
 and an integrator) knows nothing of the task; the task
-(:class:`~yarn_env.task.PiecingTask`) computes contact, success and the
+(:class:`~yarn_env.piecing.task.PiecingTask`) computes contact, success and the
 reward terms from centre-line samples; :class:`YarnPiecingEnv` only
 orchestrates: action -> gripper velocity -> physics sub-steps (with a contact
 check after each) -> task -> observation.
@@ -19,12 +19,12 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .envs_registration import ENV_ID
-from .errors import SceneError, SimulationError, unknown_key_error
+from ..envs_registration import ENV_ID
+from ..errors import SceneError, SimulationError, unknown_key_error
 from .hook import HookSpec, HookSpecError, build_hook
-from .integrators import make_integrator
-from .model import State, build_model
-from .scene import Scene, load_scene, with_changes
+from ..solvers import make_integrator
+from ..physics.model import State, build_model
+from ..scene import Scene, load_scene, with_changes
 from .task import TERM_NAMES, CentrelineSampler, PiecingTask, RewardWeights, StepStatus
 
 log = logging.getLogger(__name__)
@@ -32,7 +32,7 @@ log = logging.getLogger(__name__)
 __all__ = ["DEFAULT_SCENE", "ENV_ID", "EnvSettings", "YarnPiecingEnv", "load_hook"]
 
 #: the bundled Case 2 scene (Li et al. 2019, Table 3) with its guide hook
-DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "paper_piecing.toml"
+DEFAULT_SCENE = Path(__file__).resolve().parents[2] / "scenes" / "paper_piecing.toml"
 
 #: bound [m/s] of the optional velocity observations (values beyond are clipped)
 VELOCITY_BOUND = 50.0
@@ -87,7 +87,7 @@ class EnvSettings:
 
 
 def load_hook(scene: Scene):
-    """The :class:`~yarn_env.hook.Hook` of a scene's ``[hook]`` table.
+    """The :class:`~yarn_env.piecing.hook.Hook` of a scene's ``[hook]`` table.
 
     Raises
     ------
@@ -126,7 +126,7 @@ class YarnPiecingEnv(gym.Env):
 
     All quantities are SI (m, s, m/s) in the world frame: X along the straight
     yarn, Z up (gravity -Z). The hook pose and size are in the scene's
-    ``[hook]`` table (see :mod:`yarn_env.hook`).
+    ``[hook]`` table (see :mod:`yarn_env.piecing.hook`).
 
     ## Action Space
     ``Box(-1, 1, (3,), float32)``: the gripper velocity divided by the scene's
@@ -185,12 +185,12 @@ class YarnPiecingEnv(gym.Env):
 
     Defaults ``w_progress = 100 /m, w_clearance = 0.1, c0 = 2 mm,
     w_contact = 10, w_success = 10, w_control = 0.01``; the scene's
-    ``[env.reward]`` table changes them (:class:`~yarn_env.task.RewardWeights`).
+    ``[env.reward]`` table changes them (:class:`~yarn_env.piecing.task.RewardWeights`).
 
     ## Starting State
     The straight yarn at rest at ``t = 0`` (the scene's ``yarn.start`` and
     ``yarn.direction``). A scene with a ``[random]`` table (hook pose, yarn
-    properties, the yarn's start; :mod:`yarn_env.randomize`) draws a new scene
+    properties, the yarn's start; :mod:`yarn_env.piecing.randomize`) draws a new scene
     from ``self.np_random`` at every ``reset``; ``reset(seed=...)`` makes the
     draw reproducible. ``env.unwrapped.scene`` is the scene of the episode.
 
@@ -325,7 +325,7 @@ class YarnPiecingEnv(gym.Env):
     # the one place that uses self.np_random
     def _initial_state(self) -> State:
         """The start state of an episode: with ``[random]`` ranges in the scene, a
-        new scene is drawn from ``self.np_random`` (:mod:`yarn_env.randomize`)."""
+        new scene is drawn from ``self.np_random`` (:mod:`yarn_env.piecing.randomize`)."""
         if self.ranges:
             from .randomize import draw_scene
             self._build(draw_scene(self.base_scene, self.ranges, self.np_random))

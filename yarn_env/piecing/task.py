@@ -7,7 +7,7 @@ and never sees the simulator: the environment advances the physics and hands
 the task the samples
 
 * at every physics sub-step boundary (:meth:`PiecingTask.observe_substep`):
-  the swept contact test of :class:`~yarn_env.contact.ContactChecker`
+  the swept contact test of :class:`~yarn_env.piecing.contact.ContactChecker`
   between consecutive sub-steps (its conservative sweep covers the motion in
   between, so a yarn that crosses a wire within one sub-step is still caught)
   and the running minimum clearance to each hook part;
@@ -20,7 +20,7 @@ The yarn is *hooked* at a control step at time ``t`` when
 
 1. ``t >= success_min_time`` (scene ``[env] success_min_time``, default 0 s);
 2. the yarn centre-line crosses the eye's open disc strictly inside the rim
-   less one yarn radius (:func:`~yarn_env.contact.crosses_eye` with
+   less one yarn radius (:func:`~yarn_env.piecing.contact.crosses_eye` with
    ``margin = yarn_radius``), so the yarn lies in the eye without touching
    it; and
 3. no part of the hook (neither the eye's wire nor the support arm) has been
@@ -37,7 +37,7 @@ Clearance
 ``min_clearance[part]`` is the smallest surface-to-surface distance [m]
 between the yarn and that part over all sub-steps so far (0 once touched);
 it is never larger than the true distance (see
-:class:`~yarn_env.contact.ContactChecker`).
+:class:`~yarn_env.piecing.contact.ContactChecker`).
 
 Reward
 ------
@@ -63,7 +63,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .contact import ContactChecker, EyeCrossing, eye_crossing
-from .errors import SceneError, unknown_key_error
+from ..errors import SceneError, unknown_key_error
 from .hook import Hook
 
 __all__ = ["CentrelineSampler", "PiecingTask", "RewardWeights", "StepStatus", "TERM_NAMES"]
@@ -83,7 +83,7 @@ class CentrelineSampler:
 
     Parameters
     ----------
-    model : yarn_env.model.Model
+    model : yarn_env.physics.model.Model
     per_element : int
         Samples per element (``n_samples = n_el * per_element + 1``).
     """

@@ -1,7 +1,7 @@
 """Time integrators: separate objects that step a model's state.
 
 The model never knows which integrator drives it. Each integrator declares
-its order of accuracy and advances a :class:`~yarn_env.model.State` to a
+its order of accuracy and advances a :class:`~yarn_env.physics.model.State` to a
 target time with :meth:`advance`.
 """
 from .base import Integrator, check_finite

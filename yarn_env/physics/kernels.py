@@ -7,7 +7,7 @@ Conventions shared by every kernel:
   entries ``q[12 e + 3 k : 12 e + 3 k + 3]``.
 - Integration points come as ``sx, sy, sz (n_gp, 8)`` shape-function
   derivatives and volume weights ``w (n_gp,)`` (see
-  :class:`yarn_env.element.QuadratureSet`); the same for every element.
+  :class:`yarn_env.physics.element.QuadratureSet`); the same for every element.
 - Forces are *added* into ``out`` as generalized forces on the right-hand side
   of ``M q'' = sum Q``.
 - Jacobians are added, times ``scale``, into a LAPACK general band matrix

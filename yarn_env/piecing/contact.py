@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from yarn_env.hook import PART_NAMES, Hook
+from yarn_env.piecing.hook import PART_NAMES, Hook
 
 logger = logging.getLogger(__name__)
 

@@ -17,14 +17,14 @@ pivot was 5e-6.
 The matrix comes in LAPACK's general band layout ``ab (2 kl + ku + 1, n)``
 with ``A[i, j]`` at ``ab[kl + ku + i - j, j]`` (as everywhere in the package),
 and is equilibrated symmetrically first, as
-:meth:`yarn_env.banded.BandMatrix.factor` does.
+:meth:`yarn_env.linalg.banded.BandMatrix.factor` does.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from .kernels import CACHE
+from ..physics.kernels import CACHE
 
 
 #: smallest pivot, relative to the largest entry of its (equilibrated) block,

@@ -5,7 +5,7 @@ from typing import Callable
 
 import numpy as np
 
-from .. import kernels
+from ..physics import kernels
 from ..errors import BlowUpError
 
 #: the largest speed [m/s] any yarn point may reach before the run counts as blown up

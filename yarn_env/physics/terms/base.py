@@ -30,7 +30,7 @@ class ForceTerm:
 
     def add_jacobian(self, q, v, t, cq: float, cv: float, band) -> None:
         """Add ``-cq dQ/dq - cv dQ/dv`` on the free coordinates into ``band``
-        (a :class:`~yarn_env.banded.BandMatrix`). Constant forces add nothing."""
+        (a :class:`~yarn_env.linalg.banded.BandMatrix`). Constant forces add nothing."""
 
     def potential_energy(self, q: np.ndarray) -> float:
         """Potential ``V`` with ``Q = -dV/dq`` for conservative terms [J]; 0 otherwise."""

@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import ConvergenceError
-from .model import Model, build_model
-from .scene import Scene
+from ..errors import ConvergenceError
+from ..physics.model import Model, build_model
+from ..scene import Scene
 
 
 @dataclass

@@ -1,6 +1,6 @@
 """The model's force terms evaluated in one compiled call.
 
-A :class:`~yarn_env.model.Model` sums its terms in Python: one kernel call
+A :class:`~yarn_env.physics.model.Model` sums its terms in Python: one kernel call
 per term and per evaluation. An implicit step evaluates the force two or
 three times and the Newton matrix once, so for a small mesh the calls, not the
 arithmetic, cost most of the time. :class:`FusedTerms` packs the data of the
@@ -18,8 +18,8 @@ compiled callers inline them. They unpack it and call :func:`terms_force` and
 :func:`terms_newton_matrix`, which get the parts as arguments: the
 compiler removes the branch of a part that is None.
 
-Kernels and conventions are those of :mod:`yarn_env.kernels`,
-:mod:`yarn_env.invariant_kernels` and :mod:`yarn_env.drag_kernels`; the
+Kernels and conventions are those of :mod:`yarn_env.physics.kernels`,
+:mod:`yarn_env.physics.invariant_kernels` and :mod:`yarn_env.physics.drag_kernels`; the
 results are identical to the term-by-term sums (same kernels, same order).
 """
 from __future__ import annotations
@@ -163,7 +163,7 @@ class FusedTerms:
         """The kernels' ``data``: ``(n_el, elastic, fg, kv, fibre, drag)`` with the
         tuples ``elastic = (sx, sy, sz, w, D, C2)``, ``kv = (sx, w, eta)``,
         ``fibre = (sx, w, k, b)``, ``drag = (S, sx, w, paper, crossflow, wind)``
-        (:mod:`yarn_env.drag_kernels`: the parameters of the model in use, None
+        (:mod:`yarn_env.physics.drag_kernels`: the parameters of the model in use, None
         for the other); ``kv``, ``fibre``, ``drag`` are None when the effect is
         absent, and the compiled kernels then hold no code of it. Read at every
         call: the relaxation branch changes ``k, b`` every step."""

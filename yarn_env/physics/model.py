@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .banded import BandMatrix, half_bandwidth
+from ..linalg.banded import BandMatrix, half_bandwidth
 from .element import mass_matrix_8, shape_functions
-from .scene import Scene
+from ..scene import Scene
 from .terms import ElasticTerm, ForceTerm, GravityTerm
 
 
@@ -100,7 +100,7 @@ class Model:
     free_index : (n_dof,) int, free index of each coordinate or -1
     drive : (3,) int or empty, the gripper's position coordinates
     terms : tuple of ForceTerm
-    fused : :class:`~yarn_env.fused.FusedTerms` or None
+    fused : :class:`~yarn_env.physics.fused.FusedTerms` or None
         The same terms as one compiled call (None if a term is not a standard one).
     mass : BandMatrix of ``M_ff``, factorized
     M : (n_dof, n_dof) sparse full mass matrix
@@ -324,7 +324,7 @@ def build_model(scene: Scene) -> Model:
     free_index = -np.ones(n_dof, dtype=np.int64)
     free_index[free] = np.arange(free.size)
     if free.size == 0:
-        from .errors import SceneError
+        from ..errors import SceneError
         raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
                          "ends that leave the yarn some freedom")
     half = half_bandwidth(free_index, n_el)
