@@ -251,7 +251,7 @@ def test_build_drag_uses_spec():
     assert isinstance(term, DragTerm) and term.uses_velocity
     assert term.model == "crossflow" and np.allclose(term.wind, WIND)
     spec = dataclasses.replace(m.scene.effects.drag, model="paper", C_r=0.5)
-    other = build_drag(spec, m.scene, m.n_el, m.l)
+    other = build_drag(spec, m.scene, m.n_el, m.l, m.element)
     assert other.model == "paper" and other.C_r == 0.5 and np.allclose(other.wind, WIND)
 
 

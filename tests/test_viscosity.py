@@ -95,12 +95,17 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
     fused kernels are compiled without their code, and no term calls them."""
     import numba
 
+    import yarn_env.physics.cable as cb
     import yarn_env.physics.drag_kernels as dk
     import yarn_env.physics.fused as fused
     import yarn_env.physics.kernels as k
 
     def boom(*a, **kw):
         raise AssertionError("kernel of an absent effect was called")
+
+    for name in ("cable_kv_force", "cable_kv_tangents"):
+        monkeypatch.setattr(cb, name, boom)
+        monkeypatch.setattr(cb, "_" + name, boom)
 
     for name in ("kv_force", "kv_jacobian", "fibre_force", "fibre_tangent"):
         monkeypatch.setattr(k, name, boom)
@@ -118,11 +123,12 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
     # kernels in use may come from the cache), the fused kernels resolve none of the
     # replaced names
     data = m.fused.data()
-    n_el, el, fg, kv, fb, d = data
-    assert kv is None and fb is None and d is None
+    n_el, parts = data[0], dict(zip(fused.SLOTS, data[1:]))
+    assert all(parts[s] is None for s in ("cable_elastic", "kv", "cable_kv", "fibre", "drag"))
     q, v, out, band = m.q0.copy(), np.zeros(m.n_dof), np.zeros(m.n_dof), m.new_band()
     numba.njit(fused.terms_force.py_func)(q, v, *data, out)
-    numba.njit(fused.terms_newton_matrix.py_func)(q, v, n_el, el, kv, fb, d, m.mass.ab, 1.0,
+    matrix_parts = [parts[s] for s in fused.SLOTS if s != "gravity"]
+    numba.njit(fused.terms_newton_matrix.py_func)(q, v, n_el, *matrix_parts, m.mass.ab, 1.0,
                                                   1e-6, 1e-3, band.free_index, band.ab,
                                                   band.off, m.fused._ke_all, m.fused._ke)
     tr = simulate(sc, model=m)

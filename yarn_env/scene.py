@@ -21,9 +21,12 @@ from typing import Any, Mapping
 import numpy as np
 
 from .errors import SceneError, unknown_key_error
+from .physics.elements import ELEMENTS
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
 FORMULATIONS = ("ecm", "continuum")
+#: the element of a scene that does not name one
+DEFAULT_ELEMENT = "beam"
 INTEGRATORS = ("generalized-alpha", "rk45")
 VISCOSITY_MODELS = ("continuum", "axial", "relaxation")
 DRAG_MODELS = ("paper", "crossflow")
@@ -217,25 +220,31 @@ class YarnSpec:
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """Discretization: ``elements`` equal elements, elastic ``formulation``.
+    """Discretization: ``elements`` equal elements of kind ``element``.
 
-    ``axial_points`` Gauss points per element along the axis (3 is the
-    reduced rule of Chrono's ANCF 3243 beam; 5 integrates the axial strain
-    energy exactly).
+    ``element`` is one of :data:`yarn_env.physics.elements.ELEMENTS` (``"beam"``:
+    the paper's 24-coordinate element, ``"cable"``: the ANCF cable element);
+    ``formulation`` the beam element's elastic form; ``axial_points`` Gauss points per
+    element along the axis (None: the element's default; for the beam 3, the
+    reduced rule of Chrono's ANCF 3243 beam, 5 integrates the axial strain energy
+    exactly).
     """
 
     elements: int
     formulation: str
-    axial_points: int
+    axial_points: int | None
+    element: str = DEFAULT_ELEMENT
 
-    KEYS = ("elements", "formulation", "axial_points")
+    KEYS = ("elements", "formulation", "axial_points", "element")
 
     @classmethod
     def parse(cls, t):
         _check_keys("model", t, cls.KEYS)
         return cls(_int("model", t, "elements", default=8, lo=1, hi=512),
                    _choice("model", t, "formulation", FORMULATIONS, default="ecm"),
-                   _int("model", t, "axial_points", default=3, lo=2, hi=6))
+                   (_int("model", t, "axial_points", lo=2, hi=6) if "axial_points" in t
+                    else None),
+                   _choice("model", t, "element", tuple(ELEMENTS), default=DEFAULT_ELEMENT))
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
 """Band matrices on the free coordinates, factorized with LAPACK's ``gbtrf``.
 
-The ANCF mesh couples only the 24 coordinates of each element, so every
+The ANCF mesh couples only the coordinates of each element (24 for the beam, 12 for the cable), so every
 matrix of the model (mass, stiffness, damping, Newton matrix) is banded with a
 half bandwidth of at most 23 coordinates. Storage follows LAPACK's general band
 layout with room for the fill-in of partial pivoting: ``A[i, j]`` sits at
@@ -100,10 +100,12 @@ class BandMatrix:
 
 
 def half_bandwidth(free_index: np.ndarray, n_el: int) -> int:
-    """Largest ``|i - j|`` between free coordinates that share an element."""
+    """Largest ``|i - j|`` between free coordinates that share an element (node-major
+    coordinates, the same number per node)."""
     h = 0
+    dpn = free_index.size // (n_el + 1)
     for e in range(n_el):
-        idx = free_index[12 * e: 12 * e + 24]
+        idx = free_index[dpn * e: dpn * e + 2 * dpn]
         idx = idx[idx >= 0]
         if idx.size:
             h = max(h, int(idx.max() - idx.min()))

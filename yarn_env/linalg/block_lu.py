@@ -2,7 +2,7 @@
 
 An element couples only its two nodes, so on the node-major free coordinates
 every matrix of the model is block tridiagonal with one block per node (at
-most 12 x 12). Block elimination, with partial pivoting inside each diagonal
+most 12 x 12 for the beam element, 6 x 6 for the cable). Block elimination, with partial pivoting inside each diagonal
 block and none between blocks, costs about ``4 * 12^3`` operations per node
 against about ``12 * 23 * 35`` for LAPACK's band LU (``dgbtrf``), and it is
 exact in exact arithmetic. Without exchanges between blocks it is as stable as
@@ -35,7 +35,8 @@ BLOCK_PIVOT_MIN = 1e-8
 def node_blocks(free_index, n_nodes):
     """Offsets ``bo (n_blocks + 1,)`` of the nodes' free coordinates (nodes without any
     are left out): block ``b`` is ``[bo[b], bo[b + 1])``."""
-    counts = [(free_index[12 * i: 12 * i + 12] >= 0).sum() for i in range(n_nodes)]
+    dpn = free_index.size // n_nodes
+    counts = [(free_index[dpn * i: dpn * i + dpn] >= 0).sum() for i in range(n_nodes)]
     bo = [0]
     for c in counts:
         if c:
@@ -142,10 +143,11 @@ def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s):
     ----------
     ab : (2 kl + ku + 1, n) the matrix in LAPACK band layout (not changed)
     bo : (n_blocks + 1,) block offsets (:func:`node_blocks`)
-    Dlu : (n_blocks, 12, 12) out: LU of the diagonal Schur complements
-    Dpiv : (n_blocks, 12) int64 out: their row exchanges
-    G : (n_blocks, 12, 12) out: ``D_b^-1 U_b`` (``U_b`` the block right of ``D_b``)
-    Lb : (n_blocks, 12, 12) out: the scaled blocks below the diagonal
+    Dlu : (n_blocks, m, m) out: LU of the diagonal Schur complements (``m`` the
+        largest block: the node's coordinates, 12 for the beam, 6 for the cable)
+    Dpiv : (n_blocks, m) int64 out: their row exchanges
+    G : (n_blocks, m, m) out: ``D_b^-1 U_b`` (``U_b`` the block right of ``D_b``)
+    Lb : (n_blocks, m, m) out: the scaled blocks below the diagonal
     s : (n,) out: the equilibration
 
     Returns the smallest relative pivot (:func:`_dense_lu`), 0 if the matrix is
@@ -236,8 +238,9 @@ class Factors:
     def __init__(self, free_index, n_nodes):
         bo = node_blocks(free_index, n_nodes)
         nb = bo.size - 1
-        self.arrays = (bo, np.zeros((nb, 12, 12)), np.zeros((nb, 12), dtype=np.int64),
-                       np.zeros((nb, 12, 12)), np.zeros((nb, 12, 12)), np.ones(int(bo[-1])))
+        m = int(np.diff(bo).max())
+        self.arrays = (bo, np.zeros((nb, m, m)), np.zeros((nb, m), dtype=np.int64),
+                       np.zeros((nb, m, m)), np.zeros((nb, m, m)), np.ones(int(bo[-1])))
 
 
 @njit(cache=CACHE)

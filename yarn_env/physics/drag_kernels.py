@@ -1,12 +1,14 @@
 """Compiled kernels of the air-drag term (numba), on plain arrays.
 
-Same conventions as :mod:`yarn_env.physics.kernels`: ``q, v (n_dof,)``, element ``e``
-owns ``q[12 e : 12 e + 24]``, shape block ``k`` is ``q[12 e + 3 k : 12 e + 3 k + 3]``;
+Same conventions as :mod:`yarn_env.physics.kernels`: ``q, v (n_dof,)``; with ``n_k``
+shape functions per element (8 for the beam, 4 for the cable) and ``s = 3 n_k / 2``
+coordinates per node, element ``e`` owns ``q[s e : s e + 2 s]`` and its shape block ``k``
+is ``q[s e + 3 k : s e + 3 k + 3]``;
 forces are *added* into ``out``; Jacobians ``-cq dQ/dq - cv dQ/dv`` are added
 into a LAPACK band ``ab`` through ``free_index``.
 
 The points are centre-line points (``y = z = 0``) given by their shape
-functions ``S (n_gp, 8)``, x-derivatives ``sx (n_gp, 8)`` and *line* weights
+functions ``S (n_gp, n_k)``, x-derivatives ``sx (n_gp, n_k)`` and *line* weights
 ``w (n_gp,)`` [m] (Gauss weight times the reference element length). At a point
 
     a = r_x = sum_k sx_k e_k            deformed tangent, |a| = ds/dx [-]
@@ -46,7 +48,7 @@ def _point_state(q, v, base, Sg, sxg, wind, a, u):
     for i in range(3):
         sa = 0.0
         su = 0.0
-        for k in range(8):
+        for k in range(Sg.shape[0]):
             j = base + 3 * k + i
             sa += sxg[k] * q[j]
             su += Sg[k] * v[j]
@@ -164,15 +166,17 @@ def _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
     g = np.empty(3)
     Gu = np.empty((3, 3))
     Ga = np.empty((3, 3))
+    nk = S.shape[1]
+    stride = 3 * nk // 2
     for e in range(n_el):
-        base = 12 * e
+        base = stride * e
         for p in range(w.shape[0]):
             Sg = S[p]
             if paper is not None:
                 _paper_point(q, v, base, Sg, sx[p], wind, paper, a, u, g, Gu, Ga)
             if crossflow is not None:
                 _crossflow_point(q, v, base, Sg, sx[p], wind, crossflow, a, u, g, Gu, Ga)
-            for k in range(8):
+            for k in range(nk):
                 wk = w[p] * Sg[k]
                 for i in range(3):
                     out[base + 3 * k + i] += wk * g[i]
@@ -197,8 +201,10 @@ def drag_power(q, v, n_el, S, sx, w, paper, crossflow, wind):
     Ga = np.empty((3, 3))
     still = wind[0] == 0.0 and wind[1] == 0.0 and wind[2] == 0.0
     total = 0.0
+    nk = S.shape[1]
+    stride = 3 * nk // 2
     for e in range(n_el):
-        base = 12 * e
+        base = stride * e
         for p in range(w.shape[0]):
             Sg = S[p]
             pu = 0.0
@@ -212,7 +218,7 @@ def drag_power(q, v, n_el, S, sx, w, paper, crossflow, wind):
                 gv = 0.0
                 for i in range(3):
                     rd = 0.0
-                    for k in range(8):
+                    for k in range(nk):
                         rd += Sg[k] * v[base + 3 * k + i]
                     gv += g[i] * rd
                 total -= w[p] * gv
@@ -223,20 +229,20 @@ def drag_power(q, v, n_el, S, sx, w, paper, crossflow, wind):
 def _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, free_index, ab, off):
     """Add ``-cq dQ/dq - cv dQ/dv`` on the free coordinates into band ``ab``.
 
-    Element by element: ``ke (24, 24) = cq dQ_e/dq_e + cv dQ_e/dv_e``, then
+    Element by element: ``ke (3 n_k, 3 n_k) = cq dQ_e/dq_e + cv dQ_e/dv_e``, then
     ``-ke`` into the band."""
     a = np.empty(3)
     u = np.empty(3)
     g = np.empty(3)
     Gu = np.empty((3, 3))
     Ga = np.empty((3, 3))
-    M = np.empty((8, 3, 3))
-    ke = np.empty((24, 24))
+    nk = S.shape[1]
+    stride = 3 * nk // 2
+    M = np.empty((nk, 3, 3))
+    ke = np.empty((3 * nk, 3 * nk))
     for e in range(n_el):
-        base = 12 * e
-        for i in range(24):
-            for j in range(24):
-                ke[i, j] = 0.0
+        base = stride * e
+        ke[:, :] = 0.0
         for p in range(w.shape[0]):
             Sg = S[p]
             sxg = sx[p]
@@ -246,17 +252,17 @@ def _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, fre
                 _crossflow_point(q, v, base, Sg, sxg, wind, crossflow, a, u, g, Gu, Ga)
             wp = w[p]
             # M[l] = cv S_l Gu + cq sx_l Ga  (3x3 per block l)
-            for l in range(8):
+            for l in range(nk):
                 fv = cv * Sg[l]
                 fq = cq * sxg[l]
                 for i in range(3):
                     for j in range(3):
                         M[l, i, j] = fv * Gu[i, j] + fq * Ga[i, j]
-            for k in range(8):
+            for k in range(nk):
                 wk = wp * Sg[k]
                 if wk == 0.0:
                     continue
-                for l in range(8):
+                for l in range(nk):
                     if Sg[l] == 0.0 and sxg[l] == 0.0:
                         continue            # the y, z gradient blocks on the axis
                     for i in range(3):

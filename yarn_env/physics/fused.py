@@ -4,10 +4,10 @@ A :class:`~yarn_env.physics.model.Model` sums its terms in Python: one kernel ca
 per term and per evaluation. An implicit step evaluates the force two or
 three times and the Newton matrix once, so for a small mesh the calls, not the
 arithmetic, cost most of the time. :class:`FusedTerms` packs the data of the
-standard terms (elastic, gravity, Kelvin-Voigt, relaxation, drag) into plain
-arrays and evaluates their sum, the generalized-alpha residual and the Newton
-matrix each in one compiled call. It is built only when every term of the
-model is one of those; a term it does not know leaves the model on the
+terms into plain arrays and evaluates their sum, the generalized-alpha residual
+and the Newton matrix each in one compiled call. Every term declares its place
+in the packed data (``fused_slot``, one of :data:`SLOTS`) and its part
+(``fused_data()``); a term without a slot leaves the model on the
 term-by-term path.
 
 An absent effect is None in the packed data (and the drag model not in use
@@ -27,24 +27,35 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from . import cable as cb
 from . import drag_kernels as dk
 from . import kernels as kn
 from .invariant_kernels import _invariant_tangents
 from .kernels import CACHE, INNER
 
+#: the parts of :meth:`FusedTerms.data` after ``n_el``, in order: the beam's and the
+#: cable's elastic force, the constant loads, the beam's Kelvin-Voigt, the cable's
+#: Kelvin-Voigt, the relaxation branch and the drag
+SLOTS = ("elastic", "cable_elastic", "gravity", "kv", "cable_kv", "fibre", "drag")
+
 
 @njit(cache=CACHE)
-def terms_force(q, v, n_el, el, fg, kv, fb, d, out):
+def terms_force(q, v, n_el, el, cel, fg, kv, ckv, fb, d, out):
     """``out (n_dof,) = Q(q, v)`` [N]: the sum of all terms, from the parts of
-    :meth:`FusedTerms.data`. ``kv``, ``fb``, ``d`` are None for an absent effect:
-    its branch is removed when the kernel is compiled."""
+    :meth:`FusedTerms.data`. A part is None for an absent term: its branch is
+    removed when the kernel is compiled."""
     for i in range(out.shape[0]):
         out[i] = 0.0
-    kn._elastic_force(q, n_el, el[0], el[1], el[2], el[3], el[4], out)
+    if el is not None:
+        kn._elastic_force(q, n_el, el[0], el[1], el[2], el[3], el[4], out)
+    if cel is not None:
+        cb._cable_elastic_force(q, n_el, cel[0], cel[1], cel[2], cel[3], out)
     for i in range(out.shape[0]):
         out[i] += fg[i]
     if kv is not None:
         kn._kv_force(q, v, n_el, kv[0], kv[1], kv[2], out)
+    if ckv is not None:
+        cb._cable_kv_force(q, v, n_el, ckv[0], ckv[1], ckv[2], ckv[3], out)
     if fb is not None:
         kn._fibre_force(q, n_el, fb[0], fb[1], fb[2], fb[3], out)
     if d is not None:
@@ -52,19 +63,32 @@ def terms_force(q, v, n_el, el, fg, kv, fb, d, out):
 
 
 @njit(**INNER)
-def terms_newton_matrix(q, v, n_el, el, kv, fb, d, mass_ab, cm, cq, cv, free_index, ab, off,
-                        ke_all, ke):
+def _scatter_all(ke_all, free_index, stride, scale, ab, off):
+    for e in range(ke_all.shape[0]):
+        kn.scatter_band(ke_all[e], free_index, stride * e, scale, ab, off)
+
+
+@njit(**INNER)
+def terms_newton_matrix(q, v, n_el, el, cel, kv, ckv, fb, d, mass_ab, cm, cq, cv, free_index,
+                        ab, off, ke_all, ke):
     """:func:`fused_newton_matrix` from the parts of :meth:`FusedTerms.data`
-    (None for an absent effect, as in :func:`terms_force`)."""
+    (None for an absent term, as in :func:`terms_force`)."""
     for r in range(ab.shape[0]):
         for j in range(ab.shape[1]):
             ab[r, j] = cm * mass_ab[r, j]
+    stride = ke.shape[0] // 2
     if cq != 0.0:
-        _invariant_tangents(q, n_el, el[5], el[0], el[1], el[2], el[3], el[4], ke_all)
-        for e in range(n_el):
-            kn.scatter_band(ke_all[e], free_index, 12 * e, cq, ab, off)
+        if el is not None:
+            _invariant_tangents(q, n_el, el[5], el[0], el[1], el[2], el[3], el[4], ke_all)
+            _scatter_all(ke_all, free_index, stride, cq, ab, off)
+        if cel is not None:
+            cb._cable_elastic_tangents(q, n_el, cel[0], cel[1], cel[2], cel[3], ke_all)
+            _scatter_all(ke_all, free_index, stride, cq, ab, off)
     if kv is not None:
         kn._kv_jacobian(q, v, n_el, kv[0], kv[1], kv[2], cq, cv, free_index, ab, off, ke)
+    if ckv is not None:
+        cb._cable_kv_tangents(q, v, n_el, ckv[0], ckv[1], ckv[2], ckv[3], cq, cv, ke_all)
+        _scatter_all(ke_all, free_index, stride, 1.0, ab, off)
     if fb is not None:
         if cq != 0.0:
             kn._fibre_tangent(q, n_el, fb[0], fb[1], fb[2], fb[3], cq, free_index, ab, off, ke)
@@ -77,16 +101,16 @@ def terms_newton_matrix(q, v, n_el, el, kv, fb, d, mass_ab, cm, cq, cv, free_ind
 @njit(cache=CACHE, inline="always")
 def fused_force(q, v, data, out):
     """``out (n_dof,) = Q(q, v)`` [N]: the sum of all terms; ``data``: :meth:`FusedTerms.data`."""
-    n_el, el, fg, kv, fb, d = data
-    terms_force(q, v, n_el, el, fg, kv, fb, d, out)
+    n_el, el, cel, fg, kv, ckv, fb, d = data
+    terms_force(q, v, n_el, el, cel, fg, kv, ckv, fb, d, out)
 
 
 @njit(cache=CACHE, inline="always")
 def fused_newton_matrix(q, v, data, mass_ab, cm, cq, cv, free_index, ab, off, ke_all, ke):
     """``ab = cm M + cq K + cv C`` in LAPACK band layout (``K = -dQ/dq``, ``C = -dQ/dv``)."""
-    n_el, el, fg, kv, fb, d = data
-    terms_newton_matrix(q, v, n_el, el, kv, fb, d, mass_ab, cm, cq, cv, free_index, ab, off,
-                        ke_all, ke)
+    n_el, el, cel, fg, kv, ckv, fb, d = data
+    terms_newton_matrix(q, v, n_el, el, cel, kv, ckv, fb, d, mass_ab, cm, cq, cv, free_index,
+                        ab, off, ke_all, ke)
 
 
 @njit(cache=CACHE, inline="always")
@@ -101,8 +125,8 @@ def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_ab, moff, inert
         j = free[i]
         q[j] = q_base[i] + cqx * x[i]
         v[j] = v_base[i] + cvx * x[i]
-    n_el, el, fg, kv, fb, d = data
-    terms_force(q, v, n_el, el, fg, kv, fb, d, Q)
+    n_el, el, cel, fg, kv, ckv, fb, d = data
+    terms_force(q, v, n_el, el, cel, fg, kv, ckv, fb, d, Q)
     kn.band_matvec(mass_ab, moff, x, r)
     big = 0.0
     for i in range(n):
@@ -117,61 +141,51 @@ def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_ab, moff, inert
 
 
 class FusedTerms:
-    """The standard terms of a model as plain arrays for the fused kernels.
+    """The terms of a model as plain arrays for the fused kernels.
 
-    Build with :meth:`build`, which returns None when a term is not one of
-    the standard ones. Terms with internal variables (the relaxation branch)
-    change their coefficients at every step; they are read at every call.
+    Build with :meth:`build`, which returns None when a term has no slot (or two
+    terms claim one). Terms with internal variables (the relaxation branch)
+    change their coefficients at every step; their parts are read at every call.
+
+    Parameters
+    ----------
+    n_el, n_dof : int; node_dof : int, coordinates per node
+    terms : dict slot -> term
     """
 
-    def __init__(self, n_el, n_dof, elastic, gravity, kv, fibre, drag):
-        inv = elastic.invariants
+    def __init__(self, n_el, n_dof, node_dof, terms):
         self.n_el = int(n_el)
-        self._elastic = (inv.sx, inv.sy, inv.sz, inv.w, inv.D, inv.C2)
-        self.fg = gravity.Q.copy() if gravity is not None else np.zeros(n_dof)
-        self._kv = (kv.qs.sx, kv.qs.w, kv.eta) if kv is not None else None
-        self._fibre = fibre
-        self._drag = None if drag is None else (drag.S, drag.sx, drag.w, *drag._laws, drag.wind)
-        self._ke_all = np.zeros((self.n_el, 24, 24))
-        self._ke = np.zeros((24, 24))
+        self._terms = tuple(terms.get(s) for s in SLOTS)
+        gravity = terms.get("gravity")
+        self._fg = gravity.fused_data() if gravity is not None else np.zeros(n_dof)
+        ne = 2 * node_dof
+        self._ke_all = np.zeros((self.n_el, ne, ne))
+        self._ke = np.zeros((ne, ne))
 
     @classmethod
-    def build(cls, n_el: int, n_dof: int, terms) -> "FusedTerms | None":
-        from .terms.drag import DragTerm
-        from .terms.elastic import ElasticTerm
-        from .terms.gravity import GravityTerm
-        from .terms.viscosity import KelvinVoigtTerm, RelaxationTerm
-        found = {"elastic": None, "gravity": None, "kv": None, "fibre": None, "drag": None}
-        kinds = ((ElasticTerm, "elastic"), (GravityTerm, "gravity"), (KelvinVoigtTerm, "kv"),
-                 (RelaxationTerm, "fibre"), (DragTerm, "drag"))
+    def build(cls, n_el: int, n_dof: int, node_dof: int, terms) -> "FusedTerms | None":
+        found = {}
         for term in terms:
-            slot = next((name for k, name in kinds if type(term) is k), None)
-            if slot is None or found[slot] is not None:
+            slot = term.fused_slot
+            if slot is None or slot in found:
                 return None
             found[slot] = term
-        if found["elastic"] is None:
+        if "elastic" not in found and "cable_elastic" not in found:
             return None
-        return cls(n_el, n_dof, **found)
-
-    def _fibre_args(self):
-        f = self._fibre
-        if f is None:
-            return None
-        return f.qs.sx, f.qs.w, float(f._k), f._b
+        return cls(n_el, n_dof, node_dof, found)
 
     def data(self) -> tuple:
-        """The kernels' ``data``: ``(n_el, elastic, fg, kv, fibre, drag)`` with the
-        tuples ``elastic = (sx, sy, sz, w, D, C2)``, ``kv = (sx, w, eta)``,
-        ``fibre = (sx, w, k, b)``, ``drag = (S, sx, w, paper, crossflow, wind)``
-        (:mod:`yarn_env.physics.drag_kernels`: the parameters of the model in use, None
-        for the other); ``kv``, ``fibre``, ``drag`` are None when the effect is
-        absent, and the compiled kernels then hold no code of it. Read at every
-        call: the relaxation branch changes ``k, b`` every step."""
-        return (self.n_el, self._elastic, self.fg, self._kv, self._fibre_args(), self._drag)
+        """The kernels' ``data``: ``(n_el, *parts)`` with one part per slot of :data:`SLOTS`
+        (the term's ``fused_data()``; the gravity part is the constant load vector, zeros
+        without gravity). An absent term's part is None, and the compiled kernels then
+        hold no code of it. Read at every call: the relaxation branch changes its part
+        every step."""
+        el, cel, _, kv, ckv, fb, d = (None if t is None else t.fused_data() for t in self._terms)
+        return (self.n_el, el, cel, self._fg, kv, ckv, fb, d)
 
     def force(self, q, v, out) -> None:
-        n_el, el, fg, kv, fb, d = self.data()
-        terms_force(q, v, n_el, el, fg, kv, fb, d, out)
+        n_el, el, cel, fg, kv, ckv, fb, d = self.data()
+        terms_force(q, v, n_el, el, cel, fg, kv, ckv, fb, d, out)
 
     def newton_matrix(self, band, mass, q, v, cm, cq, cv) -> None:
         fused_newton_matrix(q, v, self.data(), mass.ab, float(cm), float(cq), float(cv),

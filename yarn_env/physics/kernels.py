@@ -92,12 +92,13 @@ def _voigt_b(J, sxg, syg, szg, B):
 
 @njit(**INNER)
 def scatter_band(ke, free_index, base, scale, ab, off):
-    """Add ``scale * ke (24, 24)`` of the element at ``base`` into band ``ab``."""
-    for i in range(24):
+    """Add ``scale * ke (n_e, n_e)`` of the element whose coordinates start at ``base`` into band ``ab``."""
+    n = ke.shape[0]
+    for i in range(n):
         fi = free_index[base + i]
         if fi < 0:
             continue
-        for j in range(24):
+        for j in range(n):
             fj = free_index[base + j]
             if fj < 0:
                 continue
@@ -224,12 +225,16 @@ def band_matvec(ab, off, x, out):
 # ----------------------------------------------------------------------------
 # longitudinal fibre kernels: forces that act through e11 = (|r_x|^2 - 1) / 2
 # ----------------------------------------------------------------------------
+# They take the shape derivatives ``sx (n_gp, n_k)`` of any element kind
+# (:mod:`yarn_env.physics.elements`): ``n_k = 8`` for the beam, 4 for the cable.
+# Element ``e`` starts at ``3 n_k / 2 * e`` (its first node's coordinates).
 
 @njit(**INNER)
 def _rx(q, base, sxg, out):
+    """``out (3,) = r_x`` at a point of shape derivatives ``sxg (n_k,)`` of the element at ``base``."""
     for a in range(3):
         s = 0.0
-        for k in range(8):
+        for k in range(sxg.shape[0]):
             s += sxg[k] * q[base + 3 * k + a]
         out[a] = s
 
@@ -239,9 +244,11 @@ def fibre_strain(q, n_el, sx, out):
     """Axial Green-Lagrange strain ``e11`` at every point into ``out (n_el * n_gp,)``."""
     J1 = np.empty(3)
     ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
     for e in range(n_el):
         for g in range(ng):
-            _rx(q, 12 * e, sx[g], J1)
+            _rx(q, stride * e, sx[g], J1)
             out[e * ng + g] = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
 
 
@@ -251,14 +258,16 @@ def _kv_force(q, v, n_el, sx, w, eta, out):
     J1 = np.empty(3)
     V1 = np.empty(3)
     ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
     for e in range(n_el):
-        base = 12 * e
+        base = stride * e
         for g in range(ng):
             sxg = sx[g]
             _rx(q, base, sxg, J1)
             _rx(v, base, sxg, V1)
             sig = eta * (J1[0] * V1[0] + J1[1] * V1[1] + J1[2] * V1[2]) * w[g]
-            for k in range(8):
+            for k in range(nk):
                 c = sig * sxg[k]
                 for a in range(3):
                     out[base + 3 * k + a] -= c * J1[a]
@@ -282,8 +291,10 @@ def _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
     V1 = np.empty(3)
     A = np.empty(9)
     ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
     for e in range(n_el):
-        base = 12 * e
+        base = stride * e
         ke[:, :] = 0.0
         for g in range(ng):
             sxg = sx[g]
@@ -295,15 +306,15 @@ def _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
                     A[3 * a + b] = cv * J1[a] * J1[b] + cq * J1[a] * V1[b]
                 A[4 * a] += cq * rate
             weg = w[g] * eta
-            for k in range(8):
+            for k in range(nk):
                 ck = weg * sxg[k]
-                for l in range(k, 8):
+                for l in range(k, nk):
                     c = ck * sxg[l]
                     for a in range(3):
                         for b in range(3):
                             ke[3 * k + a, 3 * l + b] += c * A[3 * a + b]
-        for k in range(8):
-            for l in range(k + 1, 8):
+        for k in range(nk):
+            for l in range(k + 1, nk):
                 for a in range(3):
                     for b in range(3):
                         ke[3 * l + a, 3 * k + b] = ke[3 * k + a, 3 * l + b]
@@ -321,14 +332,16 @@ def _fibre_force(q, n_el, sx, w, k_mod, b, out):
     """Fibre stress ``sigma = k_mod e11 + b[point]``, ``Q_k -= w sigma J1 s1k``."""
     J1 = np.empty(3)
     ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
     for e in range(n_el):
-        base = 12 * e
+        base = stride * e
         for g in range(ng):
             sxg = sx[g]
             _rx(q, base, sxg, J1)
             e11 = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
             sig = (k_mod * e11 + b[e * ng + g]) * w[g]
-            for k in range(8):
+            for k in range(nk):
                 c = sig * sxg[k]
                 for a in range(3):
                     out[base + 3 * k + a] -= c * J1[a]
@@ -345,16 +358,18 @@ def _fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
     """Add ``cq K`` of :func:`fibre_force`: ``w s1k s1l (k_mod J1 J1^T + sigma I)``."""
     J1 = np.empty(3)
     ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
     for e in range(n_el):
-        base = 12 * e
+        base = stride * e
         ke[:, :] = 0.0
         for g in range(ng):
             sxg = sx[g]
             _rx(q, base, sxg, J1)
             e11 = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
             sig = k_mod * e11 + b[e * ng + g]
-            for k in range(8):
-                for l in range(8):
+            for k in range(nk):
+                for l in range(nk):
                     c = cq * w[g] * sxg[k] * sxg[l]
                     for a in range(3):
                         for bb in range(3):
@@ -395,16 +410,17 @@ def band_equilibrate(ab, off, half, s, out):
 
 
 @njit(cache=CACHE)
-def state_extremes(q, v):
-    """``(finite, max node speed [m/s], max |gradient component| [-])`` of a state."""
+def state_extremes(q, v, node_dof):
+    """``(finite, max node speed [m/s], max |gradient component| [-])`` of a state
+    with ``node_dof`` coordinates per node (position first)."""
     finite = True
     vmax = 0.0
     gmax = 0.0
-    n = q.shape[0] // 12
+    n = q.shape[0] // node_dof
     for i in range(n):
-        for c in range(12):
-            qi = q[12 * i + c]
-            vi = v[12 * i + c]
+        for c in range(node_dof):
+            qi = q[node_dof * i + c]
+            vi = v[node_dof * i + c]
             if not (np.isfinite(qi) and np.isfinite(vi)):
                 finite = False
             if c < 3:

@@ -5,8 +5,10 @@ changes; the evolving state lives in :class:`State`. The model evaluates the
 sum of its force terms and the Newton matrices an integrator needs, on the
 free coordinates (prescribed coordinates are eliminated exactly).
 
-Coordinates are node-major: node ``n`` holds ``q[12 n : 12 n + 12] =
-[r, r_x, r_y, r_z]`` [m, -, -, -]; node 0 is the yarn's start end.
+Coordinates are node-major, ``s = element.node_dof`` per node: node ``n`` holds
+``q[s n : s n + s]``, the position ``r`` [m] first and then the element's gradients
+(``[r_x, r_y, r_z]`` for the beam, ``r_x`` for the cable) [-]; node 0 is the yarn's
+start end.
 """
 from __future__ import annotations
 
@@ -16,9 +18,9 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..linalg.banded import BandMatrix, half_bandwidth
-from .element import mass_matrix_8, shape_functions
 from ..scene import Scene
-from .terms import ElasticTerm, ForceTerm, GravityTerm
+from .elements import ElementKind, element_of
+from .terms import ForceTerm, GravityTerm
 
 
 @dataclass
@@ -71,10 +73,10 @@ def section_frame(direction) -> np.ndarray:
     return np.column_stack([t, n1, n2])
 
 
-def end_dofs(node: int, kind: str, clamp: bool):
+def end_dofs(node: int, kind: str, clamp: bool, node_dof: int):
     """Prescribed coordinates of an end: (held, driven) lists of full indices."""
-    pos = [12 * node + i for i in range(3)]
-    grad = [12 * node + i for i in range(3, 12)]
+    pos = [node_dof * node + i for i in range(3)]
+    grad = [node_dof * node + i for i in range(3, node_dof)]
     if kind == "free":
         return [], []
     if kind == "pinned":
@@ -93,6 +95,7 @@ class Model:
     Attributes
     ----------
     scene : Scene
+    element : :class:`~yarn_env.physics.elements.ElementKind`
     n_el, n_nodes, n_dof : int
     l : float [m] element length
     q0 : (n_dof,) straight reference configuration
@@ -107,6 +110,7 @@ class Model:
     """
 
     scene: Scene
+    element: ElementKind
     n_el: int
     n_nodes: int
     n_dof: int
@@ -124,6 +128,11 @@ class Model:
     aux_terms: tuple = ()
     M_fd: np.ndarray | None = None
     fused: object = None
+
+    @property
+    def node_dof(self) -> int:
+        """Coordinates per node."""
+        return self.element.node_dof
 
     @property
     def free_sel(self):
@@ -208,25 +217,29 @@ class Model:
     # -- geometry -----------------------------------------------------------
     def positions(self, q) -> np.ndarray:
         """Node positions ``(n_nodes, 3)`` [m], from the start end."""
-        return q.reshape(self.n_nodes, 12)[:, :3].copy()
+        return q.reshape(self.n_nodes, self.node_dof)[:, :3].copy()
+
+    def element_blocks(self, q) -> np.ndarray:
+        """The elements' shape blocks ``(n_el, n_shape, 3)`` of ``q (n_dof,)`` (a view)."""
+        s = self.node_dof
+        E = np.lib.stride_tricks.sliding_window_view(q, 2 * s)[::s]   # (n_el, 2 s)
+        return E.reshape(self.n_el, self.element.n_shape, 3)
 
     def centreline(self, q, per_element: int = 4) -> np.ndarray:
         """Centre-line points ``(n_el * per_element + 1, 3)`` [m] interpolated with
-        the element's own shape functions (``y = z = 0``)."""
+        the element's own shape functions."""
         x = np.linspace(0.0, self.l, per_element + 1)[:-1]
-        S = shape_functions(x, 0.0, 0.0, self.l)           # (p, 8)
-        E = np.lib.stride_tricks.sliding_window_view(q, 24)[::12]  # (n_el, 24)
-        E = E.reshape(self.n_el, 8, 3)
-        pts = np.einsum("pk,ekc->epc", S, E).reshape(-1, 3)
-        return np.vstack([pts, q[-12:-9]])
+        S = self.element.centre_shape(x, self.l)           # (p, n_shape)
+        pts = np.einsum("pk,ekc->epc", S, self.element_blocks(q)).reshape(-1, 3)
+        s = self.node_dof
+        return np.vstack([pts, q[-s:-s + 3]])
 
     def arc_length(self, q, per_element: int = 16) -> float:
         """Length of the deformed centre-line [m] (Gauss quadrature of ``|r_x|``)."""
-        from .element import gauss_legendre_01, shape_derivatives
+        from .element import gauss_legendre_01
         xg, wg = gauss_legendre_01(per_element)
-        sx, _, _ = shape_derivatives(xg * self.l, 0.0, 0.0, self.l)
-        E = np.lib.stride_tricks.sliding_window_view(q, 24)[::12].reshape(self.n_el, 8, 3)
-        rx = np.einsum("pk,ekc->epc", sx, E)
+        sx = self.element.centre_slope(xg * self.l, self.l)
+        rx = np.einsum("pk,ekc->epc", sx, self.element_blocks(q))
         return float(np.sum(np.linalg.norm(rx, axis=2) * wg) * self.l)
 
     # -- state --------------------------------------------------------------
@@ -286,37 +299,38 @@ class Model:
 
 def build_terms(scene: Scene, n_el: int, l: float) -> list[ForceTerm]:
     """The force terms a scene asks for, and nothing else."""
-    y = scene.yarn
-    terms: list[ForceTerm] = [ElasticTerm.build(n_el, l, y.diameter / 2, y.material(),
-                                                scene.model.formulation, scene.model.axial_points)]
+    element = element_of(scene)
+    terms: list[ForceTerm] = [element.elastic_term(scene, n_el, l)]
     eff = scene.effects
     if eff.gravity is not None:
-        terms.append(GravityTerm(n_el, l, y.linear_density, eff.gravity.g))
+        terms.append(GravityTerm(n_el, l, scene.yarn.linear_density, eff.gravity.g, element))
     if eff.viscosity is not None:
-        from .terms.viscosity import build_viscosity
-        terms.append(build_viscosity(eff.viscosity, scene, n_el, l))
+        terms.append(element.viscosity_term(eff.viscosity, scene, n_el, l))
     if eff.drag is not None:
         from .terms.drag import build_drag
-        terms.append(build_drag(eff.drag, scene, n_el, l))
+        terms.append(build_drag(eff.drag, scene, n_el, l, element))
     return terms
 
 
 def build_model(scene: Scene) -> Model:
     """Discretize ``scene`` into a :class:`Model`."""
+    element = element_of(scene)
+    s = element.node_dof
     n_el = scene.model.elements
     n_nodes = n_el + 1
-    n_dof = 12 * n_nodes
+    n_dof = s * n_nodes
     l = scene.yarn.length / n_el
     frame = section_frame(scene.yarn.direction)
     start = np.asarray(scene.yarn.start)
     q0 = np.zeros(n_dof)
+    grads = element.reference_gradients(frame)
     for n in range(n_nodes):
-        q0[12 * n: 12 * n + 3] = start + n * l * frame[:, 0]
-        q0[12 * n + 3: 12 * n + 12] = frame.T.reshape(-1)   # r_x, r_y, r_z
+        q0[s * n: s * n + 3] = start + n * l * frame[:, 0]
+        q0[s * n + 3: s * n + s] = grads
 
     held, driven = [], []
     for node, kind in ((0, scene.ends.start), (n_el, scene.ends.end)):
-        h, d = end_dofs(node, kind, scene.gripper.clamp)
+        h, d = end_dofs(node, kind, scene.gripper.clamp, s)
         held += h
         driven += d
     prescribed = np.array(sorted(held + driven), dtype=np.int64)
@@ -329,13 +343,13 @@ def build_model(scene: Scene) -> Model:
                          "ends that leave the yarn some freedom")
     half = half_bandwidth(free_index, n_el)
 
-    m8 = mass_matrix_8(l, scene.yarn.linear_density, scene.yarn.diameter)
-    me = np.kron(m8, np.eye(3))
+    me = np.kron(element.mass(l, scene.yarn.linear_density, scene.yarn.diameter), np.eye(3))
+    ne = 2 * s
     rows, cols, vals = [], [], []
     for e in range(n_el):
-        idx = np.arange(12 * e, 12 * e + 24)
-        rows.append(np.repeat(idx, 24))
-        cols.append(np.tile(idx, 24))
+        idx = np.arange(s * e, s * e + ne)
+        rows.append(np.repeat(idx, ne))
+        cols.append(np.tile(idx, ne))
         vals.append(me.ravel())
     M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n_dof, n_dof))
@@ -353,9 +367,9 @@ def build_model(scene: Scene) -> Model:
             aux_terms.append((term, slice(start, start + size)))
             start += size
     from .fused import FusedTerms
-    return Model(scene=scene, n_el=n_el, n_nodes=n_nodes, n_dof=n_dof, l=l, q0=q0,
+    return Model(scene=scene, element=element, n_el=n_el, n_nodes=n_nodes, n_dof=n_dof, l=l, q0=q0,
                  free=free, prescribed=prescribed, free_index=free_index,
                  drive=np.array(driven, dtype=np.int64), terms=tuple(terms), mass=mass,
                  M=M, M_fp=M_fp, half=half, aux_terms=tuple(aux_terms),
                  M_fd=(M[free][:, driven].toarray() if driven else np.zeros((free.size, 0))),
-                 fused=FusedTerms.build(n_el, n_dof, terms))
+                 fused=FusedTerms.build(n_el, n_dof, s, terms))

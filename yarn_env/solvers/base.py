@@ -52,7 +52,7 @@ class Integrator:
 def check_finite(model, state, step: int) -> None:
     """Raise :class:`BlowUpError` if the state is non-finite or unphysically fast or far."""
     q, v = state.q, state.v
-    finite, vmax, gmax = kernels.state_extremes(q, v)
+    finite, vmax, gmax = kernels.state_extremes(q, v, model.node_dof)
     if finite and vmax <= MAX_SPEED and gmax <= 1.0e3:
         return
     if not np.all(np.isfinite(q)):

@@ -23,6 +23,14 @@ class ForceTerm:
     name = "term"
     is_load = False
     uses_velocity = False
+    #: the term's place in the compiled sum (:data:`yarn_env.physics.fused.SLOTS`), or
+    #: None for a term that only has the Python methods below
+    fused_slot = None
+
+    def fused_data(self):
+        """The term's part of :meth:`yarn_env.physics.fused.FusedTerms.data` (a tuple of
+        arrays and floats that its compiled kernel takes)."""
+        raise NotImplementedError
 
     def add_force(self, q: np.ndarray, v: np.ndarray, t: float, out: np.ndarray) -> None:
         """Add ``Q (n_dof,)`` [N, N m] at state ``q, v (n_dof,)``, time ``t`` [s] into ``out``."""

@@ -56,7 +56,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import drag_kernels as dk
-from ..element import gauss_legendre_01, shape_derivatives, shape_functions
+from ..element import gauss_legendre_01
 from .base import ForceTerm
 
 EPS_VELOCITY = 1e-12   #: regularization of velocity norms [m/s]
@@ -97,10 +97,12 @@ class DragTerm(ForceTerm):
 
     name = "drag"
     uses_velocity = True
+    fused_slot = "drag"
 
     def __init__(self, n_el: int, l: float, diameter: float, model: str = "paper",
                  C_r: float = 0.34, C_t: float = 0.01, air_density: float = 1.2,
-                 air_viscosity: float = 1.5e-5, wind=(0.0, 0.0, 0.0), n_gp: int = 4):
+                 air_viscosity: float = 1.5e-5, wind=(0.0, 0.0, 0.0), n_gp: int = 4,
+                 element=None):
         if model not in MODELS:
             raise ValueError(f"drag model must be one of {sorted(MODELS)}, got {model!r}")
         self.n_el = int(n_el)
@@ -120,12 +122,20 @@ class DragTerm(ForceTerm):
                                  d / self.air_viscosity, EPS_VELOCITY])
         # the kernels' (paper, crossflow): the parameters of the model in use, None for the other
         self._laws = (self.par, None) if model == "paper" else (None, self.par)
+        if element is None:
+            from ..elements import ELEMENTS
+            element = ELEMENTS["beam"]
+        self.node_dof = element.node_dof
         xg, wg = gauss_legendre_01(n_gp)
         x = xg * self.l
-        self.S = np.ascontiguousarray(shape_functions(x, 0.0, 0.0, self.l))
-        self.sx = np.ascontiguousarray(shape_derivatives(x, 0.0, 0.0, self.l)[0])
+        self.S = np.ascontiguousarray(element.centre_shape(x, self.l))
+        self.sx = np.ascontiguousarray(element.centre_slope(x, self.l))
         self.w = np.ascontiguousarray(wg * self.l)          # line weights [m]
-        self._ke = np.zeros((self.n_el, 24, 24))
+        ne = 2 * self.node_dof
+        self._ke = np.zeros((self.n_el, ne, ne))
+
+    def fused_data(self):
+        return (self.S, self.sx, self.w, *self._laws, self.wind)
 
     def add_force(self, q, v, t, out):
         dk.drag_force(q, v, self.n_el, self.S, self.sx, self.w, *self._laws, self.wind, out)
@@ -142,28 +152,31 @@ class DragTerm(ForceTerm):
                                    self.wind))
 
     def element_jacobians(self, q, v):
-        """``(dQ/dq, dQ/dv)`` of every element, each ``(n_el, 24, 24)`` (for tests).
+        """``(dQ/dq, dQ/dv)`` of every element, each ``(n_el, n_e, n_e)`` (for tests).
 
         Element by element through :func:`~yarn_env.physics.drag_kernels.drag_add_jacobian`
-        into a band that holds the element's 24 coordinates, all free."""
-        free_index = np.arange(24)
-        ab = np.empty((70, 24))          # kl = ku = 23: every entry of a 24 x 24 block
-        off = 46
-        rows = off + np.arange(24)[:, None] - np.arange(24)[None, :]
+        into a band that holds the element's ``n_e`` coordinates, all free."""
+        s = self.node_dof
+        ne = 2 * s
+        free_index = np.arange(ne)
+        off = 2 * (ne - 1)
+        ab = np.empty((3 * (ne - 1) + 1, ne))   # kl = ku = n_e - 1: every entry of the block
+        rows = off + np.arange(ne)[:, None] - np.arange(ne)[None, :]
         out = []
         for cq, cv in ((1.0, 0.0), (0.0, 1.0)):
             for e in range(self.n_el):
                 ab[:] = -0.0         # -0.0 + x = x for every x: -ab is the matrix exactly
-                dk.drag_add_jacobian(q[12 * e: 12 * e + 24], v[12 * e: 12 * e + 24], 1, self.S,
+                dk.drag_add_jacobian(q[s * e: s * e + ne], v[s * e: s * e + ne], 1, self.S,
                                      self.sx, self.w, *self._laws, self.wind, cq, cv, free_index,
                                      ab, off)
-                self._ke[e] = -ab[rows, np.arange(24)[None, :]]
+                self._ke[e] = -ab[rows, np.arange(ne)[None, :]]
             out.append(self._ke.copy())
         return out[0], out[1]
 
 
-def build_drag(spec, scene, n_el: int, l: float) -> DragTerm:
-    """The drag term of ``spec`` (a :class:`~yarn_env.scene.DragSpec`) for ``scene``'s yarn."""
+def build_drag(spec, scene, n_el: int, l: float, element) -> DragTerm:
+    """The drag term of ``spec`` (a :class:`~yarn_env.scene.DragSpec`) for ``scene``'s yarn
+    on ``element`` (an :class:`~yarn_env.physics.elements.ElementKind`)."""
     return DragTerm(n_el, l, scene.yarn.diameter, spec.model, C_r=spec.C_r, C_t=spec.C_t,
                     air_density=spec.air_density, air_viscosity=spec.air_viscosity,
-                    wind=spec.wind)
+                    wind=spec.wind, element=element)

@@ -29,6 +29,7 @@ class ElasticTerm(ForceTerm):
     """
 
     name = "elastic"
+    fused_slot = "elastic"
 
     def __init__(self, n_el: int, sets):
         self.n_el = int(n_el)
@@ -45,6 +46,10 @@ class ElasticTerm(ForceTerm):
         D0, Dv = material.ecm_split()
         axis = QuadratureSet.build(l, radius, axial_points, "axis")
         return cls(n_el, [(disk, D0), (axis, Dv)])
+
+    def fused_data(self):
+        inv = self.invariants
+        return (inv.sx, inv.sy, inv.sz, inv.w, inv.D, inv.C2)
 
     def add_force(self, q, v, t, out):
         inv = self.invariants

@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..element import gravity_shape_integral
 from .base import ForceTerm
 
 
@@ -13,19 +12,24 @@ class GravityTerm(ForceTerm):
     Parameters
     ----------
     n_el : int; l : float [m]; linear_density : float [kg/m]; g : (3,) [m/s^2]
+    element : :class:`~yarn_env.physics.elements.ElementKind`
     """
 
     name = "gravity"
     is_load = True
+    fused_slot = "gravity"
 
-    def __init__(self, n_el: int, l: float, linear_density: float, g):
+    def __init__(self, n_el: int, l: float, linear_density: float, g, element):
         self.g = np.asarray(g, dtype=float)
-        s8 = gravity_shape_integral(l, linear_density)
-        qe = np.kron(s8, self.g)
-        Q = np.zeros(12 * (n_el + 1))
+        qe = np.kron(element.load_integral(l, linear_density), self.g)
+        s = element.node_dof
+        Q = np.zeros(s * (n_el + 1))
         for e in range(n_el):
-            Q[12 * e: 12 * e + 24] += qe
+            Q[s * e: s * e + 2 * s] += qe
         self.Q = Q
+
+    def fused_data(self):
+        return self.Q
 
     def add_force(self, q, v, t, out):
         out += self.Q

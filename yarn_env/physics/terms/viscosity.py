@@ -31,18 +31,22 @@ class KelvinVoigtTerm(ForceTerm):
 
     Parameters
     ----------
-    n_el : int; qs : QuadratureSet; eta : float [Pa s]; model : str
+    n_el : int; qs : QuadratureSet (any element kind's: ``sx``, ``w``); eta : float [Pa s]; model : str
     """
 
     name = "viscosity"
     uses_velocity = True
+    fused_slot = "kv"
 
     def __init__(self, n_el: int, qs: QuadratureSet, eta: float, model: str):
         self.n_el = n_el
         self.qs = qs
         self.eta = float(eta)
         self.model = model
-        self._ke = np.zeros((24, 24))
+        self._ke = np.zeros((3 * qs.sx.shape[1], 3 * qs.sx.shape[1]))
+
+    def fused_data(self):
+        return (self.qs.sx, self.qs.w, self.eta)
 
     def add_force(self, q, v, t, out):
         kernels.kv_force(q, v, self.n_el, self.qs.sx, self.qs.w, self.eta, out)
@@ -75,6 +79,7 @@ class RelaxationTerm(ForceTerm):
 
     name = "viscosity"
     uses_velocity = False
+    fused_slot = "fibre"
 
     def __init__(self, n_el: int, qs: QuadratureSet, eta: float, E_L: float):
         self.n_el = n_el
@@ -88,7 +93,7 @@ class RelaxationTerm(ForceTerm):
         self._b = np.zeros(self.aux_size)
         self._e_n = np.zeros(self.aux_size)
         self._step = None
-        self._ke = np.zeros((24, 24))
+        self._ke = np.zeros((3 * qs.sx.shape[1], 3 * qs.sx.shape[1]))
 
     # -- internal variables -------------------------------------------------
     def initial_aux(self, q0):
@@ -131,6 +136,9 @@ class RelaxationTerm(ForceTerm):
         return (self.strain(q) - aux) / self.tau
 
     # -- force --------------------------------------------------------------
+    def fused_data(self):
+        return (self.qs.sx, self.qs.w, float(self._k), self._b)
+
     def add_force(self, q, v, t, out):
         kernels.fibre_force(q, self.n_el, self.qs.sx, self.qs.w, self._k, self._b, out)
 
@@ -145,10 +153,10 @@ class RelaxationTerm(ForceTerm):
         return self.E_L * (self.strain(q) - aux)
 
 
-def build_viscosity(spec, scene, n_el: int, l: float) -> ForceTerm:
-    """The viscosity term of a :class:`~yarn_env.scene.ViscositySpec`."""
+def build_viscosity(spec, scene, n_el: int, l: float, n_ax: int) -> ForceTerm:
+    """The beam element's viscosity term of a :class:`~yarn_env.scene.ViscositySpec`
+    (``n_ax`` Gauss points along the axis)."""
     radius = scene.yarn.diameter / 2
-    n_ax = scene.model.axial_points
     if spec.model == "continuum":
         return KelvinVoigtTerm(n_el, QuadratureSet.build(l, radius, n_ax, "disk"), spec.eta, "continuum")
     axis = QuadratureSet.build(l, radius, n_ax, "axis")

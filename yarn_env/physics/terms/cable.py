@@ -1,0 +1,127 @@
+"""Force terms of the ANCF cable element (:mod:`yarn_env.physics.cable`).
+
+- :class:`CableElasticTerm`: ``U = int [EA/2 eps^2 + EI/2 |k|^2] dx`` with the axial
+  Green strain ``eps`` and the curvature vector ``k`` of the centre line; ``EA`` and
+  ``EI`` from the yarn's longitudinal modulus ``E_L`` (a fibre bundle bends and
+  stretches through its fibres).
+- :class:`CableKelvinVoigtTerm`: Kelvin-Voigt damping of both strains, ``eta A eps_dot``
+  and ``eta I k_dot``. The paper's eq. 28 read on the continuum (``"continuum"``)
+  damps the fibre strain ``e11 = eps - y kappa`` over the section, which is exactly
+  ``eta A`` on stretching plus ``eta I`` on bending for a thin rod; ``"axial"``
+  keeps only the first.
+- The ``"relaxation"`` reading is the element-independent
+  :class:`~yarn_env.physics.terms.viscosity.RelaxationTerm` on the cable's centre line.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import cable
+from ..kernels import scatter_band
+from .base import ForceTerm
+
+
+def _section(diameter):
+    """Area [m^2] and second moment [m^4] of the circular section."""
+    return np.pi * diameter**2 / 4.0, np.pi * diameter**4 / 64.0
+
+
+class CableElasticTerm(ForceTerm):
+    """Elastic force of the cable element and its exact tangent.
+
+    Parameters
+    ----------
+    n_el : int; quad : :class:`~yarn_env.physics.cable.CableQuadrature`
+    EA : float [N]; EI : float [N m^2]
+    """
+
+    name = "elastic"
+    fused_slot = "cable_elastic"
+
+    def __init__(self, n_el: int, quad, EA: float, EI: float):
+        self.n_el = int(n_el)
+        self.quad = quad
+        self.EA = float(EA)
+        self.EI = float(EI)
+        self._ke = np.zeros((self.n_el, 12, 12))
+
+    @classmethod
+    def build(cls, scene, n_el: int, l: float, axial_points: int) -> "CableElasticTerm":
+        A, I = _section(scene.yarn.diameter)
+        E = scene.yarn.E_L
+        return cls(n_el, cable.CableQuadrature(l, axial_points), E * A, E * I)
+
+    def fused_data(self):
+        return (self.quad.ax, self.quad.bd, self.EA, self.EI)
+
+    def add_force(self, q, v, t, out):
+        cable.cable_elastic_force(q, self.n_el, self.quad.ax, self.quad.bd, self.EA, self.EI, out)
+
+    def element_tangents(self, q) -> np.ndarray:
+        """``-dQ_e/de`` of every element, ``(n_el, 12, 12)``."""
+        cable.cable_elastic_tangents(q, self.n_el, self.quad.ax, self.quad.bd, self.EA,
+                                     self.EI, self._ke)
+        return self._ke
+
+    def add_jacobian(self, q, v, t, cq, cv, band):
+        if cq == 0.0:
+            return
+        ke = self.element_tangents(q)
+        for e in range(self.n_el):
+            scatter_band(ke[e], band.free_index, 6 * e, cq, band.ab, band.off)
+
+    def potential_energy(self, q):
+        return float(cable.cable_elastic_energy(q, self.n_el, self.quad.ax, self.quad.bd,
+                                                self.EA, self.EI))
+
+
+class CableKelvinVoigtTerm(ForceTerm):
+    """Kelvin-Voigt damping ``etaA eps_dot`` and ``etaI k_dot`` of the cable's strains.
+
+    Parameters
+    ----------
+    n_el : int; quad : CableQuadrature; etaA : float [N s]; etaI : float [N m^2 s]
+    model : str, the scene's viscosity reading
+    """
+
+    name = "viscosity"
+    uses_velocity = True
+    fused_slot = "cable_kv"
+
+    def __init__(self, n_el: int, quad, etaA: float, etaI: float, model: str):
+        self.n_el = int(n_el)
+        self.quad = quad
+        self.etaA = float(etaA)
+        self.etaI = float(etaI)
+        self.model = model
+        self._ke = np.zeros((self.n_el, 12, 12))
+
+    def fused_data(self):
+        return (self.quad.ax, self.quad.bd, self.etaA, self.etaI)
+
+    def add_force(self, q, v, t, out):
+        cable.cable_kv_force(q, v, self.n_el, self.quad.ax, self.quad.bd, self.etaA, self.etaI,
+                             out)
+
+    def add_jacobian(self, q, v, t, cq, cv, band):
+        cable.cable_kv_tangents(q, v, self.n_el, self.quad.ax, self.quad.bd, self.etaA,
+                                self.etaI, cq, cv, self._ke)
+        for e in range(self.n_el):
+            scatter_band(self._ke[e], band.free_index, 6 * e, 1.0, band.ab, band.off)
+
+    def dissipation(self, q, v, t):
+        Q = np.zeros_like(q)
+        self.add_force(q, v, t, Q)
+        return -float(Q @ v)
+
+
+def build_cable_viscosity(spec, scene, n_el: int, l: float, element, axial_points: int):
+    """The cable's term for a :class:`~yarn_env.scene.ViscositySpec`."""
+    A, I = _section(scene.yarn.diameter)
+    if spec.model == "relaxation":
+        from .viscosity import RelaxationTerm
+        return RelaxationTerm(n_el, element.axis_rule(l, A, axial_points), spec.eta,
+                              scene.yarn.E_L)
+    quad = cable.CableQuadrature(l, axial_points)
+    etaI = spec.eta * I if spec.model == "continuum" else 0.0
+    return CableKelvinVoigtTerm(n_el, quad, spec.eta * A, etaI, spec.model)
