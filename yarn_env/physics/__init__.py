@@ -1,0 +1,1 @@
+"""The physics of the yarn: elements, materials, the model and its compiled kernels."""
