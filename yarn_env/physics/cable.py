@@ -15,15 +15,10 @@ curvature; the vector is smooth at zero curvature). Elastic energy::
     U = sum_e int_0^l [EA/2 eps^2 + EI/2 |k|^2] dx          [J]
 
 This module holds the element's constants (shape functions, closed-form mass
-matrix and gravity load, quadrature tables) and compiled kernels (numba) on
-plain arrays: the elastic force, its exact tangent and energy, Kelvin-Voigt
-damping of ``eps`` and ``k`` with its exact Jacobians, and the axial strain.
-Conventions as in :mod:`yarn_env.kernels`: forces are *added* into ``out`` as
-generalized forces ``Q`` of ``M q'' = sum Q``; element matrices are written
-into ``ke_all (n_el, 12, 12)`` as ``-dQ_e/dq_e`` (a stiffness) or ``-dQ_e/dv_e``
-(a damping), coordinates in the order ``[r_i, r_x_i, r_j, r_x_j]``. The
-functions with a leading underscore have no Python entry point (compiled
-callers only); the public ones are thin wrappers of them.
+matrix and gravity load, quadrature tables) and exports its compiled kernels
+(numba, in :mod:`yarn_env.physics.cable_kernels`): the elastic force, its
+exact tangent and energy, Kelvin-Voigt damping of ``eps`` and ``k`` with its
+exact Jacobians, and the axial strain.
 
 Membrane locking and the axial quadrature
 ------------------------------------------
@@ -36,21 +31,53 @@ on the heavy elastica of Case 1 (``scenes/paper_drop.toml``: ``q L^3 / EI =
 tip error [mm] by elements (rows) and axial Gauss points (columns), 3 bending
 points (``tests/test_cable.py::test_membrane_locking_table`` recomputes it)::
 
-LOCKING_TABLE
+    elements |      2       3       4       5
+    ---------+--------------------------------
+           2 | 15.224  43.203  82.622 112.404
+           4 |  5.487  18.295  21.800  27.638
+           8 |  0.637   3.066   2.718   3.210
+          16 |  0.039   0.479   0.492   0.497
+          32 |  0.005   0.036   0.046   0.046
 
-DEFAULT_AXIAL_POINTS_REASON
+(The reference is the shooting solution of the elastica, 0.07415, -0.29198 m; at 32
+elements what is left, 5 um, is about the stretch ``q L^2 / (2 EA)`` that the
+inextensible elastica leaves out.) Clamped 30 deg down, and for the Case 2 yarn
+(``scenes/paper_piecing.toml``, ``q L^3 / EI = 46``), 2 points give 0.04-0.6 mm
+at 8 elements where 3-5 points give 1.3-3.4 mm. Three or more points lock;
+five integrate ``eps^2`` (degree 8) exactly and lock the most. The default is
+therefore 2 axial points (:data:`DEFAULT_AXIAL_POINTS`).
+
+What 2 points cost: ``eps`` is seen at two points only, and one deformation
+leaves it zero at both in every element: all nodal slopes stretched along a
+straight cable, the positions fixed (the axial displacement's derivative is
+then the Legendre quadratic through the two Gauss points). A straight cable
+with no prescribed slope therefore has one zero-energy mode besides the 5
+rigid ones (``test_zero_energy_modes_of_the_free_straight_cable``); a clamp,
+or any prescribed slope, removes it, and bending couples it once the cable
+is curved. With 3 or more points there is none.
+
+Kelvin-Voigt damping of the curvature damps the vector rate ``k_dot``: under a
+rigid spin ``w`` it is ``w x k``, so a bent cable spinning rigidly about an
+axis other than its curvature vector dissipates ``etaI int |w x k|^2 dx``
+(``test_kelvin_voigt_of_a_rigidly_rotating_bent_cable``); the axial part is
+objective.
 """
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from yarn_env.kernels import CACHE, INNER
+from .cable_kernels import (cable_axial_strain, cable_elastic_energy, cable_elastic_force,
+                            cable_elastic_tangents, cable_kv_force, cable_kv_tangents)
+
+__all__ = ["NODE_DOF", "ELEMENT_DOF", "DEFAULT_AXIAL_POINTS", "DEFAULT_BENDING_POINTS",
+           "shape_functions", "shape_derivatives", "mass_matrix_4", "gravity_force",
+           "CableQuadrature", "cable_elastic_force", "cable_elastic_tangents",
+           "cable_elastic_energy", "cable_kv_force", "cable_kv_tangents", "cable_axial_strain"]
 
 NODE_DOF = 6          #: r, r_x
 ELEMENT_DOF = 12      #: two nodes
 #: Gauss points of the axial term (chosen by the locking measurement above)
-DEFAULT_AXIAL_POINTS = 3
+DEFAULT_AXIAL_POINTS = 2
 #: Gauss points of the bending term
 DEFAULT_BENDING_POINTS = 3
 
@@ -184,423 +211,3 @@ class CableQuadrature:
     def __repr__(self):
         return (f"CableQuadrature(l={self.l!r}, axial_points={self.axial_points}, "
                 f"bending_points={self.bending_points})")
-
-
-# ---------------------------------------------------------- point kernels
-
-@njit(**INNER)
-def _gather(q, base, s, out):
-    """``out (3,) = sum_k s[k] e_k`` for the element at ``base``."""
-    for a in range(3):
-        out[a] = (s[0] * q[base + a] + s[1] * q[base + 3 + a]
-                  + s[2] * q[base + 6 + a] + s[3] * q[base + 9 + a])
-
-
-@njit(**INNER)
-def _cross(u, v, out):
-    out[0] = u[1] * v[2] - u[2] * v[1]
-    out[1] = u[2] * v[0] - u[0] * v[2]
-    out[2] = u[0] * v[1] - u[1] * v[0]
-
-
-@njit(**INNER)
-def _bend_point(a, b, c, kap, g, P, J):
-    """Curvature at a point from ``a = r'``, ``b = r''`` (3,).
-
-    Writes ``c = a x b``, ``kap = c phi`` with ``phi = |a|^-3``, ``g = dphi/da``,
-    ``P (3, 3) = d2phi/da2`` and ``J (3, 6) = dk/d(a, b)``; returns ``phi``.
-    """
-    s = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-    phi = 1.0 / (s * np.sqrt(s))
-    _cross(a, b, c)
-    t = -3.0 * phi / s
-    u = 15.0 * phi / (s * s)
-    for i in range(3):
-        kap[i] = c[i] * phi
-        g[i] = t * a[i]
-        for m in range(3):
-            P[i, m] = u * a[i] * a[m]
-        P[i, i] += t
-    # dc/da = -[b]x, dc/db = [a]x
-    J[0, 0] = 0.0
-    J[0, 1] = phi * b[2]
-    J[0, 2] = -phi * b[1]
-    J[1, 0] = -phi * b[2]
-    J[1, 1] = 0.0
-    J[1, 2] = phi * b[0]
-    J[2, 0] = phi * b[1]
-    J[2, 1] = -phi * b[0]
-    J[2, 2] = 0.0
-    J[0, 3] = 0.0
-    J[0, 4] = -phi * a[2]
-    J[0, 5] = phi * a[1]
-    J[1, 3] = phi * a[2]
-    J[1, 4] = 0.0
-    J[1, 5] = -phi * a[0]
-    J[2, 3] = -phi * a[1]
-    J[2, 4] = phi * a[0]
-    J[2, 5] = 0.0
-    for i in range(3):
-        for m in range(3):
-            J[i, m] += c[i] * g[m]
-    return phi
-
-
-@njit(**INNER)
-def _add_hessian(a, b, c, phi, g, P, z, scale, G):
-    """``G (6, 6) += scale sum_i z_i d2k_i/d(a, b)^2`` (the ``bb`` block is zero)."""
-    ua0 = b[1] * z[2] - b[2] * z[1]          # b x z
-    ua1 = b[2] * z[0] - b[0] * z[2]
-    ua2 = b[0] * z[1] - b[1] * z[0]
-    ub0 = z[1] * a[2] - z[2] * a[1]          # z x a
-    ub1 = z[2] * a[0] - z[0] * a[2]
-    ub2 = z[0] * a[1] - z[1] * a[0]
-    zc = z[0] * c[0] + z[1] * c[1] + z[2] * c[2]
-    ua = (ua0, ua1, ua2)
-    ub = (ub0, ub1, ub2)
-    # -phi [z]x: the part of the ab block from d2c/dadb
-    zx = ((0.0, z[2], -z[1]), (-z[2], 0.0, z[0]), (z[1], -z[0], 0.0))
-    for m in range(3):
-        for n in range(3):
-            G[m, n] += scale * (ua[m] * g[n] + g[m] * ua[n] + zc * P[m, n])
-            h = scale * (g[m] * ub[n] + phi * zx[m][n])
-            G[m, 3 + n] += h
-            G[3 + n, m] += h
-
-
-@njit(**INNER)
-def _add_jtj(J, K, scale, G):
-    """``G (6, 6) += scale J^T K`` for ``J, K (3, 6)``."""
-    for m in range(6):
-        for n in range(6):
-            G[m, n] += scale * (J[0, m] * K[0, n] + J[1, m] * K[1, n] + J[2, m] * K[2, n])
-
-
-@njit(**INNER)
-def _scatter6(G, sxg, sxxg, ke):
-    """``ke (12, 12) += sum_{p,q} d_p[k] d_q[m] G[3p:, 3q:]`` with ``d = (sx, sxx)``:
-    a matrix in ``(r', r'')`` mapped to the element's coordinates."""
-    for k in range(4):
-        for m in range(4):
-            c00 = sxg[k] * sxg[m]
-            c01 = sxg[k] * sxxg[m]
-            c10 = sxxg[k] * sxg[m]
-            c11 = sxxg[k] * sxxg[m]
-            for i in range(3):
-                for j in range(3):
-                    ke[3 * k + i, 3 * m + j] += (c00 * G[i, j] + c01 * G[i, 3 + j]
-                                                 + c10 * G[3 + i, j] + c11 * G[3 + i, 3 + j])
-
-
-@njit(**INNER)
-def _scatter3(T, sxg, ke):
-    """``ke (12, 12) += sx[k] sx[m] T (3, 3)`` in every block ``(k, m)``."""
-    for k in range(4):
-        for m in range(4):
-            ckm = sxg[k] * sxg[m]
-            for i in range(3):
-                for j in range(3):
-                    ke[3 * k + i, 3 * m + j] += ckm * T[i, j]
-
-
-# -------------------------------------------------------- element kernels
-
-@njit(**INNER)
-def _cable_elastic_energy(q, n_el, ax, bd, EA, EI):
-    sxa, wa = ax
-    sxb, sxxb, wb = bd
-    a = np.empty(3)
-    b = np.empty(3)
-    c = np.empty(3)
-    U = 0.0
-    for e in range(n_el):
-        base = 6 * e
-        for p in range(wa.shape[0]):
-            _gather(q, base, sxa[p], a)
-            eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-            U += 0.5 * EA * wa[p] * eps * eps
-        for p in range(wb.shape[0]):
-            _gather(q, base, sxb[p], a)
-            _gather(q, base, sxxb[p], b)
-            _cross(a, b, c)
-            s = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-            U += 0.5 * EI * wb[p] * (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) / (s * s * s)
-    return U
-
-
-@njit(**INNER)
-def _cable_elastic_force(q, n_el, ax, bd, EA, EI, out):
-    sxa, wa = ax
-    sxb, sxxb, wb = bd
-    a = np.empty(3)
-    b = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    f = np.empty(6)
-    for e in range(n_el):
-        base = 6 * e
-        for p in range(wa.shape[0]):
-            sxg = sxa[p]
-            _gather(q, base, sxg, a)
-            eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-            t = EA * wa[p] * eps
-            for k in range(4):
-                tk = t * sxg[k]
-                for i in range(3):
-                    out[base + 3 * k + i] -= tk * a[i]
-        if EI == 0.0:
-            continue
-        for p in range(wb.shape[0]):
-            sxg = sxb[p]
-            sxxg = sxxb[p]
-            _gather(q, base, sxg, a)
-            _gather(q, base, sxxg, b)
-            _bend_point(a, b, c, kap, g, P, J)
-            t = EI * wb[p]
-            for m in range(6):
-                f[m] = t * (J[0, m] * kap[0] + J[1, m] * kap[1] + J[2, m] * kap[2])
-            for k in range(4):
-                for i in range(3):
-                    out[base + 3 * k + i] -= sxg[k] * f[i] + sxxg[k] * f[3 + i]
-
-
-@njit(**INNER)
-def _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
-    sxa, wa = ax
-    sxb, sxxb, wb = bd
-    a = np.empty(3)
-    b = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    G = np.empty((6, 6))
-    T = np.empty((3, 3))
-    for e in range(n_el):
-        base = 6 * e
-        ke = ke_all[e]
-        ke[:, :] = 0.0
-        for p in range(wa.shape[0]):
-            _gather(q, base, sxa[p], a)
-            eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-            t = EA * wa[p]
-            for i in range(3):
-                for j in range(3):
-                    T[i, j] = t * a[i] * a[j]
-                T[i, i] += t * eps
-            _scatter3(T, sxa[p], ke)
-        if EI == 0.0:
-            continue
-        for p in range(wb.shape[0]):
-            _gather(q, base, sxb[p], a)
-            _gather(q, base, sxxb[p], b)
-            phi = _bend_point(a, b, c, kap, g, P, J)
-            G[:, :] = 0.0
-            _add_jtj(J, J, 1.0, G)
-            _add_hessian(a, b, c, phi, g, P, kap, 1.0, G)
-            t = EI * wb[p]
-            for m in range(6):
-                for n in range(6):
-                    G[m, n] *= t
-            _scatter6(G, sxb[p], sxxb[p], ke)
-
-
-@njit(**INNER)
-def _bend_rate(a, b, c, phi, g, P, J, ad, bd_, dJ, kd):
-    """Rates at a bending point: ``kd (3,) = dk/dt`` and ``dJ (3, 6) = dJ/dt`` for
-    ``(a, b)`` moving at ``(ad, bd_) = (r'_dot, r''_dot)``."""
-    gad = g[0] * ad[0] + g[1] * ad[1] + g[2] * ad[2]
-    cd0 = ad[1] * b[2] - ad[2] * b[1] + a[1] * bd_[2] - a[2] * bd_[1]
-    cd1 = ad[2] * b[0] - ad[0] * b[2] + a[2] * bd_[0] - a[0] * bd_[2]
-    cd2 = ad[0] * b[1] - ad[1] * b[0] + a[0] * bd_[1] - a[1] * bd_[0]
-    cd = (cd0, cd1, cd2)
-    for i in range(3):
-        kd[i] = 0.0
-        for m in range(3):
-            kd[i] += J[i, m] * ad[m] + J[i, 3 + m] * bd_[m]
-    # d(-[b]x phi)/dt and d([a]x phi)/dt
-    dJ[0, 0] = 0.0
-    dJ[0, 1] = phi * bd_[2] + gad * b[2]
-    dJ[0, 2] = -phi * bd_[1] - gad * b[1]
-    dJ[1, 0] = -phi * bd_[2] - gad * b[2]
-    dJ[1, 1] = 0.0
-    dJ[1, 2] = phi * bd_[0] + gad * b[0]
-    dJ[2, 0] = phi * bd_[1] + gad * b[1]
-    dJ[2, 1] = -phi * bd_[0] - gad * b[0]
-    dJ[2, 2] = 0.0
-    dJ[0, 3] = 0.0
-    dJ[0, 4] = -phi * ad[2] - gad * a[2]
-    dJ[0, 5] = phi * ad[1] + gad * a[1]
-    dJ[1, 3] = phi * ad[2] + gad * a[2]
-    dJ[1, 4] = 0.0
-    dJ[1, 5] = -phi * ad[0] - gad * a[0]
-    dJ[2, 3] = -phi * ad[1] - gad * a[1]
-    dJ[2, 4] = phi * ad[0] + gad * a[0]
-    dJ[2, 5] = 0.0
-    # d(c g^T)/dt = c_dot g^T + c (P a_dot)^T
-    for m in range(3):
-        pm = P[m, 0] * ad[0] + P[m, 1] * ad[1] + P[m, 2] * ad[2]
-        for i in range(3):
-            dJ[i, m] += cd[i] * g[m] + c[i] * pm
-
-
-@njit(**INNER)
-def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
-    sxa, wa = ax
-    sxb, sxxb, wb = bd
-    a = np.empty(3)
-    b = np.empty(3)
-    ad = np.empty(3)
-    bd_ = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    kd = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    f = np.empty(6)
-    for e in range(n_el):
-        base = 6 * e
-        if etaA != 0.0:
-            for p in range(wa.shape[0]):
-                sxg = sxa[p]
-                _gather(q, base, sxg, a)
-                _gather(v, base, sxg, ad)
-                t = etaA * wa[p] * (a[0] * ad[0] + a[1] * ad[1] + a[2] * ad[2])
-                for k in range(4):
-                    tk = t * sxg[k]
-                    for i in range(3):
-                        out[base + 3 * k + i] -= tk * a[i]
-        if etaI != 0.0:
-            for p in range(wb.shape[0]):
-                sxg = sxb[p]
-                sxxg = sxxb[p]
-                _gather(q, base, sxg, a)
-                _gather(q, base, sxxg, b)
-                _gather(v, base, sxg, ad)
-                _gather(v, base, sxxg, bd_)
-                _bend_point(a, b, c, kap, g, P, J)
-                for i in range(3):
-                    kd[i] = 0.0
-                    for m in range(3):
-                        kd[i] += J[i, m] * ad[m] + J[i, 3 + m] * bd_[m]
-                t = etaI * wb[p]
-                for m in range(6):
-                    f[m] = t * (J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2])
-                for k in range(4):
-                    for i in range(3):
-                        out[base + 3 * k + i] -= sxg[k] * f[i] + sxxg[k] * f[3 + i]
-
-
-@njit(**INNER)
-def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
-    sxa, wa = ax
-    sxb, sxxb, wb = bd
-    a = np.empty(3)
-    b = np.empty(3)
-    ad = np.empty(3)
-    bd_ = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    kd = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    dJ = np.empty((3, 6))
-    G = np.empty((6, 6))
-    T = np.empty((3, 3))
-    for e in range(n_el):
-        base = 6 * e
-        ke = ke_all[e]
-        ke[:, :] = 0.0
-        if etaA != 0.0:
-            for p in range(wa.shape[0]):
-                _gather(q, base, sxa[p], a)
-                _gather(v, base, sxa[p], ad)
-                epsd = a[0] * ad[0] + a[1] * ad[1] + a[2] * ad[2]
-                t = etaA * wa[p]
-                for i in range(3):
-                    for j in range(3):
-                        T[i, j] = t * a[i] * (cq * ad[j] + cv * a[j])
-                    T[i, i] += t * cq * epsd
-                _scatter3(T, sxa[p], ke)
-        if etaI != 0.0:
-            for p in range(wb.shape[0]):
-                _gather(q, base, sxb[p], a)
-                _gather(q, base, sxxb[p], b)
-                _gather(v, base, sxb[p], ad)
-                _gather(v, base, sxxb[p], bd_)
-                phi = _bend_point(a, b, c, kap, g, P, J)
-                _bend_rate(a, b, c, phi, g, P, J, ad, bd_, dJ, kd)
-                t = etaI * wb[p]
-                G[:, :] = 0.0
-                _add_jtj(J, J, t * cv, G)
-                _add_jtj(J, dJ, t * cq, G)
-                _add_hessian(a, b, c, phi, g, P, kd, t * cq, G)
-                _scatter6(G, sxb[p], sxxb[p], ke)
-
-
-@njit(**INNER)
-def _cable_axial_strain(q, n_el, sx, out):
-    a = np.empty(3)
-    for e in range(n_el):
-        for p in range(sx.shape[0]):
-            _gather(q, 6 * e, sx[p], a)
-            out[e, p] = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-
-
-# ------------------------------------------------- entry points for Python
-
-@njit(cache=CACHE)
-def cable_elastic_energy(q, n_el, ax, bd, EA, EI):
-    """Elastic energy ``U`` [J] of ``n_el`` elements.
-
-    ``q (n_dof,)`` [m, -]; ``ax``, ``bd``: :class:`CableQuadrature` tables;
-    ``EA`` [N], ``EI`` [N m^2].
-    """
-    return _cable_elastic_energy(q, n_el, ax, bd, EA, EI)
-
-
-@njit(cache=CACHE)
-def cable_elastic_force(q, n_el, ax, bd, EA, EI, out):
-    """``out (n_dof,) += Q = -dU/dq`` [N, N m]."""
-    _cable_elastic_force(q, n_el, ax, bd, EA, EI, out)
-
-
-@njit(cache=CACHE)
-def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
-    """``ke_all (n_el, 12, 12) = -dQ_e/de`` [N/m, N, N m]: the exact, symmetric
-    second derivative of ``U`` (material and geometric parts)."""
-    _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all)
-
-
-@njit(cache=CACHE)
-def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
-    """Kelvin-Voigt damping of the strains, added into ``out (n_dof,)`` [N, N m]::
-
-        Q = -int [etaA eps_dot deps/dq + etaI (dk/dq)^T k_dot] dx
-
-    ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; a zero
-    coefficient skips its loop.
-    """
-    _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out)
-
-
-@njit(cache=CACHE)
-def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
-    """``ke_all (n_el, 12, 12) = cq (-dQ_e/dq_e) + cv (-dQ_e/dv_e)`` of
-    :func:`cable_kv_force`, exact (the ``dq`` part holds the second derivatives
-    of ``eps`` and ``k`` contracted with the rates; it is not symmetric)."""
-    _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all)
-
-
-@njit(cache=CACHE)
-def cable_axial_strain(q, n_el, sx):
-    """Centre-line Green strain ``eps (n_el, p)`` [-] at the points of ``sx (p, 4)``."""
-    out = np.empty((n_el, sx.shape[0]))
-    _cable_axial_strain(q, n_el, sx, out)
-    return out

@@ -1,0 +1,67 @@
+"""Time per call of the ANCF cable kernels (:mod:`yarn_env.physics.cable`).
+
+Usage::
+
+    python benchmarks/cable_kernels.py [--repeat N]
+
+Prints a table: microseconds per call (median of 7 rounds of N calls, after a
+warm-up that compiles) of each kernel for 4, 8, 16 and 32 elements of the
+Case 1 yarn at a deformed state (3 bending points, the default axial points).
+"""
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from yarn_env.physics import cable as cb
+
+L, D, E, RHO, ETA = 0.32, 0.00092, 1.03e8, 6.142e-4, 3.7e8   # scenes/paper_drop.toml
+
+
+def _state(n_el, rng):
+    l = L / n_el
+    q = np.zeros(6 * (n_el + 1))
+    q[0::6] = np.arange(n_el + 1) * l
+    q[3::6] = 1.0
+    return q + 1e-3 * rng.standard_normal(q.size), rng.standard_normal(q.size)
+
+
+def _time(fn, repeat):
+    fn()
+    rounds = []
+    for _ in range(7):
+        t0 = time.perf_counter()
+        for _ in range(repeat):
+            fn()
+        rounds.append((time.perf_counter() - t0) / repeat)
+    return 1e6 * float(np.median(rounds))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=2000, help="calls per round (default 2000)")
+    args = ap.parse_args(argv)
+    rng = np.random.default_rng(0)
+    EA, EI = E * np.pi * D**2 / 4, E * np.pi * D**4 / 64
+    etaA, etaI = ETA * np.pi * D**2 / 4, ETA * np.pi * D**4 / 64
+    print(f"{'elements':>8} {'force':>8} {'tangent':>8} {'energy':>8} {'kv_force':>9} "
+          f"{'kv_tang':>8}   [us per call]")
+    for n_el in (4, 8, 16, 32):
+        qd = cb.CableQuadrature(L / n_el)
+        ax, bd = qd.ax, qd.bd
+        q, v = _state(n_el, rng)
+        out = np.zeros_like(q)
+        ke = np.zeros((n_el, 12, 12))
+        t = [_time(lambda: cb.cable_elastic_force(q, n_el, ax, bd, EA, EI, out), args.repeat),
+             _time(lambda: cb.cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke), args.repeat),
+             _time(lambda: cb.cable_elastic_energy(q, n_el, ax, bd, EA, EI), args.repeat),
+             _time(lambda: cb.cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out), args.repeat),
+             _time(lambda: cb.cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, 1.0, 0.5, ke),
+                   args.repeat)]
+        print(f"{n_el:>8} {t[0]:>8.2f} {t[1]:>8.2f} {t[2]:>8.2f} {t[3]:>9.2f} {t[4]:>8.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
