@@ -4,7 +4,7 @@ Usage::
 
     python benchmarks/cable_kernels.py [--repeat N]
 
-Prints a table: microseconds per call (median of 7 rounds of N calls, after a
+Prints a table: microseconds per call (the fastest of 7 rounds of N calls, after a
 warm-up that compiles) of each kernel for 4, 8, 16 and 32 elements of the
 Case 1 yarn at a deformed state (3 bending points, the default axial points).
 """
@@ -35,7 +35,7 @@ def _time(fn, repeat):
         for _ in range(repeat):
             fn()
         rounds.append((time.perf_counter() - t0) / repeat)
-    return 1e6 * float(np.median(rounds))
+    return 1e6 * min(rounds)
 
 
 def main(argv=None):
