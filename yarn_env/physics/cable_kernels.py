@@ -1,6 +1,6 @@
 """Compiled kernels of the ANCF cable element (:mod:`yarn_env.physics.cable`).
 
-Conventions as in :mod:`yarn_env.kernels`: element ``e`` owns
+Conventions as in :mod:`yarn_env.physics.kernels`: element ``e`` owns
 ``q[6 e : 6 e + 12] = [r_i, r_x_i, r_j, r_x_j]``; quadrature tables come as the
 tuples ``ax = (sx (pa, 4), w (pa,))`` and ``bd = (sx (pb, 4), sxx (pb, 4),
 w (pb,))`` of :class:`~yarn_env.physics.cable.CableQuadrature`; forces are
@@ -15,14 +15,14 @@ for a given ``z (3,)``; a 6 x 6 matrix in ``y`` maps to the element's 12
 coordinates through ``dy/de_k = (sx[k] I, sxx[k] I)``. The loops are written
 out on small work arrays allocated once per call. The functions with a
 leading underscore have no Python entry point (compiled callers only; see
-:data:`yarn_env.kernels.INNER`); the public ones are thin wrappers of them.
+:data:`yarn_env.physics.kernels.INNER`); the public ones are thin wrappers of them.
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from yarn_env.kernels import CACHE, INNER
+from .kernels import CACHE, INNER
 
 
 # ---------------------------------------------------------- point kernels
@@ -257,40 +257,40 @@ def _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
 
 
 @njit(**INNER)
-def _bend_rate(a, b, c, phi, g, P, J, ad, bd_, dJ, kd):
+def _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd):
     """Rates at a bending point: ``kd (3,) = dk/dt`` and ``dJ (3, 6) = dJ/dt`` for
-    ``(a, b)`` moving at ``(ad, bd_) = (r'_dot, r''_dot)``."""
-    gad = g[0] * ad[0] + g[1] * ad[1] + g[2] * ad[2]
-    cd0 = ad[1] * b[2] - ad[2] * b[1] + a[1] * bd_[2] - a[2] * bd_[1]
-    cd1 = ad[2] * b[0] - ad[0] * b[2] + a[2] * bd_[0] - a[0] * bd_[2]
-    cd2 = ad[0] * b[1] - ad[1] * b[0] + a[0] * bd_[1] - a[1] * bd_[0]
+    ``(a, b)`` moving at ``(a_dot, b_dot) = (r'_dot, r''_dot)``."""
+    gad = g[0] * a_dot[0] + g[1] * a_dot[1] + g[2] * a_dot[2]
+    cd0 = a_dot[1] * b[2] - a_dot[2] * b[1] + a[1] * b_dot[2] - a[2] * b_dot[1]
+    cd1 = a_dot[2] * b[0] - a_dot[0] * b[2] + a[2] * b_dot[0] - a[0] * b_dot[2]
+    cd2 = a_dot[0] * b[1] - a_dot[1] * b[0] + a[0] * b_dot[1] - a[1] * b_dot[0]
     cd = (cd0, cd1, cd2)
     for i in range(3):
         kd[i] = 0.0
         for m in range(3):
-            kd[i] += J[i, m] * ad[m] + J[i, 3 + m] * bd_[m]
+            kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
     # d(-[b]x phi)/dt and d([a]x phi)/dt
     dJ[0, 0] = 0.0
-    dJ[0, 1] = phi * bd_[2] + gad * b[2]
-    dJ[0, 2] = -phi * bd_[1] - gad * b[1]
-    dJ[1, 0] = -phi * bd_[2] - gad * b[2]
+    dJ[0, 1] = phi * b_dot[2] + gad * b[2]
+    dJ[0, 2] = -phi * b_dot[1] - gad * b[1]
+    dJ[1, 0] = -phi * b_dot[2] - gad * b[2]
     dJ[1, 1] = 0.0
-    dJ[1, 2] = phi * bd_[0] + gad * b[0]
-    dJ[2, 0] = phi * bd_[1] + gad * b[1]
-    dJ[2, 1] = -phi * bd_[0] - gad * b[0]
+    dJ[1, 2] = phi * b_dot[0] + gad * b[0]
+    dJ[2, 0] = phi * b_dot[1] + gad * b[1]
+    dJ[2, 1] = -phi * b_dot[0] - gad * b[0]
     dJ[2, 2] = 0.0
     dJ[0, 3] = 0.0
-    dJ[0, 4] = -phi * ad[2] - gad * a[2]
-    dJ[0, 5] = phi * ad[1] + gad * a[1]
-    dJ[1, 3] = phi * ad[2] + gad * a[2]
+    dJ[0, 4] = -phi * a_dot[2] - gad * a[2]
+    dJ[0, 5] = phi * a_dot[1] + gad * a[1]
+    dJ[1, 3] = phi * a_dot[2] + gad * a[2]
     dJ[1, 4] = 0.0
-    dJ[1, 5] = -phi * ad[0] - gad * a[0]
-    dJ[2, 3] = -phi * ad[1] - gad * a[1]
-    dJ[2, 4] = phi * ad[0] + gad * a[0]
+    dJ[1, 5] = -phi * a_dot[0] - gad * a[0]
+    dJ[2, 3] = -phi * a_dot[1] - gad * a[1]
+    dJ[2, 4] = phi * a_dot[0] + gad * a[0]
     dJ[2, 5] = 0.0
     # d(c g^T)/dt = c_dot g^T + c (P a_dot)^T
     for m in range(3):
-        pm = P[m, 0] * ad[0] + P[m, 1] * ad[1] + P[m, 2] * ad[2]
+        pm = P[m, 0] * a_dot[0] + P[m, 1] * a_dot[1] + P[m, 2] * a_dot[2]
         for i in range(3):
             dJ[i, m] += cd[i] * g[m] + c[i] * pm
 
@@ -301,8 +301,8 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     sxb, sxxb, wb = bd
     a = np.empty(3)
     b = np.empty(3)
-    ad = np.empty(3)
-    bd_ = np.empty(3)
+    a_dot = np.empty(3)
+    b_dot = np.empty(3)
     c = np.empty(3)
     kap = np.empty(3)
     kd = np.empty(3)
@@ -316,8 +316,8 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
             for p in range(wa.shape[0]):
                 sxg = sxa[p]
                 _gather(q, base, sxg, a)
-                _gather(v, base, sxg, ad)
-                t = etaA * wa[p] * (a[0] * ad[0] + a[1] * ad[1] + a[2] * ad[2])
+                _gather(v, base, sxg, a_dot)
+                t = etaA * wa[p] * (a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2])
                 for k in range(4):
                     tk = t * sxg[k]
                     for i in range(3):
@@ -328,13 +328,13 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
                 sxxg = sxxb[p]
                 _gather(q, base, sxg, a)
                 _gather(q, base, sxxg, b)
-                _gather(v, base, sxg, ad)
-                _gather(v, base, sxxg, bd_)
+                _gather(v, base, sxg, a_dot)
+                _gather(v, base, sxxg, b_dot)
                 _bend_point(a, b, c, kap, g, P, J)
                 for i in range(3):
                     kd[i] = 0.0
                     for m in range(3):
-                        kd[i] += J[i, m] * ad[m] + J[i, 3 + m] * bd_[m]
+                        kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
                 t = etaI * wb[p]
                 for m in range(6):
                     f[m] = t * (J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2])
@@ -349,8 +349,8 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
     sxb, sxxb, wb = bd
     a = np.empty(3)
     b = np.empty(3)
-    ad = np.empty(3)
-    bd_ = np.empty(3)
+    a_dot = np.empty(3)
+    b_dot = np.empty(3)
     c = np.empty(3)
     kap = np.empty(3)
     kd = np.empty(3)
@@ -367,22 +367,22 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
         if etaA != 0.0:
             for p in range(wa.shape[0]):
                 _gather(q, base, sxa[p], a)
-                _gather(v, base, sxa[p], ad)
-                epsd = a[0] * ad[0] + a[1] * ad[1] + a[2] * ad[2]
+                _gather(v, base, sxa[p], a_dot)
+                epsd = a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2]
                 t = etaA * wa[p]
                 for i in range(3):
                     for j in range(3):
-                        T[i, j] = t * a[i] * (cq * ad[j] + cv * a[j])
+                        T[i, j] = t * a[i] * (cq * a_dot[j] + cv * a[j])
                     T[i, i] += t * cq * epsd
                 _scatter3(T, sxa[p], False, ke)
         if etaI != 0.0:
             for p in range(wb.shape[0]):
                 _gather(q, base, sxb[p], a)
                 _gather(q, base, sxxb[p], b)
-                _gather(v, base, sxb[p], ad)
-                _gather(v, base, sxxb[p], bd_)
+                _gather(v, base, sxb[p], a_dot)
+                _gather(v, base, sxxb[p], b_dot)
                 phi = _bend_point(a, b, c, kap, g, P, J)
-                _bend_rate(a, b, c, phi, g, P, J, ad, bd_, dJ, kd)
+                _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd)
                 t = etaI * wb[p]
                 G[:, :] = 0.0
                 _add_jtj(J, J, t * cv, G)
