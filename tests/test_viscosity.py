@@ -95,7 +95,7 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
     fused kernels are compiled without their code, and no term calls them."""
     import numba
 
-    import yarn_env.physics.cable as cb
+    import yarn_env.physics.cable_kernels as cb
     import yarn_env.physics.drag_kernels as dk
     import yarn_env.physics.fused as fused
     import yarn_env.physics.kernels as k

@@ -150,6 +150,12 @@ def mass_matrix_4(l, linear_density):
         [-13.0 * l, -3.0 * l * l, -22.0 * l, 4.0 * l * l]])
 
 
+def load_integral(l, linear_density):
+    """``int rho_l N_k dx`` of one element in closed form, ``(4,)`` [kg, kg m]:
+    a uniform field ``g`` loads the element with ``kron(s, g)``."""
+    return linear_density * np.array([l / 2.0, l * l / 12.0, l / 2.0, -l * l / 12.0])
+
+
 def gravity_force(l, linear_density, g):
     """Element load ``int rho_l N_k g dx`` of a uniform field, in closed form.
 
@@ -166,8 +172,7 @@ def gravity_force(l, linear_density, g):
     -------
     f : ndarray (12,) [N, N m]  in the order ``[r_i, r_x_i, r_j, r_x_j]``.
     """
-    n = np.array([l / 2.0, l * l / 12.0, l / 2.0, -l * l / 12.0])
-    return linear_density * np.kron(n, np.asarray(g, dtype=float))
+    return np.kron(load_integral(l, linear_density), np.asarray(g, dtype=float))
 
 
 class CableQuadrature:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from . import cable as cb
+from . import cable_kernels as cb
 from . import drag_kernels as dk
 from . import kernels as kn
 from .invariant_kernels import _invariant_tangents
