@@ -327,18 +327,33 @@ def test_elastic_force_and_tangent_against_finite_differences(axial_points, EA, 
     np.testing.assert_allclose(K, K.T, atol=1e-12 * np.max(np.abs(K)))
 
 
+def _nearly_straight(n_el, l, rng):
+    """A straight line plus noise bending it by ~1e-4 rad per element: ``|k|`` of the
+    order of the smoothing ``delta = CURVATURE_SMOOTHING / l`` at the bending points."""
+    return _line(n_el, l, (0.6, 0.0, 0.8)) + 1e-4 * l * rng.standard_normal(6 * n_el + 6)
+
+
+@pytest.mark.parametrize("state, h", [("deformed", 1e-6), ("nearly_straight", 1e-9)])
 @pytest.mark.parametrize("etaA, etaI", [(1.0, 0.0), (0.0, 1.0), (2.0, 3e-3)])
-def test_kelvin_voigt_jacobians_against_finite_differences(etaA, etaI, rng):
+def test_kelvin_voigt_jacobians_against_finite_differences(etaA, etaI, state, h, rng):
+    """cq (-dQ/dq) and cv (-dQ/dv) against central differences, bent (|k| >> delta) and
+    nearly straight (|k| ~ delta, where kappa_s bends fastest: a step h = 1e-9 m
+    changes k by ~4e-6 / m, well inside delta = 0.025 / m)."""
     n_el, l = 3, L_EL
     qd = cb.CableQuadrature(l, 2)
-    q = _deformed(n_el, l, rng)
+    q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
+    if state == "nearly_straight":
+        k = _strains_at(q, n_el, l, 0.5 * l * (np.polynomial.legendre.leggauss(3)[0] + 1))[1]
+        km = np.linalg.norm(k, axis=-1)
+        delta = cb.CURVATURE_SMOOTHING / l
+        assert 0.05 * delta < np.median(km) < 20 * delta
     v = rng.standard_normal(q.size)
     ke = np.zeros((n_el, 12, 12))
     for cq, cv in ((1.0, 0.0), (0.0, 1.0)):
         cb.cable_kv_tangents(q, v, n_el, qd.ax, qd.bd, etaA, etaI, cq, cv, ke)
         K = _assemble(ke)
         if cq:
-            Kfd = -_fd_jacobian(lambda x: _kv(x, v, n_el, qd, etaA, etaI), q)
+            Kfd = -_fd_jacobian(lambda x: _kv(x, v, n_el, qd, etaA, etaI), q, h)
         else:
             Kfd = -_fd_jacobian(lambda x: _kv(q, x, n_el, qd, etaA, etaI), v)
             np.testing.assert_allclose(K, K.T, atol=1e-12 * np.max(np.abs(K)))
@@ -362,44 +377,102 @@ def _strains_at(q, n_el, l, x):
     return 0.5 * (s - 1), np.cross(a, b) / s[..., None] ** 1.5
 
 
-def test_kelvin_voigt_power_is_the_strain_rate_dissipation(rng):
-    """v . Q_kv = -int (etaA eps_dot^2 + etaI |k_dot|^2) dx, the rates by differences along v."""
+def _gauss_points(l, p):
+    x, w = np.polynomial.legendre.leggauss(p)
+    return 0.5 * l * (x + 1), 0.5 * l * w
+
+
+def _kappa_s(k, l):
+    """Smoothed curvature sqrt(|k|^2 + delta^2) of the damping, delta = CURVATURE_SMOOTHING / l."""
+    return np.sqrt(np.sum(k * k, axis=-1) + (cb.CURVATURE_SMOOTHING / l) ** 2)
+
+
+@pytest.mark.parametrize("state", ["deformed", "nearly_straight"])
+def test_kelvin_voigt_power_is_the_strain_rate_dissipation(state, rng):
+    """v . Q_kv = -int (etaA eps_dot^2 + etaI kappa_s_dot^2) dx, the rates by differences along v."""
     n_el, l = 3, L_EL
     qd = cb.CableQuadrature(l, 2, 3)
     etaA, etaI = 2.0, 3e-3
-    q = _deformed(n_el, l, rng)
+    q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
     v = rng.standard_normal(q.size)
-    h = 1e-6
-    xa, wa = np.polynomial.legendre.leggauss(2)
-    xb, wb = np.polynomial.legendre.leggauss(3)
-    xa, wa, xb, wb = 0.5 * l * (xa + 1), 0.5 * l * wa, 0.5 * l * (xb + 1), 0.5 * l * wb
+    h = 1e-6 if state == "deformed" else 1e-9
+    (xa, wa), (xb, wb) = _gauss_points(l, 2), _gauss_points(l, 3)
     eps_dot = (_strains_at(q + h * v, n_el, l, xa)[0] - _strains_at(q - h * v, n_el, l, xa)[0]) / (2 * h)
-    k_dot = (_strains_at(q + h * v, n_el, l, xb)[1] - _strains_at(q - h * v, n_el, l, xb)[1]) / (2 * h)
-    power = -(etaA * np.sum(wa * eps_dot**2) + etaI * np.sum(wb * np.sum(k_dot**2, axis=-1)))
-    assert np.isclose(v @ _kv(q, v, n_el, qd, etaA, etaI), power, rtol=1e-7)
+    ks_dot = (_kappa_s(_strains_at(q + h * v, n_el, l, xb)[1], l)
+              - _kappa_s(_strains_at(q - h * v, n_el, l, xb)[1], l)) / (2 * h)
+    for eA, eI in ((etaA, etaI), (0.0, etaI)):
+        power = -(eA * np.sum(wa * eps_dot**2) + eI * np.sum(wb * ks_dot**2))
+        assert power < 0
+        assert np.isclose(v @ _kv(q, v, n_el, qd, eA, eI), power, rtol=1e-6)
 
 
-def test_kelvin_voigt_of_a_rigidly_rotating_bent_cable(rng):
-    """The axial part is objective (zero for any rigid velocity). The bending part damps
-    the vector rate k_dot = w x k, so a bent cable spinning rigidly about an axis not
-    along its curvature vector dissipates etaI int |w x k|^2 dx; about k it does not."""
+def _arc_xz(n_el, l, rad):
+    """Nodal values of a circular arc of radius ``rad`` in the x-z plane (k along -y)."""
+    s = np.arange(n_el + 1) * l
+    return np.stack([rad * np.sin(s / rad), 0 * s, rad * (np.cos(s / rad) - 1),
+                     np.cos(s / rad), 0 * s, -np.sin(s / rad)], axis=1).reshape(-1)
+
+
+def test_kelvin_voigt_is_objective(rng):
+    """A bent cable moving rigidly (spin about any axis, plus a translation) dissipates
+    nothing: -v . Q ~ 0 and Q ~ 0 to round-off, where damping the vector rate
+    k_dot = w x k would dissipate etaI int |w x k|^2 dx. Planar arc and a 3D curve."""
     n_el, l = 4, L_EL
     qd = cb.CableQuadrature(l, 2, 3)
-    # nodal values of a circular arc in the x-z plane: k is along y
-    s = np.arange(n_el + 1) * l
-    rad = 0.1
-    q = np.stack([rad * np.sin(s / rad), 0 * s, rad * (np.cos(s / rad) - 1),
-                  np.cos(s / rad), 0 * s, -np.sin(s / rad)], axis=1).reshape(-1)
-    xb, wb = np.polynomial.legendre.leggauss(3)
-    xb, wb = 0.5 * l * (xb + 1), 0.5 * l * wb
+    xb, wb = _gauss_points(l, 3)
+    etaA, etaI = 5.0, 1.0
+    for q in (_arc_xz(n_el, l, 0.1), _deformed(n_el, l, rng)):
+        k = _strains_at(q, n_el, l, xb)[1]
+        assert np.all(np.linalg.norm(k, axis=-1) > 1.0)          # >> delta = 0.025 / m
+        for w in ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.3, -0.8, 0.5]):
+            for c in ([0.0, 0.0, 0.0], [0.2, -1.0, 0.4]):
+                v = (np.cross(w, q.reshape(-1, 3)).reshape(-1)
+                     + np.tile(np.r_[c, 0.0, 0.0, 0.0], n_el + 1))
+                k_dot = np.cross(w, k)
+                vector_form = etaI * np.sum(wb * np.sum(k_dot**2, axis=-1))
+                Q = _kv(q, v, n_el, qd, etaA, etaI)
+                if np.linalg.norm(np.cross(w, k[0, 0])) > 0.5 * np.linalg.norm(k[0, 0]):
+                    assert vector_form > 1.0                     # what the vector form loses
+                assert abs(v @ Q) < 1e-12 * max(vector_form, 1.0)
+                # |dkappa_s/dq| ~ l^-2 ~ 600 /m^2: Q is round-off of etaI l 600 |k_dot|
+                assert np.max(np.abs(Q)) < 1e-11 * etaI * l * 600 * max(np.max(np.abs(k_dot)), 1.0)
+    tangents = np.zeros((n_el, 12, 12))
+    q = _arc_xz(n_el, l, 0.1)
+    cb.cable_kv_tangents(q, np.zeros_like(q), n_el, qd.ax, qd.bd, etaA, etaI, 0.0, 1.0, tangents)
+    C = _assemble(tangents)
+    # the damping matrix has the rigid velocities in its null space
+    for w in np.eye(3):
+        for v in (np.cross(w, q.reshape(-1, 3)).reshape(-1), np.tile(np.r_[w, 0, 0, 0], n_el + 1)):
+            assert np.max(np.abs(C @ v)) < 1e-12 * np.max(np.abs(C))
+
+
+def test_kelvin_voigt_of_a_pure_bending_rate_matches_the_vector_form():
+    """Where |k| >> delta and k changes only in magnitude in a fixed plane (an arc in
+    the x-z plane closing up), kappa_s_dot k / kappa_s = k_dot (|k|^2 / kappa_s^2), so
+    the force equals the vector form's -etaI int (dk/dq)^T k_dot dx to relative
+    (delta / |k|)^2 = 6e-6 (delta = 0.025 / m, |k| = 10 / m); the reference by
+    differences of k."""
+    n_el, l, rad = 4, L_EL, 0.1
+    qd = cb.CableQuadrature(l, 2, 3)
+    xb, wb = _gauss_points(l, 3)
+    etaI = 1.0
+    q = _arc_xz(n_el, l, rad)
+    h = 1e-7
+    v = (_arc_xz(n_el, l, rad * (1 - h)) - _arc_xz(n_el, l, rad * (1 + h))) / (2 * h)  # closes up
     k = _strains_at(q, n_el, l, xb)[1]
-    assert np.allclose(k[..., [0, 2]], 0, atol=1e-3 / rad) and np.all(np.abs(k[..., 1]) > 0.5 / rad)
-    for w in ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]):
-        v = np.cross(w, q.reshape(-1, 3)).reshape(-1)
-        assert np.max(np.abs(_kv(q, v, n_el, qd, 5.0, 0.0))) < 1e-12
-        expected = -np.sum(wb * np.sum(np.cross(w, k) ** 2, axis=-1))
-        assert np.isclose(v @ _kv(q, v, n_el, qd, 0.0, 1.0), expected, rtol=1e-6, atol=1e-9)
-    assert abs(expected) > 1.0       # about z: a real (non-objective) dissipation
+    dkdq = _fd_jacobian(lambda x: _strains_at(x, n_el, l, xb)[1].reshape(-1), q)
+    k_dot = (dkdq @ v).reshape(k.shape)
+    # the motion: k stays along y and grows
+    assert np.max(np.abs(k[..., [0, 2]])) < 1e-9 and np.max(np.abs(k_dot[..., [0, 2]])) < 1e-6
+    assert np.all(k[..., 1] * k_dot[..., 1] > 0) and np.min(np.abs(k[..., 1])) > 9.0
+    Q_vector = -etaI * dkdq.T @ (np.tile(wb[:, None], (n_el, 1, 3)) * k_dot).reshape(-1)
+    Q = _kv(q, v, n_el, qd, 0.0, etaI)
+    rel = (cb.CURVATURE_SMOOTHING / l / np.min(np.abs(k[..., 1]))) ** 2
+    assert rel < 1e-5
+    np.testing.assert_allclose(Q, Q_vector, rtol=0, atol=(2 * rel + 1e-7) * np.max(np.abs(Q_vector)))
+    # and the dissipation: etaI int kappa_dot^2 = etaI int |k_dot|^2 to the same order
+    D_vector = etaI * np.sum(np.tile(wb, (n_el, 1)) * np.sum(k_dot**2, axis=-1))
+    assert np.isclose(-v @ Q, D_vector, rtol=2 * rel + 1e-7)
 
 
 def test_axial_strain_kernel():

@@ -56,20 +56,38 @@ rigid ones (``test_zero_energy_modes_of_the_free_straight_cable``); a clamp,
 or any prescribed slope, removes it, and bending couples it once the cable
 is curved. With 3 or more points there is none.
 
-Kelvin-Voigt damping of the curvature damps the vector rate ``k_dot``: under a
-rigid spin ``w`` it is ``w x k``, so a bent cable spinning rigidly about an
-axis other than its curvature vector dissipates ``etaI int |w x k|^2 dx``
-(``test_kelvin_voigt_of_a_rigidly_rotating_bent_cable``); the axial part is
-objective.
+Kelvin-Voigt damping of bending
+-------------------------------
+The elastic law's bending strain is the scalar curvature ``kappa = |k|``, and the
+Kelvin-Voigt term damps its rate: dissipation ``etaI int kappa_dot^2 dx``, force
+``Q = -etaI int kappa_dot dkappa/dq dx``. This is objective: a rigid motion turns
+``k`` without changing its length (under a spin ``w``, ``k_dot = w x k`` and
+``k . k_dot = 0``), and the axial part is objective as well. Damping the vector
+rate ``k_dot`` instead would dissipate ``etaI int |w x k|^2 dx`` in a rigid spin:
+the Case 1 yarn hanging as a clamped cantilever (16 elements, ``eta = 3.7e8`` Pa s)
+spinning about the vertical would lose kinetic energy at 867 1/s
+(``test_kelvin_voigt_is_objective``).
+
+``|k|`` has no derivative at ``k = 0`` (a straight cable, the inflection points of
+a planar one), so the damped measure is ``kappa_s = sqrt(|k|^2 + delta^2)``,
+``kappa_s_dot = k . k_dot / kappa_s``, with ``delta = CURVATURE_SMOOTHING / l =
+1e-3 / l`` (the tangent turning by 1 mrad over an element of length ``l``). Where
+``|k| >> delta`` this is Kelvin-Voigt on ``kappa`` to relative ``(delta / |k|)^2``
+(and, for a bending rate in a fixed plane, the vector form: ``test_kelvin_voigt_
+of_a_pure_bending_rate_matches_the_vector_form``); where ``|k| < delta`` the damping
+fades as ``(|k| / delta)^2``. The force is smooth, and its exact tangents are those of
+``kappa_s``. ``delta`` does not show in the results: DELTA_MEASUREMENT
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .cable_kernels import (cable_axial_strain, cable_elastic_energy, cable_elastic_force,
-                            cable_elastic_tangents, cable_kv_force, cable_kv_tangents)
+from .cable_kernels import (CURVATURE_SMOOTHING, cable_axial_strain, cable_elastic_energy,
+                            cable_elastic_force, cable_elastic_tangents, cable_kv_force,
+                            cable_kv_tangents)
 
 __all__ = ["NODE_DOF", "ELEMENT_DOF", "DEFAULT_AXIAL_POINTS", "DEFAULT_BENDING_POINTS",
+           "CURVATURE_SMOOTHING",
            "shape_functions", "shape_derivatives", "mass_matrix_4", "gravity_force",
            "CableQuadrature", "cable_elastic_force", "cable_elastic_tangents",
            "cable_elastic_energy", "cable_kv_force", "cable_kv_tangents", "cable_axial_strain"]

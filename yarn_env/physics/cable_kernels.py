@@ -295,10 +295,53 @@ def _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd):
             dJ[i, m] += cd[i] * g[m] + c[i] * pm
 
 
+#: Smoothing of the damped curvature, relative to the element: the Kelvin-Voigt
+#: bending term damps ``kappa_s = sqrt(|k|^2 + delta^2)`` with ``delta =
+#: CURVATURE_SMOOTHING / l`` [1/m] (``l`` the element length, the sum of the bending
+#: weights): the tangent turning by 1 mrad over an element. See :mod:`yarn_env.physics.cable`.
+CURVATURE_SMOOTHING = 1e-3
+
+
+@njit(**INNER)
+def _add_outer(u, w, scale, G):
+    """``G (6, 6) += scale u w^T`` for ``u, w (6,)``."""
+    for m in range(6):
+        for n in range(6):
+            G[m, n] += scale * u[m] * w[n]
+
+
+@njit(**INNER)
+def _smoothing(wb):
+    """``delta^2`` [1/m^2] of an element with bending weights ``wb`` (``sum wb = l``)."""
+    l = 0.0
+    for p in range(wb.shape[0]):
+        l += wb[p]
+    d = CURVATURE_SMOOTHING / l
+    return d * d
+
+
+@njit(**INNER)
+def _kappa_rate(J, kap, a_dot, b_dot, d2, kd, j):
+    """Smoothed curvature rate at a bending point: writes ``kd (3,) = k_dot`` and
+    ``j (6,) = d kappa_s / d(a, b) = J^T k / kappa_s``; returns ``(kappa_s,
+    kappa_s_dot = k . k_dot / kappa_s)``."""
+    ks = np.sqrt(kap[0] * kap[0] + kap[1] * kap[1] + kap[2] * kap[2] + d2)
+    kk = 0.0
+    for i in range(3):
+        kd[i] = 0.0
+        for m in range(3):
+            kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
+        kk += kap[i] * kd[i]
+    for m in range(6):
+        j[m] = (J[0, m] * kap[0] + J[1, m] * kap[1] + J[2, m] * kap[2]) / ks
+    return ks, kk / ks
+
+
 @njit(**INNER)
 def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     sxa, wa = ax
     sxb, sxxb, wb = bd
+    d2 = _smoothing(wb)
     a = np.empty(3)
     b = np.empty(3)
     a_dot = np.empty(3)
@@ -309,7 +352,7 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     g = np.empty(3)
     P = np.empty((3, 3))
     J = np.empty((3, 6))
-    f = np.empty(6)
+    j = np.empty(6)
     for e in range(n_el):
         base = 6 * e
         if etaA != 0.0:
@@ -331,22 +374,18 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
                 _gather(v, base, sxg, a_dot)
                 _gather(v, base, sxxg, b_dot)
                 _bend_point(a, b, c, kap, g, P, J)
-                for i in range(3):
-                    kd[i] = 0.0
-                    for m in range(3):
-                        kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
-                t = etaI * wb[p]
-                for m in range(6):
-                    f[m] = t * (J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2])
+                ks, ksd = _kappa_rate(J, kap, a_dot, b_dot, d2, kd, j)
+                t = etaI * wb[p] * ksd
                 for k in range(4):
                     for i in range(3):
-                        out[base + 3 * k + i] -= sxg[k] * f[i] + sxxg[k] * f[3 + i]
+                        out[base + 3 * k + i] -= t * (sxg[k] * j[i] + sxxg[k] * j[3 + i])
 
 
 @njit(**INNER)
 def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
     sxa, wa = ax
     sxb, sxxb, wb = bd
+    d2 = _smoothing(wb)
     a = np.empty(3)
     b = np.empty(3)
     a_dot = np.empty(3)
@@ -358,6 +397,8 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
     P = np.empty((3, 3))
     J = np.empty((3, 6))
     dJ = np.empty((3, 6))
+    j = np.empty(6)
+    jd = np.empty(6)
     G = np.empty((6, 6))
     T = np.empty((3, 3))
     for e in range(n_el):
@@ -371,8 +412,8 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
                 epsd = a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2]
                 t = etaA * wa[p]
                 for i in range(3):
-                    for j in range(3):
-                        T[i, j] = t * a[i] * (cq * a_dot[j] + cv * a[j])
+                    for j3 in range(3):
+                        T[i, j3] = t * a[i] * (cq * a_dot[j3] + cv * a[j3])
                     T[i, i] += t * cq * epsd
                 _scatter3(T, sxa[p], False, ke)
         if etaI != 0.0:
@@ -382,12 +423,22 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
                 _gather(v, base, sxb[p], a_dot)
                 _gather(v, base, sxxb[p], b_dot)
                 phi = _bend_point(a, b, c, kap, g, P, J)
+                ks, ksd = _kappa_rate(J, kap, a_dot, b_dot, d2, kd, j)
                 _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd)
+                # jd = dj/dt = (J^T k_dot + dJ^T k - j kappa_s_dot) / kappa_s
+                for m in range(6):
+                    jd[m] = (J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2]
+                             + dJ[0, m] * kap[0] + dJ[1, m] * kap[1] + dJ[2, m] * kap[2]
+                             - j[m] * ksd) / ks
                 t = etaI * wb[p]
+                h = t * cq * ksd / ks
                 G[:, :] = 0.0
-                _add_jtj(J, J, t * cv, G)
-                _add_jtj(J, dJ, t * cq, G)
-                _add_hessian(a, b, c, phi, g, P, kd, t * cq, G)
+                # -dQ/dv = t j j^T;  -dQ/dq = t (j jd^T + kappa_s_dot H), with the
+                # Hessian H = (J^T J - j j^T + sum_i k_i d2k_i/dy2) / kappa_s
+                _add_outer(j, j, t * cv - h, G)
+                _add_outer(j, jd, t * cq, G)
+                _add_jtj(J, J, h, G)
+                _add_hessian(a, b, c, phi, g, P, kap, h, G)
                 _scatter6(G, sxb[p], sxxb[p], False, ke)
 
 
@@ -429,7 +480,11 @@ def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
 def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     """Kelvin-Voigt damping of the strains, added into ``out (n_dof,)`` [N, N m]::
 
-        Q = -int [etaA eps_dot deps/dq + etaI (dk/dq)^T k_dot] dx
+        Q = -int [etaA eps_dot deps/dq + etaI kappa_s_dot dkappa_s/dq] dx
+
+    with the smoothed scalar curvature ``kappa_s = sqrt(|k|^2 + delta^2)``,
+    ``kappa_s_dot = k . k_dot / kappa_s`` (:data:`CURVATURE_SMOOTHING`): power
+    ``-v . Q = int (etaA eps_dot^2 + etaI kappa_s_dot^2) dx``, zero for any rigid velocity.
 
     ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; a zero
     coefficient skips its loop.
@@ -441,7 +496,7 @@ def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
 def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
     """``ke_all (n_el, 12, 12) = cq (-dQ_e/dq_e) + cv (-dQ_e/dv_e)`` of
     :func:`cable_kv_force`, exact (the ``dq`` part holds the second derivatives
-    of ``eps`` and ``k`` contracted with the rates; it is not symmetric)."""
+    of ``eps`` and ``kappa_s`` contracted with the rates; it is not symmetric)."""
     _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all)
 
 

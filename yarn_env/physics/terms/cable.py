@@ -5,7 +5,8 @@
   ``EI`` from the yarn's longitudinal modulus ``E_L`` (a fibre bundle bends and
   stretches through its fibres).
 - :class:`CableKelvinVoigtTerm`: Kelvin-Voigt damping of both strains, ``eta A eps_dot``
-  and ``eta I k_dot``. The paper's eq. 28 read on the continuum (``"continuum"``)
+  and ``eta I kappa_dot`` (the rate of the scalar curvature ``|k|``, smoothed at zero:
+  objective, see :mod:`yarn_env.physics.cable`). The paper's eq. 28 read on the continuum (``"continuum"``)
   damps the fibre strain ``e11 = eps - y kappa`` over the section, which is exactly
   ``eta A`` on stretching plus ``eta I`` on bending for a thin rod; ``"axial"``
   keeps only the first.
@@ -76,7 +77,7 @@ class CableElasticTerm(ForceTerm):
 
 
 class CableKelvinVoigtTerm(ForceTerm):
-    """Kelvin-Voigt damping ``etaA eps_dot`` and ``etaI k_dot`` of the cable's strains.
+    """Kelvin-Voigt damping ``etaA eps_dot`` and ``etaI kappa_dot`` of the cable's strains.
 
     Parameters
     ----------
