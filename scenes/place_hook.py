@@ -1,6 +1,7 @@
 """Place the guide hook of a piecing scene on the simulated Table 3 motion.
 
     python scenes/place_hook.py scenes/paper_piecing.toml [--arc 0.10] [--gap-angle -65]
+        [--set model.elements=32 ...]
 
 The paper gives no hook dimensions or pose. This script derives the pose the
 bundled scenes use from the scene's own physics, played as the environment
@@ -105,9 +106,13 @@ def main(argv=None) -> int:
     ap.add_argument("scene")
     ap.add_argument("--arc", type=float, default=0.10, help="arc from the free end [m]")
     ap.add_argument("--gap-angle", type=float, default=-65.0, help="gap angle from the arm [deg]")
+    ap.add_argument("--set", dest="overrides", action="append", default=[],
+                    metavar="SECTION.KEY=VALUE",
+                    help="override a scene value (e.g. a finer mesh to place the hook on the "
+                         "converged motion); repeatable")
     args = ap.parse_args(argv)
     from yarn_env.scene import load_scene
-    scene = load_scene(args.scene)
+    scene = load_scene(args.scene, args.overrides)
     centre, normal, arm = place(scene, args.arc, args.gap_angle)
     fmt = lambda v, n: "[" + ", ".join(f"{x:.{n}f}" for x in v) + "]"
     print(f"position = {fmt(centre, 4)}")

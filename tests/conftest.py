@@ -15,7 +15,7 @@ POLYESTER = {"length": 0.32, "diameter": 0.00092, "linear_density": 6.142e-4, "E
 
 def make_scene(**sections):
     """A scene dict with the Table 1 yarn, updated section by section."""
-    data = {"yarn": dict(POLYESTER), "model": {"elements": 4},
+    data = {"yarn": dict(POLYESTER), "model": {"elements": 4, "element": "beam"},
             "ends": {"start": "free", "end": "free"}}
     for key, value in sections.items():
         if isinstance(value, dict) and key in data:

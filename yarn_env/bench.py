@@ -49,7 +49,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from .physics.element import shape_functions
+from .physics.elements import ELEMENTS
 from .errors import SimulationError
 from .solvers import make_integrator
 from .physics.model import build_model
@@ -265,15 +265,19 @@ def extrapolate_wall(wall_s: float, horizon_s: float, t_end_s: float) -> float:
 # error metric
 # ----------------------------------------------------------------------------
 
-def points_along(q: np.ndarray, n_el: int, length: float, n_points: int = 17) -> np.ndarray:
+def points_along(q: np.ndarray, n_el: int, length: float, n_points: int = 17,
+                 element: str = "beam") -> np.ndarray:
     """Positions ``(n_points, 3)`` [m] of the material points ``s = j L / (n_points - 1)``
-    of the yarn with coordinates ``q``, interpolated with the element shape functions."""
+    of the yarn with coordinates ``q``, interpolated with the shape functions of
+    ``element`` (a name of :data:`~yarn_env.physics.elements.ELEMENTS`)."""
+    kind = ELEMENTS[element]
     l = length / n_el
     s = np.linspace(0.0, length, n_points)
     e = np.minimum((s / l + 1e-9).astype(int), n_el - 1)
     x = np.clip(s - e * l, 0.0, l)
-    S = shape_functions(x, 0.0, 0.0, l)                               # (p, 8)
-    E = np.lib.stride_tricks.sliding_window_view(q, 24)[::12].reshape(n_el, 8, 3)
+    S = kind.centre_shape(x, l)                                       # (p, n_shape)
+    d = kind.node_dof
+    E = np.lib.stride_tricks.sliding_window_view(q, 2 * d)[::d].reshape(n_el, kind.n_shape, 3)
     return np.einsum("pk,pkc->pc", S, E[e])
 
 
@@ -293,8 +297,9 @@ def trajectory_error(a: BenchRun, b: BenchRun, n_points: int = 17) -> float:
     yarns at ``n_points`` common material points."""
     if a.q is None or b.q is None:
         return math.nan
-    return max(float(np.max(np.linalg.norm(points_along(a.q[i], a.n_el, a.length, n_points)
-                                           - points_along(b.q[j], b.n_el, b.length, n_points),
+    ea, eb = a.scene.model.element, b.scene.model.element
+    return max(float(np.max(np.linalg.norm(points_along(a.q[i], a.n_el, a.length, n_points, ea)
+                                           - points_along(b.q[j], b.n_el, b.length, n_points, eb),
                                            axis=1)))
                for i, j in _common_times(a, b))
 
@@ -306,8 +311,8 @@ def node_difference(a: BenchRun, b: BenchRun) -> float:
     if a.n_el != b.n_el:
         raise ValueError("node_difference needs the same mesh; use trajectory_error")
     n = a.n_el + 1
-    return max(float(np.max(np.linalg.norm(a.q[i].reshape(n, 12)[:, :3]
-                                           - b.q[j].reshape(n, 12)[:, :3], axis=1)))
+    return max(float(np.max(np.linalg.norm(a.q[i].reshape(n, -1)[:, :3]
+                                           - b.q[j].reshape(n, -1)[:, :3], axis=1)))
                for i, j in _common_times(a, b))
 
 

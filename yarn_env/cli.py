@@ -59,7 +59,8 @@ def cmd_simulate(args) -> int:
     if out is not None:
         try:
             np.savez_compressed(out, t=traj.times, q=traj.q, v=traj.v,
-                                positions=traj.q.reshape(traj.q.shape[0], -1, 12)[:, :, :3],
+                                positions=traj.q.reshape(traj.q.shape[0], scene.model.elements + 1,
+                                                         -1)[:, :, :3],
                                 report_times=traj.report_times, snapshots=traj.snapshots)
         except OSError as exc:
             raise YarnEnvError(f"--out {out}: cannot write it ({exc.strerror or exc})") from None

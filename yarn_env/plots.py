@@ -109,7 +109,8 @@ def run_shapes(scene: Scene, progress: bool = True) -> Shapes:
             raise YarnEnvError(f"plot: no recorded step at the report time t = {t:g} s")
         lines.append(model.centreline(q, _PER_ELEMENT))
     g = _gripper_node(scene, model)
-    path = None if g is None else traj.q[:, 12 * g: 12 * g + 3].copy()
+    s = model.node_dof
+    path = None if g is None else traj.q[:, s * g: s * g + 3].copy()
     return Shapes(scene, np.asarray(traj.report_times, dtype=float), np.array(lines),
                   np.asarray(traj.snapshots), g, path)
 

@@ -26,7 +26,7 @@ from .physics.elements import ELEMENTS
 END_KINDS = ("free", "pinned", "clamped", "gripper")
 FORMULATIONS = ("ecm", "continuum")
 #: the element of a scene that does not name one
-DEFAULT_ELEMENT = "beam"
+DEFAULT_ELEMENT = "cable"
 INTEGRATORS = ("generalized-alpha", "rk45")
 VISCOSITY_MODELS = ("continuum", "axial", "relaxation")
 DRAG_MODELS = ("paper", "crossflow")

@@ -404,12 +404,13 @@ class YarnPiecingEnv(gym.Env):
     # ------------------------------------------------------------------
     def _observation(self) -> np.ndarray:
         n = self.model.n_nodes
-        q = self.state.q.reshape(n, 12)
+        s = self.model.node_dof
+        q = self.state.q.reshape(n, s)
         obs = np.empty(self._obs_low.shape, dtype=np.float32)
         obs[: 3 * n] = q[:, :3].ravel()
         i = 3 * n
         if self.observe_velocities:
-            obs[i: i + 3 * n] = self.state.v.reshape(n, 12)[:, :3].ravel()
+            obs[i: i + 3 * n] = self.state.v.reshape(n, s)[:, :3].ravel()
             i += 3 * n
         if self.observe_hook:
             obs[i: i + 3] = self.hook.eye.centre

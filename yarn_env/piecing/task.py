@@ -77,7 +77,7 @@ class CentrelineSampler:
 
     ``model.centreline(q, per_element)`` is linear in ``q`` with the same
     weights for the x, y and z components, so it equals ``W @ q.reshape(-1, 3)``
-    for a constant ``W`` of shape ``(n_samples, 4 n_nodes)``. ``W`` is built
+    for a constant ``W`` of shape ``(n_samples, n_dof / 3)``. ``W`` is built
     once by evaluating ``model.centreline`` on unit coordinates, then each call
     is one small matrix product into a caller's buffer (no allocation).
 
