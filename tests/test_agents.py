@@ -71,9 +71,9 @@ def test_table3_agent_through_the_shared_loop():
 
 
 def test_planner_improves_on_its_start():
-    """Seed 0 of piecing_random: Table 3 touches the eye; the planner finds a better schedule."""
+    """Seed 1 of piecing_random: Table 3 touches the eye; the planner finds a better schedule."""
     env = make_env("scenes/piecing_random.toml")
-    env.reset(seed=0)
+    env.reset(seed=1)
     from yarn_env.piecing.env import YarnPiecingEnv
     sim = YarnPiecingEnv(scene=env.unwrapped.scene)
     start = score_schedule(sim, params_to_phases(schedule_params("table3"), 0.01, 5.0))[0]

@@ -20,7 +20,7 @@ class Yarn:
     """Section and material of a scene's yarn: EA = E pi d^2/4, EI = E pi d^4/64."""
 
     def __init__(self, L, d, E, rho):
-        self.L, self.rho = L, rho
+        self.L, self.d, self.E, self.rho = L, d, E, rho
         self.EA = E * np.pi * d**2 / 4
         self.EI = E * np.pi * d**4 / 64
 

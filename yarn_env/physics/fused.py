@@ -63,12 +63,6 @@ def terms_force(q, v, n_el, el, cel, fg, kv, ckv, fb, d, out):
 
 
 @njit(**INNER)
-def _scatter_all(ke_all, free_index, stride, scale, ab, off):
-    for e in range(ke_all.shape[0]):
-        kn.scatter_band(ke_all[e], free_index, stride * e, scale, ab, off)
-
-
-@njit(**INNER)
 def terms_newton_matrix(q, v, n_el, el, cel, kv, ckv, fb, d, mass_ab, cm, cq, cv, free_index,
                         ab, off, ke_all, ke):
     """:func:`fused_newton_matrix` from the parts of :meth:`FusedTerms.data`
@@ -80,15 +74,15 @@ def terms_newton_matrix(q, v, n_el, el, cel, kv, ckv, fb, d, mass_ab, cm, cq, cv
     if cq != 0.0:
         if el is not None:
             _invariant_tangents(q, n_el, el[5], el[0], el[1], el[2], el[3], el[4], ke_all)
-            _scatter_all(ke_all, free_index, stride, cq, ab, off)
+            kn._scatter_elements(ke_all, free_index, stride, cq, ab, off)
         if cel is not None:
             cb._cable_elastic_tangents(q, n_el, cel[0], cel[1], cel[2], cel[3], ke_all)
-            _scatter_all(ke_all, free_index, stride, cq, ab, off)
+            kn._scatter_elements(ke_all, free_index, stride, cq, ab, off)
     if kv is not None:
         kn._kv_jacobian(q, v, n_el, kv[0], kv[1], kv[2], cq, cv, free_index, ab, off, ke)
     if ckv is not None:
         cb._cable_kv_tangents(q, v, n_el, ckv[0], ckv[1], ckv[2], ckv[3], cq, cv, ke_all)
-        _scatter_all(ke_all, free_index, stride, 1.0, ab, off)
+        kn._scatter_elements(ke_all, free_index, stride, 1.0, ab, off)
     if fb is not None:
         if cq != 0.0:
             kn._fibre_tangent(q, n_el, fb[0], fb[1], fb[2], fb[3], cq, free_index, ab, off, ke)

@@ -223,6 +223,19 @@ def band_matvec(ab, off, x, out):
 
 
 # ----------------------------------------------------------------------------
+@njit(**INNER)
+def _scatter_elements(ke_all, free_index, stride, scale, ab, off):
+    """Add ``scale * ke_all[e]`` of every element ``e`` (coordinates from ``stride * e``)."""
+    for e in range(ke_all.shape[0]):
+        scatter_band(ke_all[e], free_index, stride * e, scale, ab, off)
+
+
+@njit(cache=CACHE)
+def scatter_elements(ke_all, free_index, stride, scale, ab, off):
+    """:func:`_scatter_elements` for Python callers."""
+    _scatter_elements(ke_all, free_index, stride, scale, ab, off)
+
+
 # longitudinal fibre kernels: forces that act through e11 = (|r_x|^2 - 1) / 2
 # ----------------------------------------------------------------------------
 # They take the shape derivatives ``sx (n_gp, n_k)`` of any element kind

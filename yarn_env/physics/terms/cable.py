@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import cable
-from ..kernels import scatter_band
+from ..kernels import scatter_elements
 from .base import ForceTerm
 
 
@@ -66,9 +66,8 @@ class CableElasticTerm(ForceTerm):
     def add_jacobian(self, q, v, t, cq, cv, band):
         if cq == 0.0:
             return
-        ke = self.element_tangents(q)
-        for e in range(self.n_el):
-            scatter_band(ke[e], band.free_index, 6 * e, cq, band.ab, band.off)
+        scatter_elements(self.element_tangents(q), band.free_index, 6, float(cq), band.ab,
+                         band.off)
 
     def potential_energy(self, q):
         return float(cable.cable_elastic_energy(q, self.n_el, self.quad.ax, self.quad.bd,
@@ -106,8 +105,7 @@ class CableKelvinVoigtTerm(ForceTerm):
     def add_jacobian(self, q, v, t, cq, cv, band):
         cable.cable_kv_tangents(q, v, self.n_el, self.quad.ax, self.quad.bd, self.etaA,
                                 self.etaI, cq, cv, self._ke)
-        for e in range(self.n_el):
-            scatter_band(self._ke[e], band.free_index, 6 * e, 1.0, band.ab, band.off)
+        scatter_elements(self._ke, band.free_index, 6, 1.0, band.ab, band.off)
 
     def dissipation(self, q, v, t):
         Q = np.zeros_like(q)
