@@ -328,17 +328,18 @@ def test_elastic_force_and_tangent_against_finite_differences(axial_points, EA, 
 
 
 def _nearly_straight(n_el, l, rng):
-    """A straight line plus noise bending it by ~1e-4 rad per element: ``|k|`` of the
-    order of the smoothing ``delta = CURVATURE_SMOOTHING / l`` at the bending points."""
-    return _line(n_el, l, (0.6, 0.0, 0.8)) + 1e-4 * l * rng.standard_normal(6 * n_el + 6)
+    """A straight line plus noise of ``delta l^2 / 6``: ``|k|`` of the order of the
+    curvature scale ``delta = CURVATURE_SMOOTHING / l`` at the bending points."""
+    noise = cb.CURVATURE_SMOOTHING * l / 6
+    return _line(n_el, l, (0.6, 0.0, 0.8)) + noise * rng.standard_normal(6 * n_el + 6)
 
 
-@pytest.mark.parametrize("state, h", [("deformed", 1e-6), ("nearly_straight", 1e-9)])
+@pytest.mark.parametrize("state, h", [("deformed", 1e-6), ("nearly_straight", 1e-11)])
 @pytest.mark.parametrize("etaA, etaI", [(1.0, 0.0), (0.0, 1.0), (2.0, 3e-3)])
 def test_kelvin_voigt_jacobians_against_finite_differences(etaA, etaI, state, h, rng):
     """cq (-dQ/dq) and cv (-dQ/dv) against central differences, bent (|k| >> delta) and
-    nearly straight (|k| ~ delta, where kappa_s bends fastest: a step h = 1e-9 m
-    changes k by ~4e-6 / m, well inside delta = 0.025 / m)."""
+    nearly straight (|k| ~ delta, where W turns fastest: a step h = 1e-11 m changes k
+    by ~4e-8 / m, well inside delta = 2.5e-5 / m)."""
     n_el, l = 3, L_EL
     qd = cb.CableQuadrature(l, 2)
     q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
@@ -382,28 +383,39 @@ def _gauss_points(l, p):
     return 0.5 * l * (x + 1), 0.5 * l * w
 
 
-def _kappa_s(k, l):
-    """Smoothed curvature sqrt(|k|^2 + delta^2) of the damping, delta = CURVATURE_SMOOTHING / l."""
-    return np.sqrt(np.sum(k * k, axis=-1) + (cb.CURVATURE_SMOOTHING / l) ** 2)
+def _damped_rate_squared(k, k_dot, l):
+    """``k_dot . W k_dot`` with ``W = (delta^2 I + k k^T) / (|k|^2 + delta^2)``, delta =
+    CURVATURE_SMOOTHING / l: the squared rate of ``|k|`` plus the rotation of ``k``
+    weighted by ``delta^2 / (|k|^2 + delta^2)``."""
+    d2 = (cb.CURVATURE_SMOOTHING / l) ** 2
+    s = np.sum(k * k, axis=-1) + d2
+    return (np.sum(k * k_dot, axis=-1) ** 2 + d2 * np.sum(k_dot * k_dot, axis=-1)) / s
 
 
 @pytest.mark.parametrize("state", ["deformed", "nearly_straight"])
 def test_kelvin_voigt_power_is_the_strain_rate_dissipation(state, rng):
-    """v . Q_kv = -int (etaA eps_dot^2 + etaI kappa_s_dot^2) dx, the rates by differences along v."""
+    """v . Q_kv = -int (etaA eps_dot^2 + etaI k_dot . W k_dot) dx, the rates by differences
+    along v; bent, k_dot . W k_dot is kappa_dot^2 (kappa = |k|) to (delta / |k|)^2."""
     n_el, l = 3, L_EL
     qd = cb.CableQuadrature(l, 2, 3)
     etaA, etaI = 2.0, 3e-3
     q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
     v = rng.standard_normal(q.size)
-    h = 1e-6 if state == "deformed" else 1e-9
+    h = 1e-6 if state == "deformed" else 1e-11
     (xa, wa), (xb, wb) = _gauss_points(l, 2), _gauss_points(l, 3)
     eps_dot = (_strains_at(q + h * v, n_el, l, xa)[0] - _strains_at(q - h * v, n_el, l, xa)[0]) / (2 * h)
-    ks_dot = (_kappa_s(_strains_at(q + h * v, n_el, l, xb)[1], l)
-              - _kappa_s(_strains_at(q - h * v, n_el, l, xb)[1], l)) / (2 * h)
+    k = _strains_at(q, n_el, l, xb)[1]
+    k_dot = (_strains_at(q + h * v, n_el, l, xb)[1] - _strains_at(q - h * v, n_el, l, xb)[1]) / (2 * h)
+    rate2 = _damped_rate_squared(k, k_dot, l)
     for eA, eI in ((etaA, etaI), (0.0, etaI)):
-        power = -(eA * np.sum(wa * eps_dot**2) + eI * np.sum(wb * ks_dot**2))
+        power = -(eA * np.sum(wa * eps_dot**2) + eI * np.sum(wb * rate2))
         assert power < 0
         assert np.isclose(v @ _kv(q, v, n_el, qd, eA, eI), power, rtol=1e-6)
+    if state == "deformed":
+        kappa_dot = np.sum(k * k_dot, axis=-1) / np.linalg.norm(k, axis=-1)
+        rel = (cb.CURVATURE_SMOOTHING / l / np.min(np.linalg.norm(k, axis=-1))) ** 2
+        np.testing.assert_allclose(rate2, kappa_dot**2, rtol=0,
+                                   atol=2 * rel * np.max(np.sum(k_dot**2, axis=-1)))
 
 
 def _arc_xz(n_el, l, rad):
@@ -415,15 +427,20 @@ def _arc_xz(n_el, l, rad):
 
 def test_kelvin_voigt_is_objective(rng):
     """A bent cable moving rigidly (spin about any axis, plus a translation) dissipates
-    nothing: -v . Q ~ 0 and Q ~ 0 to round-off, where damping the vector rate
-    k_dot = w x k would dissipate etaI int |w x k|^2 dx. Planar arc and a 3D curve."""
+    nothing, where damping the vector rate k_dot = w x k would dissipate etaI int
+    |w x k|^2 dx: -v . Q is etaI int delta^2 |w x k|^2 / (|k|^2 + delta^2) dx, below
+    (delta / |k|)^2 = 1e-12 of that (delta = 2.5e-5 / m, |k| > 1 / m), and so is Q.
+    Planar arc and a 3D curve."""
     n_el, l = 4, L_EL
     qd = cb.CableQuadrature(l, 2, 3)
     xb, wb = _gauss_points(l, 3)
     etaA, etaI = 5.0, 1.0
+    delta = cb.CURVATURE_SMOOTHING / l
     for q in (_arc_xz(n_el, l, 0.1), _deformed(n_el, l, rng)):
         k = _strains_at(q, n_el, l, xb)[1]
-        assert np.all(np.linalg.norm(k, axis=-1) > 1.0)          # >> delta = 0.025 / m
+        assert np.all(np.linalg.norm(k, axis=-1) > 1.0)
+        rel = (delta / np.min(np.linalg.norm(k, axis=-1))) ** 2
+        assert rel < 1e-9
         for w in ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.3, -0.8, 0.5]):
             for c in ([0.0, 0.0, 0.0], [0.2, -1.0, 0.4]):
                 v = (np.cross(w, q.reshape(-1, 3)).reshape(-1)
@@ -433,25 +450,26 @@ def test_kelvin_voigt_is_objective(rng):
                 Q = _kv(q, v, n_el, qd, etaA, etaI)
                 if np.linalg.norm(np.cross(w, k[0, 0])) > 0.5 * np.linalg.norm(k[0, 0]):
                     assert vector_form > 1.0                     # what the vector form loses
-                assert abs(v @ Q) < 1e-12 * max(vector_form, 1.0)
-                # |dkappa_s/dq| ~ l^-2 ~ 600 /m^2: Q is round-off of etaI l 600 |k_dot|
-                assert np.max(np.abs(Q)) < 1e-11 * etaI * l * 600 * max(np.max(np.abs(k_dot)), 1.0)
+                assert abs(v @ Q) < (rel + 1e-12) * max(vector_form, 1.0)
+                # |dk/dq| ~ 6 / l^2 ~ 4000 /m^2: Q is rel (or round-off) of etaI l 4000 |k_dot|
+                scale = etaI * l * 4000 * max(np.max(np.abs(k_dot)), 1.0)
+                assert np.max(np.abs(Q)) < (rel + 1e-12) * scale
     tangents = np.zeros((n_el, 12, 12))
     q = _arc_xz(n_el, l, 0.1)
     cb.cable_kv_tangents(q, np.zeros_like(q), n_el, qd.ax, qd.bd, etaA, etaI, 0.0, 1.0, tangents)
     C = _assemble(tangents)
-    # the damping matrix has the rigid velocities in its null space
+    # the damping matrix maps the rigid velocities to (next to) zero
     for w in np.eye(3):
         for v in (np.cross(w, q.reshape(-1, 3)).reshape(-1), np.tile(np.r_[w, 0, 0, 0], n_el + 1)):
-            assert np.max(np.abs(C @ v)) < 1e-12 * np.max(np.abs(C))
+            assert np.max(np.abs(C @ v)) < 1e-11 * np.max(np.abs(C))
 
 
 def test_kelvin_voigt_of_a_pure_bending_rate_matches_the_vector_form():
-    """Where |k| >> delta and k changes only in magnitude in a fixed plane (an arc in
-    the x-z plane closing up), kappa_s_dot k / kappa_s = k_dot (|k|^2 / kappa_s^2), so
-    the force equals the vector form's -etaI int (dk/dq)^T k_dot dx to relative
-    (delta / |k|)^2 = 6e-6 (delta = 0.025 / m, |k| = 10 / m); the reference by
-    differences of k."""
+    """Where k changes only in magnitude in a fixed plane (an arc in the x-z plane
+    closing up), k_dot is along k and W k_dot = k_dot: the force is the vector form's
+    -etaI int (dk/dq)^T k_dot dx (the reference by differences of k), and the
+    dissipation etaI int kappa_dot^2 dx = etaI int |k_dot|^2 dx. (So a planar motion,
+    Case 1, is damped as before.)"""
     n_el, l, rad = 4, L_EL, 0.1
     qd = cb.CableQuadrature(l, 2, 3)
     xb, wb = _gauss_points(l, 3)
@@ -467,12 +485,26 @@ def test_kelvin_voigt_of_a_pure_bending_rate_matches_the_vector_form():
     assert np.all(k[..., 1] * k_dot[..., 1] > 0) and np.min(np.abs(k[..., 1])) > 9.0
     Q_vector = -etaI * dkdq.T @ (np.tile(wb[:, None], (n_el, 1, 3)) * k_dot).reshape(-1)
     Q = _kv(q, v, n_el, qd, 0.0, etaI)
-    rel = (cb.CURVATURE_SMOOTHING / l / np.min(np.abs(k[..., 1]))) ** 2
-    assert rel < 1e-5
-    np.testing.assert_allclose(Q, Q_vector, rtol=0, atol=(2 * rel + 1e-7) * np.max(np.abs(Q_vector)))
-    # and the dissipation: etaI int kappa_dot^2 = etaI int |k_dot|^2 to the same order
+    np.testing.assert_allclose(Q, Q_vector, rtol=0, atol=1e-7 * np.max(np.abs(Q_vector)))
     D_vector = etaI * np.sum(np.tile(wb, (n_el, 1)) * np.sum(k_dot**2, axis=-1))
-    assert np.isclose(-v @ Q, D_vector, rtol=2 * rel + 1e-7)
+    assert np.isclose(-v @ Q, D_vector, rtol=1e-7)
+
+
+def test_kelvin_voigt_of_a_cable_bending_out_of_straight():
+    """A straight cable starting to bend (k = 0, k_dot != 0): the damping is the full
+    etaI int |k_dot|^2 dx, the rate of |k| as k grows from zero (a smoothed kappa =
+    sqrt(|k|^2 + delta^2) would not damp it at all)."""
+    n_el, l = 3, L_EL
+    qd = cb.CableQuadrature(l, 2, 3)
+    xb, wb = _gauss_points(l, 3)
+    q = _line(n_el, l, (1.0, 0.0, 0.0))
+    rng = np.random.default_rng(3)
+    v = rng.standard_normal(q.size)
+    k_dot = (_strains_at(q + 1e-7 * v, n_el, l, xb)[1]
+             - _strains_at(q - 1e-7 * v, n_el, l, xb)[1]) / 2e-7
+    D = np.sum(np.tile(wb, (n_el, 1)) * np.sum(k_dot**2, axis=-1))
+    assert D > 1.0
+    assert np.isclose(-v @ _kv(q, v, n_el, qd, 0.0, 1.0), D, rtol=1e-7)
 
 
 def test_axial_strain_kernel():

@@ -59,24 +59,36 @@ is curved. With 3 or more points there is none.
 Kelvin-Voigt damping of bending
 -------------------------------
 The elastic law's bending strain is the scalar curvature ``kappa = |k|``, and the
-Kelvin-Voigt term damps its rate: dissipation ``etaI int kappa_dot^2 dx``, force
-``Q = -etaI int kappa_dot dkappa/dq dx``. This is objective: a rigid motion turns
-``k`` without changing its length (under a spin ``w``, ``k_dot = w x k`` and
-``k . k_dot = 0``), and the axial part is objective as well. Damping the vector
-rate ``k_dot`` instead would dissipate ``etaI int |w x k|^2 dx`` in a rigid spin:
-the Case 1 yarn hanging as a clamped cantilever (16 elements, ``eta = 3.7e8`` Pa s)
-spinning about the vertical would lose kinetic energy at 867 1/s
-(``test_kelvin_voigt_is_objective``).
+Kelvin-Voigt term damps its rate, ``kappa_dot = k . k_dot / |k|``: dissipation
+``etaI int kappa_dot^2 dx``. That is objective: a rigid motion turns ``k`` without
+changing its length (under a spin ``w``, ``k_dot = w x k`` and ``k . k_dot = 0``); the
+axial part is objective as well. Damping the vector rate ``k_dot`` instead dissipates
+``etaI int |w x k|^2 dx`` in a rigid spin: the Case 1 yarn hanging as a clamped
+cantilever (16 elements, ``eta = 3.7e8`` Pa s), spinning about the vertical, would
+lose its kinetic energy at 867 1/s.
 
-``|k|`` has no derivative at ``k = 0`` (a straight cable, the inflection points of
-a planar one), so the damped measure is ``kappa_s = sqrt(|k|^2 + delta^2)``,
-``kappa_s_dot = k . k_dot / kappa_s``, with ``delta = CURVATURE_SMOOTHING / l =
-1e-3 / l`` (the tangent turning by 1 mrad over an element of length ``l``). Where
-``|k| >> delta`` this is Kelvin-Voigt on ``kappa`` to relative ``(delta / |k|)^2``
-(and, for a bending rate in a fixed plane, the vector form: ``test_kelvin_voigt_
-of_a_pure_bending_rate_matches_the_vector_form``); where ``|k| < delta`` the damping
-fades as ``(|k| / delta)^2``. The force is smooth, and its exact tangents are those of
-``kappa_s``. ``delta`` does not show in the results: DELTA_MEASUREMENT
+``kappa_dot`` has no limit at ``k = 0`` (a straight cable, the inflection points of a
+planar one): as ``k`` grows out of zero it is ``|k_dot|``, but smoothing ``kappa`` to
+``sqrt(|k|^2 + delta^2)`` would damp nothing where ``|k| < delta``, and measured on
+Case 1 that moves the free end by about 43 mm per 1/m of ``delta`` (1.1 mm at 8
+elements with ``delta = 1e-3 / l``). The damped rate is therefore
+``k_dot . W k_dot`` with ``W = (delta^2 I + k k^T) / (|k|^2 + delta^2)``::
+
+    k_dot . W k_dot = kappa_dot^2 + delta^2 / (|k|^2 + delta^2) |k_dot_perp|^2
+
+(``k_dot_perp`` the part of ``k_dot`` normal to ``k``): the rate of ``|k|`` in full,
+and the rotation of ``k`` only where ``|k|`` is below about ``delta``, where a rigid
+spin rotates it by no more than ``|w| delta``. Out of straight it is the full
+``|k_dot|^2``; in a fixed plane (``k_dot`` along ``k``) it is ``|k_dot|^2`` exactly, so
+the planar Case 1 is damped as by the vector form; a rigid spin dissipates ``etaI
+delta^2 |w x k|^2 / (|k|^2 + delta^2)``, a fraction ``(delta / |k|)^2`` of the vector
+form's. ``delta = CURVATURE_SMOOTHING / l = 1e-6 / l`` (the tangent turning by
+1 urad over an element; 2.5e-5 1/m at 8 elements of Case 1, where bent parts have
+``|k| > 1`` 1/m, so the spurious fraction is below 1e-9), well above the round-off of
+``k`` of a straight cable (about ``1e-16 |r| 6 / l^2``). The force and its exact
+tangents are smooth in ``q`` and ``v`` (``tests/test_cable.py``: objectivity, the
+power, the vector form in a plane, finite differences bent and nearly straight).
+DELTA_MEASUREMENT
 """
 from __future__ import annotations
 

@@ -295,19 +295,12 @@ def _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd):
             dJ[i, m] += cd[i] * g[m] + c[i] * pm
 
 
-#: Smoothing of the damped curvature, relative to the element: the Kelvin-Voigt
-#: bending term damps ``kappa_s = sqrt(|k|^2 + delta^2)`` with ``delta =
-#: CURVATURE_SMOOTHING / l`` [1/m] (``l`` the element length, the sum of the bending
-#: weights): the tangent turning by 1 mrad over an element. See :mod:`yarn_env.physics.cable`.
-CURVATURE_SMOOTHING = 1e-3
-
-
-@njit(**INNER)
-def _add_outer(u, w, scale, G):
-    """``G (6, 6) += scale u w^T`` for ``u, w (6,)``."""
-    for m in range(6):
-        for n in range(6):
-            G[m, n] += scale * u[m] * w[n]
+#: Curvature scale of the Kelvin-Voigt bending term, relative to the element:
+#: ``delta = CURVATURE_SMOOTHING / l`` [1/m] (``l`` the element length, the sum of the
+#: bending weights), the tangent turning by 1 urad over an element. The rotation of
+#: ``k`` is damped only where ``|k|`` is below about ``delta``: see
+#: :func:`cable_kv_force` and :mod:`yarn_env.physics.cable`.
+CURVATURE_SMOOTHING = 1e-6
 
 
 @njit(**INNER)
@@ -321,20 +314,20 @@ def _smoothing(wb):
 
 
 @njit(**INNER)
-def _kappa_rate(J, kap, a_dot, b_dot, d2, kd, j):
-    """Smoothed curvature rate at a bending point: writes ``kd (3,) = k_dot`` and
-    ``j (6,) = d kappa_s / d(a, b) = J^T k / kappa_s``; returns ``(kappa_s,
-    kappa_s_dot = k . k_dot / kappa_s)``."""
-    ks = np.sqrt(kap[0] * kap[0] + kap[1] * kap[1] + kap[2] * kap[2] + d2)
+def _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk):
+    """The damped curvature rate at a bending point: writes ``kd (3,) = k_dot`` and
+    ``wk (3,) = W k_dot`` with ``W = (delta^2 I + k k^T) / s``; returns
+    ``(s, k . k_dot)`` with ``s = |k|^2 + delta^2``."""
+    s = kap[0] * kap[0] + kap[1] * kap[1] + kap[2] * kap[2] + d2
     kk = 0.0
     for i in range(3):
         kd[i] = 0.0
         for m in range(3):
             kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
         kk += kap[i] * kd[i]
-    for m in range(6):
-        j[m] = (J[0, m] * kap[0] + J[1, m] * kap[1] + J[2, m] * kap[2]) / ks
-    return ks, kk / ks
+    for i in range(3):
+        wk[i] = (d2 * kd[i] + kap[i] * kk) / s
+    return s, kk
 
 
 @njit(**INNER)
@@ -349,10 +342,11 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     c = np.empty(3)
     kap = np.empty(3)
     kd = np.empty(3)
+    wk = np.empty(3)
     g = np.empty(3)
     P = np.empty((3, 3))
     J = np.empty((3, 6))
-    j = np.empty(6)
+    f = np.empty(6)
     for e in range(n_el):
         base = 6 * e
         if etaA != 0.0:
@@ -374,11 +368,13 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
                 _gather(v, base, sxg, a_dot)
                 _gather(v, base, sxxg, b_dot)
                 _bend_point(a, b, c, kap, g, P, J)
-                ks, ksd = _kappa_rate(J, kap, a_dot, b_dot, d2, kd, j)
-                t = etaI * wb[p] * ksd
+                _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk)
+                t = etaI * wb[p]
+                for m in range(6):
+                    f[m] = t * (J[0, m] * wk[0] + J[1, m] * wk[1] + J[2, m] * wk[2])
                 for k in range(4):
                     for i in range(3):
-                        out[base + 3 * k + i] -= t * (sxg[k] * j[i] + sxxg[k] * j[3 + i])
+                        out[base + 3 * k + i] -= sxg[k] * f[i] + sxxg[k] * f[3 + i]
 
 
 @njit(**INNER)
@@ -393,12 +389,15 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
     c = np.empty(3)
     kap = np.empty(3)
     kd = np.empty(3)
+    wk = np.empty(3)
     g = np.empty(3)
     P = np.empty((3, 3))
     J = np.empty((3, 6))
     dJ = np.empty((3, 6))
-    j = np.empty(6)
-    jd = np.empty(6)
+    K = np.empty((3, 6))
+    jk = np.empty(6)
+    jkd = np.empty(6)
+    djk = np.empty(6)
     G = np.empty((6, 6))
     T = np.empty((3, 3))
     for e in range(n_el):
@@ -412,8 +411,8 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
                 epsd = a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2]
                 t = etaA * wa[p]
                 for i in range(3):
-                    for j3 in range(3):
-                        T[i, j3] = t * a[i] * (cq * a_dot[j3] + cv * a[j3])
+                    for j in range(3):
+                        T[i, j] = t * a[i] * (cq * a_dot[j] + cv * a[j])
                     T[i, i] += t * cq * epsd
                 _scatter3(T, sxa[p], False, ke)
         if etaI != 0.0:
@@ -423,22 +422,23 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
                 _gather(v, base, sxb[p], a_dot)
                 _gather(v, base, sxxb[p], b_dot)
                 phi = _bend_point(a, b, c, kap, g, P, J)
-                ks, ksd = _kappa_rate(J, kap, a_dot, b_dot, d2, kd, j)
+                s, kk = _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk)
                 _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd)
-                # jd = dj/dt = (J^T k_dot + dJ^T k - j kappa_s_dot) / kappa_s
                 for m in range(6):
-                    jd[m] = (J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2]
-                             + dJ[0, m] * kap[0] + dJ[1, m] * kap[1] + dJ[2, m] * kap[2]
-                             - j[m] * ksd) / ks
+                    jk[m] = J[0, m] * kap[0] + J[1, m] * kap[1] + J[2, m] * kap[2]
+                    jkd[m] = J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2]
+                    djk[m] = dJ[0, m] * kap[0] + dJ[1, m] * kap[1] + dJ[2, m] * kap[2]
+                # f = J^T W k_dot:  -dQ/dv = J^T W J;  -dQ/dq = sum_i (W k_dot)_i
+                # d2k_i/dy2 + J^T (W dJ + (dW/dy) k_dot), the last two rows K below
+                for i in range(3):
+                    for m in range(6):
+                        K[i, m] = (cv * (d2 * J[i, m] + kap[i] * jk[m])
+                                   + cq * (d2 * dJ[i, m] + kap[i] * djk[m] + kk * J[i, m]
+                                           + kap[i] * jkd[m] - 2.0 * wk[i] * jk[m])) / s
                 t = etaI * wb[p]
-                h = t * cq * ksd / ks
                 G[:, :] = 0.0
-                # -dQ/dv = t j j^T;  -dQ/dq = t (j jd^T + kappa_s_dot H), with the
-                # Hessian H = (J^T J - j j^T + sum_i k_i d2k_i/dy2) / kappa_s
-                _add_outer(j, j, t * cv - h, G)
-                _add_outer(j, jd, t * cq, G)
-                _add_jtj(J, J, h, G)
-                _add_hessian(a, b, c, phi, g, P, kap, h, G)
+                _add_jtj(J, K, t, G)
+                _add_hessian(a, b, c, phi, g, P, wk, t * cq, G)
                 _scatter6(G, sxb[p], sxxb[p], False, ke)
 
 
@@ -480,13 +480,17 @@ def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
 def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     """Kelvin-Voigt damping of the strains, added into ``out (n_dof,)`` [N, N m]::
 
-        Q = -int [etaA eps_dot deps/dq + etaI kappa_s_dot dkappa_s/dq] dx
+        Q = -int [etaA eps_dot deps/dq + etaI (dk/dq)^T W k_dot] dx,
+        W = (delta^2 I + k k^T) / (|k|^2 + delta^2)
 
-    with the smoothed scalar curvature ``kappa_s = sqrt(|k|^2 + delta^2)``,
-    ``kappa_s_dot = k . k_dot / kappa_s`` (:data:`CURVATURE_SMOOTHING`): power
-    ``-v . Q = int (etaA eps_dot^2 + etaI kappa_s_dot^2) dx``, zero for any rigid velocity.
-
-    ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; a zero
+    with ``delta`` from :data:`CURVATURE_SMOOTHING`. Power ``-v . Q = int (etaA eps_dot^2
+    + etaI k_dot . W k_dot) dx``, where ``k_dot . W k_dot = kappa_dot^2 + delta^2
+    |k_dot_perp|^2 / (|k|^2 + delta^2)``: the rate of the scalar curvature ``kappa = |k|``
+    in full, and the rotation of ``k`` (``k_dot_perp``, the part normal to ``k``) only
+    where ``|k| < delta``. A rigid spin ``w`` (``k_dot = w x k``) dissipates
+    ``etaI delta^2 |w x k|^2 / (|k|^2 + delta^2)``: nothing to the order
+    ``(delta / |k|)^2`` where the cable is bent, and no more than ``etaI delta^2 |w|^2``
+    anywhere. ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; a zero
     coefficient skips its loop.
     """
     _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out)
@@ -496,7 +500,7 @@ def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
 def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
     """``ke_all (n_el, 12, 12) = cq (-dQ_e/dq_e) + cv (-dQ_e/dv_e)`` of
     :func:`cable_kv_force`, exact (the ``dq`` part holds the second derivatives
-    of ``eps`` and ``kappa_s`` contracted with the rates; it is not symmetric)."""
+    of ``eps`` and ``k`` contracted with the rates; it is not symmetric)."""
     _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all)
 
 
