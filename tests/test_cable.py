@@ -327,22 +327,25 @@ def test_elastic_force_and_tangent_against_finite_differences(axial_points, EA, 
     np.testing.assert_allclose(K, K.T, atol=1e-12 * np.max(np.abs(K)))
 
 
+_NOISE = cb.CURVATURE_SMOOTHING / 6     # noise / l of the nearly straight state
+
+
 def _nearly_straight(n_el, l, rng):
     """A straight line plus noise of ``delta l^2 / 6``: ``|k|`` of the order of the
     curvature scale ``delta = CURVATURE_SMOOTHING / l`` at the bending points."""
-    noise = cb.CURVATURE_SMOOTHING * l / 6
-    return _line(n_el, l, (0.6, 0.0, 0.8)) + noise * rng.standard_normal(6 * n_el + 6)
+    return _line(n_el, l, (0.6, 0.0, 0.8)) + _NOISE * l * rng.standard_normal(6 * n_el + 6)
 
 
-@pytest.mark.parametrize("state, h", [("deformed", 1e-6), ("nearly_straight", 1e-11)])
+@pytest.mark.parametrize("state", ["deformed", "nearly_straight"])
 @pytest.mark.parametrize("etaA, etaI", [(1.0, 0.0), (0.0, 1.0), (2.0, 3e-3)])
-def test_kelvin_voigt_jacobians_against_finite_differences(etaA, etaI, state, h, rng):
+def test_kelvin_voigt_jacobians_against_finite_differences(etaA, etaI, state, rng):
     """cq (-dQ/dq) and cv (-dQ/dv) against central differences, bent (|k| >> delta) and
-    nearly straight (|k| ~ delta, where W turns fastest: a step h = 1e-11 m changes k
-    by ~4e-8 / m, well inside delta = 2.5e-5 / m)."""
+    nearly straight (|k| ~ delta, where W turns fastest: the step changes k by 1e-3
+    delta)."""
     n_el, l = 3, L_EL
     qd = cb.CableQuadrature(l, 2)
     q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
+    h = 1e-6 if state == "deformed" else 1e-3 * _NOISE * l
     if state == "nearly_straight":
         k = _strains_at(q, n_el, l, 0.5 * l * (np.polynomial.legendre.leggauss(3)[0] + 1))[1]
         km = np.linalg.norm(k, axis=-1)
@@ -401,7 +404,7 @@ def test_kelvin_voigt_power_is_the_strain_rate_dissipation(state, rng):
     etaA, etaI = 2.0, 3e-3
     q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
     v = rng.standard_normal(q.size)
-    h = 1e-6 if state == "deformed" else 1e-11
+    h = 1e-6 if state == "deformed" else 1e-3 * _NOISE * l
     (xa, wa), (xb, wb) = _gauss_points(l, 2), _gauss_points(l, 3)
     eps_dot = (_strains_at(q + h * v, n_el, l, xa)[0] - _strains_at(q - h * v, n_el, l, xa)[0]) / (2 * h)
     k = _strains_at(q, n_el, l, xb)[1]
@@ -426,42 +429,46 @@ def _arc_xz(n_el, l, rad):
 
 
 def test_kelvin_voigt_is_objective(rng):
-    """A bent cable moving rigidly (spin about any axis, plus a translation) dissipates
-    nothing, where damping the vector rate k_dot = w x k would dissipate etaI int
-    |w x k|^2 dx: -v . Q is etaI int delta^2 |w x k|^2 / (|k|^2 + delta^2) dx, below
-    (delta / |k|)^2 = 1e-12 of that (delta = 2.5e-5 / m, |k| > 1 / m), and so is Q.
+    """A bent cable moving rigidly (spin about any axis, plus a translation): damping the
+    vector rate k_dot = w x k would dissipate etaI int |w x k|^2 dx; here -v . Q is
+    etaI int delta^2 |w x k|^2 / (|k|^2 + delta^2) dx, at most (delta / |k|)^2 = 6e-4 of
+    that (delta = 0.025 / m, |k| > 1 / m), and exactly zero for a spin about k.
     Planar arc and a 3D curve."""
     n_el, l = 4, L_EL
     qd = cb.CableQuadrature(l, 2, 3)
     xb, wb = _gauss_points(l, 3)
     etaA, etaI = 5.0, 1.0
-    delta = cb.CURVATURE_SMOOTHING / l
+    d2 = (cb.CURVATURE_SMOOTHING / l) ** 2
     for q in (_arc_xz(n_el, l, 0.1), _deformed(n_el, l, rng)):
         k = _strains_at(q, n_el, l, xb)[1]
-        assert np.all(np.linalg.norm(k, axis=-1) > 1.0)
-        rel = (delta / np.min(np.linalg.norm(k, axis=-1))) ** 2
-        assert rel < 1e-9
+        k2 = np.sum(k * k, axis=-1)
+        assert np.all(k2 > 1.0)
+        rel = d2 / np.min(k2)
+        assert rel < 1e-3
         for w in ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.3, -0.8, 0.5]):
             for c in ([0.0, 0.0, 0.0], [0.2, -1.0, 0.4]):
                 v = (np.cross(w, q.reshape(-1, 3)).reshape(-1)
                      + np.tile(np.r_[c, 0.0, 0.0, 0.0], n_el + 1))
-                k_dot = np.cross(w, k)
-                vector_form = etaI * np.sum(wb * np.sum(k_dot**2, axis=-1))
-                Q = _kv(q, v, n_el, qd, etaA, etaI)
+                k_dot2 = np.sum(np.cross(w, k) ** 2, axis=-1)
+                vector_form = etaI * np.sum(wb * k_dot2)
+                left = etaI * np.sum(wb * d2 * k_dot2 / (k2 + d2))
+                D = -v @ _kv(q, v, n_el, qd, etaA, etaI)
                 if np.linalg.norm(np.cross(w, k[0, 0])) > 0.5 * np.linalg.norm(k[0, 0]):
                     assert vector_form > 1.0                     # what the vector form loses
-                assert abs(v @ Q) < (rel + 1e-12) * max(vector_form, 1.0)
-                # |dk/dq| ~ 6 / l^2 ~ 4000 /m^2: Q is rel (or round-off) of etaI l 4000 |k_dot|
-                scale = etaI * l * 4000 * max(np.max(np.abs(k_dot)), 1.0)
-                assert np.max(np.abs(Q)) < (rel + 1e-12) * scale
-    tangents = np.zeros((n_el, 12, 12))
+                assert left <= rel * vector_form
+                assert np.isclose(D, left, rtol=1e-6, atol=1e-14 * max(vector_form, 1.0))
+    # about k itself (the arc's k is along y): nothing at all, force included
     q = _arc_xz(n_el, l, 0.1)
+    v = np.cross([0.0, 1.0, 0.0], q.reshape(-1, 3)).reshape(-1)
+    assert np.max(np.abs(_kv(q, v, n_el, qd, etaA, etaI))) < 1e-10
+    tangents = np.zeros((n_el, 12, 12))
     cb.cable_kv_tangents(q, np.zeros_like(q), n_el, qd.ax, qd.bd, etaA, etaI, 0.0, 1.0, tangents)
     C = _assemble(tangents)
-    # the damping matrix maps the rigid velocities to (next to) zero
+    # the damping matrix maps translations to zero and spins to (delta / |k|)^2 of C
     for w in np.eye(3):
-        for v in (np.cross(w, q.reshape(-1, 3)).reshape(-1), np.tile(np.r_[w, 0, 0, 0], n_el + 1)):
-            assert np.max(np.abs(C @ v)) < 1e-11 * np.max(np.abs(C))
+        assert np.max(np.abs(C @ np.tile(np.r_[w, 0, 0, 0], n_el + 1))) < 1e-12 * np.max(np.abs(C))
+        spin = np.cross(w, q.reshape(-1, 3)).reshape(-1)
+        assert np.max(np.abs(C @ spin)) < 2 * d2 * 0.1**2 * np.max(np.abs(C)) * np.max(np.abs(spin))
 
 
 def test_kelvin_voigt_of_a_pure_bending_rate_matches_the_vector_form():

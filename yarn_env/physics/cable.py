@@ -69,10 +69,10 @@ lose its kinetic energy at 867 1/s.
 
 ``kappa_dot`` has no limit at ``k = 0`` (a straight cable, the inflection points of a
 planar one): as ``k`` grows out of zero it is ``|k_dot|``, but smoothing ``kappa`` to
-``sqrt(|k|^2 + delta^2)`` would damp nothing where ``|k| < delta``, and measured on
-Case 1 that moves the free end by about 43 mm per 1/m of ``delta`` (1.1 mm at 8
-elements with ``delta = 1e-3 / l``). The damped rate is therefore
-``k_dot . W k_dot`` with ``W = (delta^2 I + k k^T) / (|k|^2 + delta^2)``::
+``sqrt(|k|^2 + delta^2)`` would damp nothing where ``|k| < delta``; measured on Case 1
+(``scenes/paper_drop.toml``, free end at 0.6 s), that moves the end by about 40 mm per
+1/m of ``delta`` (1.1 mm at 8 elements with ``delta = 1e-3 / l``). The damped rate is
+therefore ``k_dot . W k_dot`` with ``W = (delta^2 I + k k^T) / (|k|^2 + delta^2)``::
 
     k_dot . W k_dot = kappa_dot^2 + delta^2 / (|k|^2 + delta^2) |k_dot_perp|^2
 
@@ -80,15 +80,19 @@ elements with ``delta = 1e-3 / l``). The damped rate is therefore
 and the rotation of ``k`` only where ``|k|`` is below about ``delta``, where a rigid
 spin rotates it by no more than ``|w| delta``. Out of straight it is the full
 ``|k_dot|^2``; in a fixed plane (``k_dot`` along ``k``) it is ``|k_dot|^2`` exactly, so
-the planar Case 1 is damped as by the vector form; a rigid spin dissipates ``etaI
+a planar motion is damped as by the vector form, whatever ``delta`` (Case 1 at 8 and 32
+elements: every node within 3e-16 m of the vector form). A rigid spin dissipates ``etaI
 delta^2 |w x k|^2 / (|k|^2 + delta^2)``, a fraction ``(delta / |k|)^2`` of the vector
-form's. ``delta = CURVATURE_SMOOTHING / l = 1e-6 / l`` (the tangent turning by
-1 urad over an element; 2.5e-5 1/m at 8 elements of Case 1, where bent parts have
-``|k| > 1`` 1/m, so the spurious fraction is below 1e-9), well above the round-off of
-``k`` of a straight cable (about ``1e-16 |r| 6 / l^2``). The force and its exact
-tangents are smooth in ``q`` and ``v`` (``tests/test_cable.py``: objectivity, the
-power, the vector form in a plane, finite differences bent and nearly straight).
-DELTA_MEASUREMENT
+form's. ``delta = CURVATURE_SMOOTHING / l = 1e-3 / l`` (the tangent turning by 1 mrad
+over an element; 0.025 1/m at 8 elements of a 0.32 m yarn, so the fraction is below
+6e-4 where ``|k| > 1`` 1/m; the spinning cantilever above loses its energy at
+0.024 1/s instead of 867 1/s). A smaller ``delta`` makes ``W`` turn faster near ``k =
+0`` and Newton slower where a 3D motion passes there: Case 2 (``scenes/
+paper_piecing.toml``) at 8 / 32 elements cuts 6 / 37 steps with ``1e-6 / l``, 0 / 19
+with ``1e-4 / l``, 0 / 1 with ``1e-3 / l``, its free end at 0.18 s moving by 1-6 mm
+between values 10x apart (the whipping Case 2 is that sensitive to its step sizes). The force and its exact tangents are smooth in ``q`` and ``v``
+(``tests/test_cable.py``: objectivity, the power, the vector form in a plane, bending
+out of straight, finite differences bent and nearly straight).
 """
 from __future__ import annotations
 

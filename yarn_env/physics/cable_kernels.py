@@ -297,10 +297,10 @@ def _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd):
 
 #: Curvature scale of the Kelvin-Voigt bending term, relative to the element:
 #: ``delta = CURVATURE_SMOOTHING / l`` [1/m] (``l`` the element length, the sum of the
-#: bending weights), the tangent turning by 1 urad over an element. The rotation of
+#: bending weights), the tangent turning by 1 mrad over an element. The rotation of
 #: ``k`` is damped only where ``|k|`` is below about ``delta``: see
 #: :func:`cable_kv_force` and :mod:`yarn_env.physics.cable`.
-CURVATURE_SMOOTHING = 1e-6
+CURVATURE_SMOOTHING = 1e-3
 
 
 @njit(**INNER)
