@@ -5,9 +5,9 @@
   ``EI`` from the yarn's longitudinal modulus ``E_L`` (a fibre bundle bends and
   stretches through its fibres).
 - :class:`CableKelvinVoigtTerm`: Kelvin-Voigt damping of both strains, ``eta A eps_dot``
-  and ``eta I kappa_dot`` (the rate of the scalar curvature ``|k|``, smoothed at zero:
-  objective, see :mod:`yarn_env.physics.cable`). The paper's eq. 28 read on the continuum (``"continuum"``)
-  damps the fibre strain ``e11 = eps - y kappa`` over the section, which is exactly
+  and ``eta I kappa_dot`` (the rate of the scalar curvature ``|k|``, continued through
+  ``k = 0``: objective, see :mod:`yarn_env.physics.cable`). The paper's eq. 28 read on
+  the continuum (``"continuum"``) damps the fibre strain ``e11 = eps - y kappa`` over the section, which is exactly
   ``eta A`` on stretching plus ``eta I`` on bending for a thin rod; ``"axial"``
   keeps only the first.
 - The ``"relaxation"`` reading is the element-independent
