@@ -163,10 +163,25 @@ def check_env_matches(agent, env, folder) -> None:
                          f"gives {tuple(got)} (trained with env options {opts or 'the defaults'}); {fix}")
 
 
+#: the largest seed accepted (gymnasium wants seeds >= 0; numpy's legacy seeding, used
+#: by stable-baselines3, < 2**32 with room for the offsets of the evaluation environments)
+SEED_MAX = 2**31 - 1
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """``seed`` as an int in ``[0, SEED_MAX]``, else ``ValueError`` naming it."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= SEED_MAX:
+        raise ValueError(f"{name} = {seed!r}: expected an integer in [0, {SEED_MAX}]")
+    return int(seed)
+
+
 def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
              name: str = "agent") -> EvalResult:
-    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``)."""
+    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``, in
+    ``[0, SEED_MAX]``)."""
     from tqdm import tqdm
+    check_seed(seed)
+    check_seed(seed + max(int(episodes), 1) - 1, "seed + episodes - 1")
     rows = []
     start = time.perf_counter()
     for i in tqdm(range(episodes), desc=f"evaluate {name}", disable=not progress, leave=False):
@@ -208,6 +223,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error(f"--episodes {args.episodes}: expected a positive integer")
+    if not 0 <= args.seed <= SEED_MAX - args.episodes + 1:
+        ap.error(f"--seed {args.seed}: expected an integer in [0, {SEED_MAX - args.episodes + 1}]")
     from yarn_env.errors import YarnEnvError
     try:
         env = make_env(args.scene, agent=args.agent)  # a training folder's config.json: its env

@@ -374,6 +374,9 @@ def main(argv=None) -> int:
                         ("--eval-episodes", args.eval_episodes)):
         if value < 1:
             ap.error(f"{flag} {value}: expected a positive integer")
+    from .evaluate import SEED_MAX
+    if not 0 <= args.seed <= SEED_MAX:
+        ap.error(f"--seed {args.seed}: expected an integer in [0, {SEED_MAX}]")
     if args.n_steps is not None:
         if args.algo != "ppo":
             ap.error(f"--n-steps {args.n_steps}: PPO's rollout length; --algo {args.algo} has none")

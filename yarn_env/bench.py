@@ -50,7 +50,7 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from .element import shape_functions
-from .errors import SimulationError
+from .errors import SimulationError, YarnEnvError
 from .integrators import make_integrator
 from .model import build_model
 from .scene import Scene, load_scene, parse_scene, with_changes
@@ -1224,11 +1224,41 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
 # entry point
 # ----------------------------------------------------------------------------
 
+#: the files each benchmark writes into its ``--out`` folder (overwritten on a rerun)
+OUTPUT_FILES = {"accuracy": ("accuracy.csv", "accuracy.txt", "accuracy.png"),
+                "speed": ("speed.csv", "speed.txt"),
+                "effects": ("effects.csv", "effects.txt")}
+
+
+def check_out_folder(out: Path, what: str) -> None:
+    """Make the ``--out`` folder and check every file ``what`` will write there,
+    before any work: :class:`YarnEnvError` for a path that is not a folder, a
+    folder that cannot be created or written, or an output name taken by a folder.
+    (The reference ``.npz`` files of ``accuracy`` are checked the same way.)"""
+    if out.exists() and not out.is_dir():
+        raise YarnEnvError(f"--out {out}: is not a folder; give a folder for the benchmark's files")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise YarnEnvError(f"--out {out}: cannot create the folder "
+                           f"({exc.strerror or type(exc).__name__})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise YarnEnvError(f"--out {out}: the folder is not writable")
+    names = list(OUTPUT_FILES.get(what, ()))
+    if what == "accuracy":
+        names += [p.name for p in out.glob("reference_*.npz")]
+    for name in names:
+        path = out / name
+        if path.exists() and not path.is_file():
+            raise YarnEnvError(f"--out {out}: {path}: is a folder or not a regular file")
+
+
 def run_bench(args) -> int:
     """``yarn-env bench accuracy|speed|effects [--quick] [--out DIR]``."""
     out = Path(getattr(args, "out", None) or "bench_out")
     quick = bool(getattr(args, "quick", False))
     what = args.what
+    check_out_folder(out, what)
     if what == "accuracy":
         bench_accuracy(quick, out)
     elif what == "speed":

@@ -39,15 +39,24 @@ def _check_out(path: str | None, force: bool, suffix: str = "") -> Path | None:
     if path is None:
         return None
     out = Path(path)
+    _check_not_special(out)
     if suffix and not out.name.endswith(suffix):
         out = out.with_name(out.name + suffix)
-    if out.is_dir():
-        raise YarnEnvError(f"--out {out}: is a folder; give a file name")
+        _check_not_special(out)
     if out.exists() and not force:
         raise YarnEnvError(f"--out {out}: the file exists; pass --force to overwrite it")
     if not out.parent.exists():
         raise YarnEnvError(f"--out {out}: the folder {out.parent} does not exist")
     return out
+
+
+def _check_not_special(out: Path) -> None:
+    """Refuse a folder, a device, a pipe or a socket as an output file."""
+    if out.is_dir():
+        raise YarnEnvError(f"--out {out}: is a folder; give a file name")
+    if out.exists() and not out.is_file():
+        raise YarnEnvError(f"--out {out}: is not a regular file (a device, pipe or socket); "
+                           "give a file name")
 
 
 def cmd_simulate(args) -> int:
@@ -107,8 +116,8 @@ def cmd_static(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    from .plots import plot_scene
-    out = _check_out(args.out, args.force) if args.out else None
+    from .plots import figure_path, plot_scene
+    out = _check_out(figure_path(args.out), args.force) if args.out else None
     path = plot_scene(args.scene, args.overrides, out=out, force=args.force)
     print(f"figure written to {path}")
     return 0

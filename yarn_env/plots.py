@@ -261,10 +261,25 @@ def scene_title(scene: Scene) -> str:
             f"effects: {', '.join(effects) if effects else 'none'}")
 
 
+def figure_path(out) -> Path:
+    """The file matplotlib writes for ``out``: ``.png`` appended to a name without a
+    suffix (as ``savefig`` does); a suffix that is not one of matplotlib's formats
+    raises :class:`YarnEnvError` (before any simulation)."""
+    path = Path(out)
+    fmt = path.suffix[1:].lower()
+    if not fmt:
+        return path.with_name(path.name + ".png")
+    formats = sorted(FigureCanvasAgg.get_supported_filetypes())
+    if fmt not in formats:
+        raise YarnEnvError(f"--out {path}: the format {fmt!r} is not one matplotlib writes; "
+                           f"expected a name ending in one of {', '.join('.' + f for f in formats)}")
+    return path
+
+
 def resolve_out(out, default: str, force: bool) -> Path:
-    """The output path: ``out`` or ``default`` in the current folder; refuses to
-    overwrite an existing file unless ``force``."""
-    path = Path(default if out is None else out)
+    """The output path: ``out`` (see :func:`figure_path`) or ``default`` in the
+    current folder; refuses to overwrite an existing file unless ``force``."""
+    path = Path(default) if out is None else figure_path(out)
     if path.exists() and not force:
         raise YarnEnvError(f"plot: {path} exists; pass force=True (--force) to overwrite it")
     if not path.parent.exists():

@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 import time
 
+from .errors import YarnEnvError
+
 log = logging.getLogger(__name__)
 
 __all__ = ["replay", "make_agent"]
@@ -18,13 +20,21 @@ __all__ = ["replay", "make_agent"]
 
 def make_agent(name: str, env):
     """The agent ``name`` for ``env``: a named schedule of :data:`agents.SCHEDULES`, or
-    ``"scene"`` for the scene file's own ``[gripper] schedule``."""
+    ``"scene"`` for the scene file's own ``[gripper] schedule``.
+
+    Raises :class:`~yarn_env.errors.YarnEnvError` for an unknown name or a
+    schedule the environment cannot play (faster than ``v_max``, phases that are
+    not whole control steps)."""
     from agents import ScheduleAgent, get_agent
 
-    if name == "scene":
-        phases = [(ph.velocity, ph.duration) for ph in env.scene.gripper.schedule]
-        return ScheduleAgent(phases, env.control_dt, env.v_max)
-    return get_agent(name, env.control_dt, env.v_max)
+    try:
+        if name == "scene":
+            phases = [(ph.velocity, ph.duration) for ph in env.scene.gripper.schedule]
+            return ScheduleAgent(phases, env.control_dt, env.v_max)
+        return get_agent(name, env.control_dt, env.v_max)
+    except (KeyError, ValueError) as exc:  # an unknown name, a schedule the scene cannot play
+        message = exc.args[0] if exc.args else str(exc)
+        raise YarnEnvError(f"--agent {name}: {message}") from None
 
 
 def replay(scene_path, agent_name: str, overrides=(), gif=None) -> dict:
