@@ -176,3 +176,194 @@ def test_train_negative_seed_is_refused_before_writing(capsys, tmp_path):
     err = capsys.readouterr().err
     assert "Traceback" not in err and "--seed -1: expected an integer in [0, " in err
     assert not out.exists()
+
+
+# ----------------------------------------------------------------------------
+# the gripper ramp rule, also for the first phase
+# ----------------------------------------------------------------------------
+
+def _gripper_displacement(overrides):
+    import numpy as np
+
+    from yarn_env.model import build_model
+    from yarn_env.scene import load_scene
+    from yarn_env.simulate import simulate
+    scene = load_scene(PIECING, overrides)
+    model = build_model(scene)
+    traj = simulate(scene, model=model, record=True)
+    return scene, traj.q[-1][model.drive] - model.q0[model.drive]
+
+
+@pytest.mark.parametrize("schedule, ramp, expected", [
+    # README rule: the end of each phase is where the sharp schedule is, less the first
+    # phase's lag v1 ramp / 2. Sharp: 1 m/s for 10 ms = 10 mm; lag 1 * 0.01 / 2 = 5 mm.
+    ("[{velocity=[1,0,0],duration=0.01},{velocity=[0,0,0],duration=0.04}]", 0.01, [0.005, 0, 0]),
+    # phases longer than 1.5 ramps (no overlap): 10 mm + 20 mm - 2.5 mm
+    ("[{velocity=[1,0,0],duration=0.01},{velocity=[2,0,0],duration=0.01},"
+     "{velocity=[0,0,0],duration=0.01}]", 0.005, [0.0275, 0, 0]),
+])
+def test_ramped_gripper_ends_where_the_rule_says(schedule, ramp, expected):
+    import numpy as np
+    total = 0.05 if "0.04" in schedule else 0.03
+    _, d = _gripper_displacement([f"gripper.ramp={ramp}", f"gripper.schedule={schedule}",
+                                  f"run.t_end={total}", f"run.report_times=[{total}]"])
+    assert np.allclose(d, expected, rtol=0.0, atol=1e-12)
+
+
+def test_ramped_velocity_is_the_sharp_one_averaged_over_the_ramp():
+    """Overlapping ramps add: the velocity is the sharp schedule's, averaged over a
+    window of ``ramp`` seconds (shifted by ``ramp / 2`` for the first change)."""
+    import numpy as np
+
+    from yarn_env.scene import load_scene
+    scene = load_scene(PIECING, ["gripper.ramp=0.01", "gripper.schedule=[{velocity=[1,0,0],"
+                                 "duration=0.01},{velocity=[0,0,0],duration=0.04}]"])
+    cmds = scene.gripper.commands()
+    # piecewise constant accelerations: 100 m/s^2 on [0, 5 ms], 0 on [5, 10 ms], -100 on [10, 15 ms]
+    assert [round(t, 12) for t, _, _ in cmds][:3] == [0.0, 0.005, 0.01]
+    assert [float(v[0]) for _, v, _ in cmds][:3] == pytest.approx([0.5, 0.5, 0.0], abs=1e-12)
+
+
+# ----------------------------------------------------------------------------
+# [random] ranges checked at load, hook pose bounded, rewards finite
+# ----------------------------------------------------------------------------
+
+def _scene_with_random(tmp_path, table: str) -> Path:
+    path = tmp_path / "random.toml"
+    path.write_text(Path(PIECING).read_text() + "\n[random]\n" + table + "\n")
+    return path
+
+
+@pytest.mark.parametrize("table, field", [
+    ('"yarn.diameter" = { low = 0.0006, high = 0.05 }', "random.yarn.diameter"),
+    ('"yarn.E_L" = { low = 1e2, high = 2e8 }', "random.yarn.E_L"),
+    ('"hook.position" = { low = [0.16, -0.05, 0.12], high = [0.16, -0.05, 1e3] }',
+     "random.hook.position"),
+    ('"hook.gap" = { low = 0.003, high = 0.009 }', "random.hook.gap"),
+])
+def test_random_range_ends_are_checked_at_load(tmp_path, table, field):
+    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError) as info:
+        YarnPiecingEnv(scene=_scene_with_random(tmp_path, table))
+    assert info.value.field == field
+
+
+def test_valid_random_ranges_still_load(tmp_path):
+    from yarn_env.env import YarnPiecingEnv
+    env = YarnPiecingEnv(scene=_scene_with_random(
+        tmp_path, '"yarn.diameter" = { low = 0.0006, high = 0.0007 }\n'
+                  '"hook.position" = { low = [0.155, -0.06, 0.12], high = [0.165, -0.05, 0.13] }'))
+    env.reset(seed=0)
+    assert 0.0006 <= env.scene.yarn.diameter <= 0.0007
+
+
+def test_hook_position_is_bounded_like_the_yarn_start():
+    import gymnasium as gym
+
+    import yarn_env  # noqa: F401  (registers the env)
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError, match=r"hook\.position.*100"):
+        gym.make("yarn_env/YarnPiecing-v0", overrides=["hook.position=[1e160,0,0]"])
+
+
+def test_a_non_finite_reward_ends_the_episode_instead_of_being_returned(monkeypatch):
+    import math
+
+    import numpy as np
+
+    from yarn_env.env import YarnPiecingEnv
+    env = YarnPiecingEnv()
+    env.reset(seed=0)
+    real = env.task.reward_terms
+
+    def nan_terms(status, action):
+        terms = real(status, action)
+        terms["progress"] = float("nan")
+        return terms
+
+    monkeypatch.setattr(env.task, "reward_terms", nan_terms)
+    obs, reward, terminated, truncated, info = env.step(np.zeros(3))
+    assert math.isfinite(reward) and np.all(np.isfinite(obs))
+    assert truncated and not terminated
+    assert info["reason"].startswith("non_finite: ") and "progress" in info["reason"]
+    assert all(math.isfinite(v) for v in info["reward_terms"].values())
+
+
+# ----------------------------------------------------------------------------
+# smaller scene checks
+# ----------------------------------------------------------------------------
+
+def test_millimetre_hint_only_for_values_that_could_be_millimetres():
+    from yarn_env.errors import SceneError
+    from yarn_env.scene import load_scene
+    with pytest.raises(SceneError) as info:
+        load_scene(DROP, ["yarn.length=1e21"])
+    assert "millimetres" not in str(info.value) and "(0, 20] m" in str(info.value)
+    with pytest.raises(SceneError, match="millimetres"):
+        load_scene(DROP, ["yarn.length=320"])
+
+
+@pytest.mark.parametrize("override, field", [
+    ("name.x=1", "name"), ("description.a.b=2", "description"),
+    ("yarn.length.mm=320", "yarn.length"),
+])
+def test_set_into_a_value_that_is_not_a_table(override, field):
+    from yarn_env.errors import SceneError
+    from yarn_env.scene import load_scene
+    with pytest.raises(SceneError) as info:
+        load_scene(DROP, [override])
+    assert info.value.field == field and "not a table" in str(info.value)
+
+
+def test_name_must_be_a_string():
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError, match="name = 3: expected a string"):
+        _load_with_top(DROP, "name", 3)
+
+
+def _load_with_top(path, key, value):
+    import tomllib
+
+    from yarn_env.scene import parse_scene
+    data = tomllib.loads(Path(path).read_text())
+    data[key] = value
+    return parse_scene(data)
+
+
+@pytest.mark.parametrize("overrides, field", [
+    (["env.success_min_time=0.5"], "env.success_min_time"),
+    (["env.max_episode_time=true"], "env.max_episode_time"),
+])
+def test_env_times_are_checked(overrides, field):
+    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError) as info:
+        YarnPiecingEnv(overrides=overrides)
+    assert info.value.field == field
+
+
+def test_env_max_episode_time_argument_is_a_number():
+    from yarn_env.env import YarnPiecingEnv
+    with pytest.raises(ValueError, match="max_episode_time = True"):
+        YarnPiecingEnv(max_episode_time=True)
+    with pytest.raises(ValueError, match="success_min_time"):
+        YarnPiecingEnv(max_episode_time=0.05, overrides=["env.success_min_time=0.1"])
+
+
+@pytest.mark.parametrize("ends, message", [
+    (("free", "free"), "no support"),
+    (("pinned", "free"), "clamped"),
+])
+def test_static_failures_name_the_missing_support(capsys, ends, message):
+    cantilever = str(ROOT / "scenes" / "cantilever.toml")
+    assert main(["static", cantilever, "--set", f'ends.start="{ends[0]}"',
+                 "--set", f'ends.end="{ends[1]}"', "--set", "static.max_cuts=2"]) == 2
+    assert message in one_error_line(capsys)
+
+
+def test_scene_comments_cite_only_files_that_exist():
+    import re
+    for scene in (ROOT / "scenes").glob("*.toml"):
+        for name in re.findall(r"\b([A-Za-z_]+\.md)\b", scene.read_text()):
+            assert (ROOT / name).exists(), f"{scene.name} cites {name}"

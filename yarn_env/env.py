@@ -83,7 +83,12 @@ class EnvSettings:
                                      "a finite number " + ("> 0" if lo_open else ">= 0") + " [s]")
                 kw[key] = float(value)
         kw["reward"] = RewardWeights.from_table(table.get("reward"))
-        return cls(**kw)
+        settings = cls(**kw)
+        if settings.success_min_time > settings.max_episode_time:
+            raise SceneError("env.success_min_time", settings.success_min_time,
+                             f"a time <= env.max_episode_time = {settings.max_episode_time:g} s "
+                             "(no episode could succeed)")
+        return settings
 
 
 def load_hook(scene: Scene):
@@ -204,7 +209,9 @@ class YarnPiecingEnv(gym.Env):
     "contact: <part>"``). *Truncated* at ``max_episode_time``
     (``"time_limit"``) or when the simulation fails (a
     :class:`~yarn_env.errors.SimulationError`: ``"blow_up: <message>"``; the
-    last good observation is returned). Stepping an ended episode raises
+    last good observation is returned), and so when a reward term or the
+    observation is not finite (``"non_finite: <what>"``, reward 0): the env
+    never returns NaN or inf. Stepping an ended episode raises
     ``RuntimeError``: call ``reset()``.
 
     ## Info
@@ -256,9 +263,13 @@ class YarnPiecingEnv(gym.Env):
         self.settings = EnvSettings.from_table(scene.raw.get("env"))
         if max_episode_time is None:
             max_episode_time = self.settings.max_episode_time
-        if not (isinstance(max_episode_time, (int, float)) and math.isfinite(max_episode_time)
-                and max_episode_time > 0):
+        if not (isinstance(max_episode_time, (int, float)) and not isinstance(max_episode_time, bool)
+                and math.isfinite(max_episode_time) and max_episode_time > 0):
             raise ValueError(f"max_episode_time = {max_episode_time!r}: expected a number > 0 [s]")
+        if self.settings.success_min_time > max_episode_time:
+            raise ValueError(f"max_episode_time = {max_episode_time!r}: expected a time >= "
+                             f"env.success_min_time = {self.settings.success_min_time:g} s "
+                             "(no episode could succeed)")
         self.max_episode_time = float(max_episode_time)
         self.control_dt = self.settings.control_dt
         self.v_max = scene.gripper.v_max
@@ -272,9 +283,10 @@ class YarnPiecingEnv(gym.Env):
         self.observe_time = bool(observe_time)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
 
-        from .randomize import parse_ranges
+        from .randomize import check_ranges, parse_ranges
         self.base_scene = scene
         self.ranges = parse_ranges(scene.raw.get("random"))
+        check_ranges(scene, self.ranges, check=load_hook)
         self._build(scene)
 
         n = self.model.n_nodes
@@ -389,6 +401,15 @@ class YarnPiecingEnv(gym.Env):
         status = self.task.evaluate(self._points, state.t)
         terms = self.task.reward_terms(status, a)
         reward = sum(terms.values())
+        obs = self._observation()
+        bad = [k for k, v in terms.items() if not math.isfinite(v)]
+        if bad or not np.all(np.isfinite(obs)):  # never hand a NaN or inf to the agent
+            self._done = True
+            info = self._info(None, {name: 0.0 for name in TERM_NAMES})
+            what = ", ".join(f"reward term {k} = {terms[k]!r}" for k in bad) or "observation"
+            info["reason"] = f"non_finite: {what} at t = {state.t:.6g} s"
+            log.warning("episode truncated: %s", info["reason"])
+            return self._last_obs.copy(), 0.0, False, True, info
         terminated = status.success or self.task.contact is not None
         truncated = not terminated and state.t >= self.max_episode_time - 1e-9
         info = self._info(status, terms)
@@ -397,7 +418,6 @@ class YarnPiecingEnv(gym.Env):
         elif truncated:
             info["reason"] = "time_limit"
         self._done = terminated or truncated
-        obs = self._observation()
         self._last_obs = obs
         return obs.copy(), float(reward), bool(terminated), bool(truncated), info
 

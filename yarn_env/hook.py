@@ -100,6 +100,8 @@ of the wire radius (applies to both the cross-section polygon and the
 centreline polyline of the parametric hook)."""
 
 _PERPENDICULAR_TOL = 1e-6
+#: bound [m] of the eye centre's components (the same as the scene's ``yarn.start``)
+POSITION_BOUND = 100.0
 _MESH_SUFFIXES = (".stl", ".obj")
 
 _PIGTAIL_KEYS = (
@@ -245,6 +247,9 @@ class HookSpec:
     def __post_init__(self) -> None:
         setf = object.__setattr__
         setf(self, "position", _vector3("position", self.position))
+        if max(abs(x) for x in self.position) > POSITION_BOUND:
+            raise HookSpecError("position", f"got {self.position!r}; expected components of "
+                                f"magnitude <= {POSITION_BOUND:g} m (like yarn.start)")
         n = _unit("normal", _vector3("normal", self.normal))
         a = _unit("arm_direction", _vector3("arm_direction", self.arm_direction))
         dot = float(n @ a)

@@ -64,13 +64,35 @@ def parse_ranges(table: Mapping[str, Any] | None) -> tuple[Range, ...]:
     return tuple(out)
 
 
-def draw_scene(base: Scene, ranges: tuple[Range, ...], rng: np.random.Generator) -> Scene:
-    """The base scene with every range drawn (validated; ``[random]`` removed)."""
+def _scene_with(base: Scene, values: dict) -> Scene:
+    """The base scene with ``path -> value`` set (validated; ``[random]`` removed)."""
     overrides = []
-    for r in ranges:
-        value = r.draw(rng)
-        text = repr(value) if isinstance(value, float) else "[" + ", ".join(repr(x) for x in value) + "]"
-        overrides.append(f"{r.path}={text}")
+    for path, value in values.items():
+        value = np.asarray(value, dtype=float)
+        text = repr(float(value)) if value.ndim == 0 else "[" + ", ".join(repr(float(x)) for x in value) + "]"
+        overrides.append(f"{path}={text}")
     data = dict(base.raw)
     data.pop("random", None)
     return parse_scene(apply_overrides(data, overrides), name=base.name, source=base.source)
+
+
+def draw_scene(base: Scene, ranges: tuple[Range, ...], rng: np.random.Generator) -> Scene:
+    """The base scene with every range drawn (validated; ``[random]`` removed)."""
+    return _scene_with(base, {r.path: r.draw(rng) for r in ranges})
+
+
+def check_ranges(base: Scene, ranges: tuple[Range, ...], check=None) -> None:
+    """Validate the scene at both ends of every range (the others at the base
+    values), so that a bad bound fails when the scene is loaded, not at some later
+    ``reset``. ``check(scene)`` validates what :func:`parse_scene` does not (the
+    hook). Raises :class:`SceneError` naming ``random.<path>``."""
+    for r in ranges:
+        for end, value in (("low", r.low), ("high", r.high)):
+            try:
+                scene = _scene_with(base, {r.path: value})
+                if check is not None:
+                    check(scene)
+            except SceneError as exc:
+                raise SceneError(f"random.{r.path}", {"low": r.low.tolist(), "high": r.high.tolist()},
+                                 f"a range whose ends are valid values of {r.path}",
+                                 f"at {end} = {value.tolist()}: {exc}") from None

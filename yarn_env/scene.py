@@ -46,7 +46,10 @@ def _check_keys(section: str, table: Mapping[str, Any], allowed) -> None:
 
 
 def _float(section, table, key, default=None, lo=None, hi=None, lo_open=False,
-           hi_open=False, unit="", hint_big="") -> float:
+           hi_open=False, unit="", hint_big="", hint_scale=None) -> float:
+    """A number from ``table[key]`` in the given range. ``hint_big`` is added to the
+    message of a value above ``hi``; with ``hint_scale`` only when ``value *
+    hint_scale`` is within the range (a value the hint's unit mix-up explains)."""
     name = f"{section}.{key}"
     if key not in table:
         if default is None:
@@ -63,7 +66,8 @@ def _float(section, table, key, default=None, lo=None, hi=None, lo_open=False,
     if lo is not None and (value < lo or (lo_open and value == lo)):
         raise SceneError(name, value, rng)
     if hi is not None and (value > hi or (hi_open and value == hi)):
-        raise SceneError(name, value, rng, hint_big if value > hi else "")
+        explained = hint_scale is None or value * hint_scale <= hi
+        raise SceneError(name, value, rng, hint_big if explained else "")
     return value
 
 
@@ -184,10 +188,12 @@ class YarnSpec:
         s = "yarn"
         _check_keys(s, t, cls.KEYS)
         mm = "the value looks like millimetres: lengths are in metres"
-        length = _float(s, t, "length", lo=0, hi=20.0, lo_open=True, unit="m", hint_big=mm)
-        diameter = _float(s, t, "diameter", lo=0, hi=0.02, lo_open=True, unit="m", hint_big=mm)
+        length = _float(s, t, "length", lo=0, hi=20.0, lo_open=True, unit="m", hint_big=mm,
+                        hint_scale=1e-3)
+        diameter = _float(s, t, "diameter", lo=0, hi=0.02, lo_open=True, unit="m", hint_big=mm,
+                          hint_scale=1e-3)
         lam = _float(s, t, "linear_density", lo=0, hi=0.1, lo_open=True, unit="kg/m",
-                     hint_big="the value looks like tex (g/km): 1 tex = 1e-6 kg/m")
+                     hint_big="the value looks like tex (g/km): 1 tex = 1e-6 kg/m", hint_scale=1e-6)
         E_L = _float(s, t, "E_L", lo=1e3, hi=1e13, unit="Pa",
                      hint_big="the value is beyond any fibre; moduli are in Pa")
         E_T = _float(s, t, "E_T", default=E_L, lo=1e3, hi=1e13, unit="Pa")
@@ -407,15 +413,32 @@ class GripperSpec:
         return np.zeros(3)
 
     def commands(self) -> list[tuple[float, np.ndarray, float]]:
-        """``(time, velocity, ramp)`` commands that realise the schedule: a ramp
-        centred on each change (starting at 0 for the first phase)."""
-        out = []
+        """``(time, velocity, ramp)`` commands that realise the schedule.
+
+        Sharp (``ramp = 0``): one command per change, ``ramp = 0``. With a ramp,
+        each change ``dv_i`` at ``t_i`` is spread over ``[s_i, s_i + ramp]``,
+        ``s_i = t_i - ramp / 2`` (``s_0 = 0`` for the first phase); ramps that
+        overlap add, so the velocity is ``sum_i dv_i clip((t - s_i) / ramp, 0, 1)``
+        and the gripper ends each phase where the sharp schedule is, less
+        ``v_1 ramp / 2``. The commands are the pieces of constant acceleration:
+        at each piece's start, the velocity at its end and its duration (the
+        ``ramp`` argument of :meth:`~yarn_env.model.Model.set_drive_velocity`).
+        """
         times = self.change_times()
-        for i, t in enumerate(times):
-            v = np.array(self.schedule[i].velocity) if i < len(self.schedule) else np.zeros(3)
-            start = t if i == 0 else t - 0.5 * self.ramp
-            out.append((max(start, 0.0), v, self.ramp))
-        return out
+        targets = [np.array(ph.velocity) for ph in self.schedule] + [np.zeros(3)]
+        if self.ramp <= 0.0:
+            return [(t, v, 0.0) for t, v in zip(times, targets)]
+        starts, dvs, prev = [], [], np.zeros(3)
+        for i, (t, v) in enumerate(zip(times, targets)):
+            starts.append(0.0 if i == 0 else max(t - 0.5 * self.ramp, 0.0))
+            dvs.append(v - prev)
+            prev = v
+        knots = sorted({round(s + k * self.ramp, 12) for s in starts for k in (0, 1)})
+
+        def velocity(t):
+            return sum(dv * min(max((t - s) / self.ramp, 0.0), 1.0) for s, dv in zip(starts, dvs))
+
+        return [(a, velocity(b), b - a) for a, b in zip(knots, knots[1:])]
 
     def change_times(self) -> list[float]:
         """Times [s] at which the scheduled velocity changes (including 0)."""
@@ -563,6 +586,9 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
         raise SceneError("yarn.diameter", yarn.diameter,
                          f"a diameter smaller than the element length L / elements = {l_el:g} m",
                          "use fewer elements or check the units")
+    for key in ("name", "description"):
+        if key in data and not isinstance(data[key], str):
+            raise SceneError(key, data[key], "a string")
     scene = Scene(
         name=str(data.get("name", name)),
         yarn=yarn,
@@ -611,9 +637,13 @@ def apply_overrides(data: Mapping[str, Any], overrides) -> dict:
         if keys[0] not in SECTIONS:
             raise unknown_key_error("", keys[0], SECTIONS)
         node = out
-        for k in keys[:-1]:
-            if k not in node or not isinstance(node[k], dict):
+        for i, k in enumerate(keys[:-1]):
+            if k not in node:
                 node[k] = {}
+            elif not isinstance(node[k], dict):
+                field = ".".join(keys[:i + 1])
+                raise SceneError(field, node[k], f"a table for --set {text}",
+                                 f"{field} is a value, not a table; set it with --set {field}=VALUE")
             node = node[k]
         node[keys[-1]] = value
     return out

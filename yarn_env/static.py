@@ -29,6 +29,19 @@ class StaticResult:
     residual: float
 
 
+def support_text(scene: Scene) -> str:
+    """Why the ends may not support a static equilibrium ("" when an end is clamped)."""
+    kinds = (scene.ends.start, scene.ends.end)
+    held = [k for k in kinds if k != "free"]
+    if not held:
+        return "no support: both ends are free, nothing holds the yarn against its loads"
+    if "clamped" in held or ("gripper" in held and scene.gripper.clamp):
+        return ""
+    return (f"the yarn has no clamped support: with ends {kinds[0]}/{kinds[1]} it can turn "
+            "rigidly about a held point or axis, which no static stiffness resists; clamp an end "
+            "(ends.start or ends.end = \"clamped\")")
+
+
 def _newton(model: Model, q, lam, tol, max_iter, band):
     f = model.free
     zero_v = np.zeros(model.n_dof)
@@ -61,6 +74,12 @@ def _newton(model: Model, q, lam, tol, max_iter, band):
 def solve_static(scene: Scene, model: Model | None = None) -> StaticResult:
     """Static equilibrium of ``scene`` under its loads (velocity terms vanish)."""
     model = build_model(scene) if model is None else model
+    support = support_text(scene)
+    if support.startswith("no support"):
+        from .errors import SceneError
+        raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
+                         "an end that holds the yarn (pinned, clamped or gripper) for a static "
+                         "equilibrium", support)
     spec = scene.static
     band = model.new_band()
     q = model.q0.copy()
@@ -77,7 +96,8 @@ def solve_static(scene: Scene, model: Model | None = None) -> StaticResult:
         if q_new is None:
             dlam /= 2
             if dlam < min_dlam:
-                raise ConvergenceError(f"static Newton failed at load factor {target:.4g}",
+                raise ConvergenceError(f"static Newton failed at load factor {target:.4g}"
+                                       + (f" ({support})" if support else ""),
                                        0.0, steps, residual, q)
             continue
         q, lam = q_new, target
