@@ -367,3 +367,125 @@ def test_scene_comments_cite_only_files_that_exist():
     for scene in (ROOT / "scenes").glob("*.toml"):
         for name in re.findall(r"\b([A-Za-z_]+\.md)\b", scene.read_text()):
             assert (ROOT / name).exists(), f"{scene.name} cites {name}"
+
+
+# ----------------------------------------------------------------------------
+# where the model stops being valid (yarn_env.validity)
+# ----------------------------------------------------------------------------
+
+PULL = ["--set", 'ends.start="pinned"', "--set", "gripper.schedule=[{velocity=[50,0,0],duration=0.01}]"]
+WHIP = ["--set", "gripper.schedule=[{velocity=[0,50,0],duration=0.01},{velocity=[0,-50,0],duration=0.01}]",
+        "--set", "run.t_end=0.05", "--set", "run.report_times=[0.05]"]
+
+
+def test_a_pull_to_twice_the_length_is_a_typed_error(capsys):
+    """A pinned far end pulled at 50 m/s for 10 ms: 0.5 m on a 0.32 m yarn."""
+    from yarn_env.validity import STRAIN_LIMIT
+    assert main(["simulate", PIECING] + PULL) == 2
+    line = one_error_line(capsys)
+    assert line.startswith("outside the yarn model's validity: axial strain")
+    assert f"(limit {STRAIN_LIMIT:g})" in line
+
+
+def test_an_unresolved_whip_is_reported_in_the_json(capsys):
+    import json
+    assert main(["simulate", PIECING, "--json"] + WHIP) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert len(result["warnings"]) == 2
+    assert "axial strain" in result["warnings"][0] and "does not resolve" in result["warnings"][1]
+    assert result["validity"]["max_strain"] > 0.1 and result["validity"]["max_step_turn"] > 0.5
+    assert captured.err.count("yarn-env: warning: ") == 2
+
+
+def test_the_paper_scene_is_within_the_bounds(capsys):
+    import json
+
+    from yarn_env.validity import STRAIN_WARN, TURN_WARN
+    assert main(["simulate", PIECING, "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["warnings"] == []
+    # Case 2: the yarn hardly stretches (4.4e-4) and turns by 0.04 rad per 1 ms step at most
+    assert result["validity"]["max_strain"] < 0.1 * STRAIN_WARN
+    assert result["validity"]["max_step_turn"] < 0.2 * TURN_WARN
+
+
+def test_the_env_reports_validity_in_info_and_stops_beyond_the_limit():
+    import numpy as np
+
+    from yarn_env.env import YarnPiecingEnv
+    env = YarnPiecingEnv(overrides=["gripper.v_max=50"])
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0]))
+    _, _, _, _, info = env.step(np.array([0.0, -1.0, 0.0]))
+    assert any("does not resolve" in w for w in info["warnings"])
+    assert any("axial strain" in w for w in info["warnings"])
+
+    env = YarnPiecingEnv(overrides=["gripper.v_max=50", 'ends.start="pinned"'])
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0, 0.0]))
+    assert truncated and not terminated and reward == 0.0
+    assert info["reason"].startswith("model_invalid: outside the yarn model's validity")
+
+    env = YarnPiecingEnv()
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.0, 0.3, 0.3]))
+    assert info["warnings"] == []
+
+
+# ----------------------------------------------------------------------------
+# RK45: the explicit step estimated before the run, memory flat
+# ----------------------------------------------------------------------------
+
+def _rk45_case1(extra=()):
+    from yarn_env.integrators import make_integrator
+    from yarn_env.model import build_model
+    from yarn_env.scene import load_scene
+    scene = load_scene(DROP, ['solver.integrator="rk45"', "model.elements=2"] + list(extra))
+    model = build_model(scene)
+    state = model.initial_state()
+    integ = make_integrator(scene.solver)
+    integ.prepare(model, state)
+    return model, state, integ
+
+
+@pytest.mark.parametrize("extra, horizon", [
+    (["effects.viscosity.eta=0"], 5e-4),   # elastic section modes: about 1e-6 s
+    (["model.elements=8"], 2e-8),         # Case 1's continuum viscosity: about 1e-10 s
+])
+def test_rk45_step_estimate_bounds_the_step_it_takes(extra, horizon):
+    """The step controller of a stiff explicit run hovers near the stability limit
+    ``3.3 / |lambda|_max``: the mean step is within a factor 2.5 below to 1.5 above
+    (measured: 0.41 without viscosity, where the tolerance also limits; 1.23 with it)."""
+    from yarn_env.integrators.rk45 import explicit_step_estimate
+    model, state, integ = _rk45_case1(extra)
+    h_est, lam = explicit_step_estimate(model, state)
+    integ.advance(model, state, horizon)
+    mean = horizon / integ.steps
+    assert h_est / 2.5 < mean <= 1.5 * h_est, (mean, h_est)
+
+
+def test_rk45_refuses_a_run_that_would_take_absurdly_long(capsys):
+    """The issue's command: Case 1 (continuum viscosity) for 1 ms."""
+    import time
+    start = time.perf_counter()
+    assert main(["simulate", DROP, "--set", 'solver.integrator="rk45"', "--set", "run.t_end=0.001",
+                 "--set", "run.report_times=[0.001]"]) == 2
+    assert time.perf_counter() - start < 30
+    line = one_error_line(capsys)
+    assert line.startswith("rk45: the stiffest mode of this model")
+    assert "generalized-alpha" in line and "steps" in line
+
+
+def test_rk45_keeps_only_the_state_it_reports():
+    import tracemalloc
+    model, state, integ = _rk45_case1(["effects.viscosity.eta=0"])
+    integ.advance(model, state, 1e-5)          # warm-up: imports and first-call caches
+    steps0 = integ.steps
+    tracemalloc.start()
+    integ.advance(model, state, 1e-3)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    steps = integ.steps - steps0
+    kept_by_solve_ivp = steps * (2 * model.free.size + 1) * 8   # every step's y and t
+    assert steps > 500 and peak < 0.25 * kept_by_solve_ivp, (peak, kept_by_solve_ivp)

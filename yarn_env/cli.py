@@ -81,9 +81,13 @@ def cmd_simulate(args) -> int:
         "rejected_steps": traj.rejected,
         "wall_time_s": traj.wall_time_s,
         "effects": list(scene.effects.names()),
+        "warnings": traj.warnings,
+        "validity": traj.validity,
         "snapshots": [{"t": float(t), "positions": p.tolist()}
                       for t, p in zip(traj.report_times, traj.snapshots)],
     }
+    for text in traj.warnings:
+        print(f"yarn-env: warning: {text}", file=sys.stderr)
     if args.json:
         print(json.dumps(result))
     else:

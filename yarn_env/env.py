@@ -20,11 +20,12 @@ import numpy as np
 from gymnasium import spaces
 
 from .envs_registration import ENV_ID
-from .errors import SceneError, SimulationError, unknown_key_error
+from .errors import SceneError, SimulationError, ValidityError, unknown_key_error
 from .hook import HookSpec, HookSpecError, build_hook
 from .integrators import make_integrator
 from .model import State, build_model
 from .scene import Scene, load_scene, with_changes
+from .validity import ValidityMonitor
 from .task import TERM_NAMES, CentrelineSampler, PiecingTask, RewardWeights, StepStatus
 
 log = logging.getLogger(__name__)
@@ -207,7 +208,9 @@ class YarnPiecingEnv(gym.Env):
     the hook is touched (checked at every physics sub-step by a conservative
     swept test; the physics stops at that sub-step, ``info["reason"] =
     "contact: <part>"``). *Truncated* at ``max_episode_time``
-    (``"time_limit"``) or when the simulation fails (a
+    (``"time_limit"``), when the yarn leaves the model's validity (a strain
+    beyond :data:`~yarn_env.validity.STRAIN_LIMIT`: ``"model_invalid:
+    <message>"``) or when the simulation fails (a
     :class:`~yarn_env.errors.SimulationError`: ``"blow_up: <message>"``; the
     last good observation is returned), and so when a reward term or the
     observation is not finite (``"non_finite: <what>"``, reward 0): the env
@@ -218,7 +221,9 @@ class YarnPiecingEnv(gym.Env):
     ``t`` [s], ``reward_terms``, ``is_success``, ``in_eye``, ``eye_distance`` [m],
     ``eye_radial_distance`` [m] (of the crossing; None when not in the eye),
     ``contact`` (None or ``{"part", "t"}``), ``min_clearance`` (per part, over
-    the episode) [m], ``reason`` (at the end).
+    the episode) [m], ``reason`` (at the end), ``warnings`` (list of str: where
+    the episode left the model's validity, :mod:`yarn_env.validity`; empty when
+    it did not).
 
     ## Arguments
     ```python
@@ -288,6 +293,7 @@ class YarnPiecingEnv(gym.Env):
         self.ranges = parse_ranges(scene.raw.get("random"))
         check_ranges(scene, self.ranges, check=load_hook)
         self._build(scene)
+        self.integrator.check_horizon(self.model, self.model.initial_state(), self.max_episode_time)
 
         n = self.model.n_nodes
         grip0 = self.model.q0[self.model.drive]
@@ -331,6 +337,7 @@ class YarnPiecingEnv(gym.Env):
         self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
                                 self.settings.success_min_time)
         self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
+        self.validity = ValidityMonitor(self.model.n_nodes, self.integrator.reports_every_step)
         self._points = np.empty((self.sampler.n_samples, 3))
 
     # ------------------------------------------------------------------
@@ -348,6 +355,7 @@ class YarnPiecingEnv(gym.Env):
         self.state = self._initial_state()
         self.integrator.reset()
         self.integrator.prepare(self.model, self.state)
+        self.validity.reset(self.state.q)
         self._steps = 0
         self._done = False
         self.task.reset_episode(self.sampler(self.state.q, out=self._points))
@@ -358,6 +366,7 @@ class YarnPiecingEnv(gym.Env):
         return obs.copy(), info
 
     def _on_substep(self, state: State) -> None:
+        self.validity.observe(state, self.integrator.steps)
         if self.task.observe_substep(self.sampler(state.q, out=self._points), state.t):
             raise _ContactStop
 
@@ -387,6 +396,8 @@ class YarnPiecingEnv(gym.Env):
             state.t = t_target
         except _ContactStop:
             pass
+        except ValidityError as exc:
+            reason = f"model_invalid: {exc}"
         except SimulationError as exc:
             reason = f"blow_up: {exc}"
         self._steps += 1
@@ -453,6 +464,7 @@ class YarnPiecingEnv(gym.Env):
                                     if status is not None and status.crossing is not None else None),
             "contact": None if task.contact is None else dict(task.contact),
             "min_clearance": dict(task.min_clearance),
+            "warnings": self.validity.warnings(),
         }
         return info
 

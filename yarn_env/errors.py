@@ -92,3 +92,23 @@ class BlowUpError(SimulationError):
         self.quantity = quantity
         self.value = float(value)
         super().__init__(f"numerical blow-up: {quantity} reached {value:.3e}", t, step, q, v)
+
+
+class ValidityError(SimulationError):
+    """The state left the range where the yarn model means anything (e.g. a strain
+    far beyond any yarn's breaking strain); see :mod:`yarn_env.validity`.
+
+    Attributes
+    ----------
+    quantity : str
+        The bound that failed (e.g. ``"axial strain at node 8"``).
+    value, limit : float
+        Its value and the bound.
+    """
+
+    def __init__(self, quantity: str, value: float, limit: float, t: float, step: int, q=None, v=None):
+        self.quantity = quantity
+        self.value = float(value)
+        self.limit = float(limit)
+        super().__init__(f"outside the yarn model's validity: {quantity} reached {value:.3g} "
+                         f"(limit {limit:g})", t, step, q, v)

@@ -18,6 +18,7 @@ import numpy as np
 from .integrators import make_integrator
 from .model import Model, State, build_model
 from .scene import Scene
+from .validity import ValidityMonitor
 
 
 @dataclass
@@ -32,6 +33,10 @@ class Trajectory:
     snapshots : (n_reports, n_nodes, 3) [m] node positions at the report times
     steps, rejected : int
     wall_time_s : float
+    warnings : list of str
+        Where the run left the model's validity (:mod:`yarn_env.validity`); empty if nowhere.
+    validity : dict
+        ``max_strain`` [-] and ``max_step_turn`` [rad] over the run.
     """
 
     times: np.ndarray
@@ -43,6 +48,8 @@ class Trajectory:
     rejected: int
     wall_time_s: float
     stats: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
+    validity: dict = field(default_factory=dict)
 
 
 def event_times(scene: Scene, t_end: float) -> list[float]:
@@ -86,6 +93,11 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
     ----------
     record : bool
         Keep every accepted step (for ``--out``); report snapshots are always kept.
+
+    Raises :class:`~yarn_env.errors.SimulationError` (also its
+    :class:`~yarn_env.errors.ValidityError`: a strain beyond
+    :data:`yarn_env.validity.STRAIN_LIMIT`); lesser departures from the model's
+    validity are in ``Trajectory.warnings``.
     progress : bool
         Show a tqdm bar over simulated time.
     """
@@ -94,6 +106,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
     integrator.reset()
     t_end = scene.run.t_end if t_end is None else float(t_end)
     state = model.initial_state()
+    integrator.check_horizon(model, state, t_end)
     times, qs, vs = [0.0], [state.q.copy()], [state.v.copy()]
     report = [t for t in scene.run.report_times if t <= t_end]
     snaps = {}
@@ -102,7 +115,11 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         from tqdm import tqdm
         bar = tqdm(total=t_end, unit="s sim", leave=False, disable=None, bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s")
 
+    monitor = ValidityMonitor(model.n_nodes, getattr(integrator, "reports_every_step", True))
+    monitor.reset(state.q)
+
     def on_step(s: State):
+        monitor.observe(s, integrator.steps)
         if record:
             times.append(s.t)
             qs.append(s.q.copy())
@@ -131,4 +148,5 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         times=np.array(times), q=np.array(qs), v=np.array(vs),
         report_times=np.array(report), snapshots=np.array([snaps[t] for t in report]),
         steps=integrator.steps, rejected=integrator.rejected, wall_time_s=wall, stats=stats,
+        warnings=monitor.warnings(), validity=monitor.summary(),
     )

@@ -22,10 +22,14 @@ class Integrator:
         Declared order of accuracy (tested against the measured order).
     steps : int
         Accepted steps so far (a counter the caller may reset).
+    reports_every_step : bool
+        Whether ``on_step`` is called after every accepted step.
     """
 
     name = "integrator"
     order = 0
+    #: whether ``on_step`` sees every accepted step (RK45: only the end of an advance)
+    reports_every_step = True
 
     def __init__(self):
         self.steps = 0
@@ -42,6 +46,11 @@ class Integrator:
 
         Call it before the first gripper velocity is applied, so that the
         history describes the state the yarn is actually in."""
+
+    def check_horizon(self, model, state, t_end: float) -> None:
+        """Refuse (a :class:`~yarn_env.errors.SimulationError`) a run from ``state`` to
+        ``t_end`` [s] that this integrator cannot finish in reasonable time; the
+        implicit integrators accept any."""
 
     def reset(self) -> None:
         """Forget cached factorizations and counters (a new run)."""

@@ -1,0 +1,96 @@
+"""Where the yarn model stops being valid, checked after every accepted step.
+
+Two bounds, both on the nodes' axial gradients ``r_x`` (24-coordinate ANCF
+element: ``q[12 n + 3 : 12 n + 6]``):
+
+- **Strain.** The local axial strain ``| |r_x| - 1 |`` at each node. The law
+  is linear in the Green-Lagrange strain with a modulus measured at small
+  strain; yarns break at 5-10 % (cotton) to 15-30 % (polyester) strain. Above
+  :data:`STRAIN_WARN` (10 %) the run gets a warning; above
+  :data:`STRAIN_LIMIT` (100 %: a node's gradient doubled, a yarn pulled to
+  twice its length) it stops with :class:`~yarn_env.errors.ValidityError`.
+- **Step consistency.** The largest change of a node's ``r_x`` over one
+  accepted step, ``max_n |r_x(t + h) - r_x(t)|`` (the angle turned [rad] for
+  small strain). Above :data:`TURN_WARN` (0.5 rad per step) the step does not
+  resolve the motion, and a run with a smaller ``solver.dt`` can end far away:
+  a warning. (Measured with generalized-alpha: the paper scenes 0.002-0.05,
+  Case 2 with "axial" viscosity 0.31, the environment under uniform random
+  actions at most 0.19; a +-50 m/s whip 0.8-1.5 at every dt from 2e-3 to
+  2.5e-4 s, its runs ending 0.28 m apart.)
+
+Only an integrator that reports every accepted step
+(``Integrator.reports_every_step``) gets the step check; RK45 reports the end
+of each advance, and controls its own error.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ValidityError
+
+#: local axial strain beyond which the run is flagged (above any yarn's elastic range)
+STRAIN_WARN = 0.10
+#: local axial strain beyond which the run stops (a yarn would have broken long before)
+STRAIN_LIMIT = 1.0
+#: change of a node's axial gradient per accepted step [rad] beyond which the step is too long
+TURN_WARN = 0.5
+
+
+class ValidityMonitor:
+    """Tracks the two bounds over a run (call :meth:`reset`, then :meth:`observe`
+    after every accepted step).
+
+    Attributes
+    ----------
+    max_strain : float [-] largest ``| |r_x| - 1 |`` seen, at ``strain_t`` [s]
+    max_turn : float [rad] largest ``|r_x|`` change in a step, at ``turn_t`` [s]
+    """
+
+    def __init__(self, n_nodes: int, check_steps: bool = True):
+        self.n_nodes = int(n_nodes)
+        self.check_steps = bool(check_steps)
+        self.reset()
+
+    def reset(self, q=None) -> None:
+        """Forget the run; ``q`` (n_dof,) the start state (for the first step's change)."""
+        self.max_strain, self.strain_t, self.strain_node = 0.0, 0.0, 0
+        self.max_turn, self.turn_t = 0.0, 0.0
+        self._rx = None if q is None else self._gradients(q).copy()
+
+    def _gradients(self, q) -> np.ndarray:
+        return q.reshape(self.n_nodes, 12)[:, 3:6]
+
+    def observe(self, state, step: int = 0) -> None:
+        """Update the bounds with an accepted ``state``; raise
+        :class:`~yarn_env.errors.ValidityError` beyond :data:`STRAIN_LIMIT`."""
+        rx = self._gradients(state.q)
+        strain = np.abs(np.sqrt(np.einsum("ij,ij->i", rx, rx)) - 1.0)
+        node = int(np.argmax(strain))
+        if strain[node] > self.max_strain:
+            self.max_strain, self.strain_t, self.strain_node = float(strain[node]), float(state.t), node
+            if self.max_strain > STRAIN_LIMIT:
+                raise ValidityError(f"axial strain |r_x| - 1 at node {node}", self.max_strain,
+                                    STRAIN_LIMIT, state.t, step, state.q, state.v)
+        if self.check_steps and self._rx is not None:
+            turn = float(np.max(np.linalg.norm(rx - self._rx, axis=1)))
+            if turn > self.max_turn:
+                self.max_turn, self.turn_t = turn, float(state.t)
+        self._rx = rx.copy()
+
+    def warnings(self) -> list[str]:
+        """One sentence per bound passed so far (empty when the run is valid)."""
+        out = []
+        if self.max_strain > STRAIN_WARN:
+            out.append(f"axial strain {self.max_strain:.3g} at node {self.strain_node} (t = "
+                       f"{self.strain_t:.4g} s) is beyond {STRAIN_WARN:g}: outside the elastic "
+                       "range of any yarn, where the linear law means nothing")
+        if self.max_turn > TURN_WARN:
+            out.append(f"a node's gradient turned by {self.max_turn:.3g} rad in one step (t = "
+                       f"{self.turn_t:.4g} s), more than {TURN_WARN:g}: the step does not resolve "
+                       "the motion; a smaller solver.dt can give a different result")
+        return out
+
+    def summary(self) -> dict:
+        """``{"max_strain", "max_step_turn"}`` (JSON-serializable)."""
+        return {"max_strain": self.max_strain,
+                "max_step_turn": self.max_turn if self.check_steps else None}
