@@ -489,3 +489,18 @@ def test_rk45_keeps_only_the_state_it_reports():
     steps = integ.steps - steps0
     kept_by_solve_ivp = steps * (2 * model.free.size + 1) * 8   # every step's y and t
     assert steps > 500 and peak < 0.25 * kept_by_solve_ivp, (peak, kept_by_solve_ivp)
+
+
+def test_the_out_of_plane_case_is_stopped_as_outside_the_model():
+    """The issue's planar case (E_L = 1e4 Pa, g = 1000 m/s^2, no viscosity): the
+    weight is 30 EA, the element at the gripper stretches by more than 100 % by
+    14 ms, and the out-of-plane section mode that grows from there (at a rate that
+    does not depend on dt: README, Robustness) is past the model's validity."""
+    from yarn_env.errors import ValidityError
+    from yarn_env.scene import load_scene
+    from yarn_env.simulate import simulate
+    scene = load_scene(DROP, ["yarn.E_L=1e4", "effects.gravity.g=[0,0,-1000]",
+                              "effects.viscosity.eta=0", "run.t_end=0.05", "run.report_times=[0.05]"])
+    with pytest.raises(ValidityError) as info:
+        simulate(scene, record=False)
+    assert 0.01 < info.value.t < 0.02 and info.value.value > 1.0
