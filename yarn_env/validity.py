@@ -1,7 +1,7 @@
 """Where the yarn model stops being valid, checked after every accepted step.
 
-Two bounds, both on the nodes' axial gradients ``r_x`` (24-coordinate ANCF
-element: ``q[12 n + 3 : 12 n + 6]``):
+Two bounds, both on the nodes' axial gradients ``r_x`` (every element kind
+stores a node as ``[r, r_x, ...]``: ``r_x`` is coordinates 3-5 of the node):
 
 - **Strain.** The local axial strain ``| |r_x| - 1 |`` at each node. The law
   is linear in the Green-Lagrange strain with a modulus measured at small
@@ -58,7 +58,7 @@ class ValidityMonitor:
         self._rx = None if q is None else self._gradients(q).copy()
 
     def _gradients(self, q) -> np.ndarray:
-        return q.reshape(self.n_nodes, 12)[:, 3:6]
+        return q.reshape(self.n_nodes, -1)[:, 3:6]
 
     def observe(self, state, step: int = 0) -> None:
         """Update the bounds with an accepted ``state``; raise
