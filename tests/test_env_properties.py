@@ -14,7 +14,7 @@ hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from yarn_env.env import YarnPiecingEnv  # noqa: E402
+from yarn_env.piecing.env import YarnPiecingEnv  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = {"piecing": ROOT / "scenes" / "paper_piecing.toml",

@@ -185,7 +185,7 @@ def test_train_negative_seed_is_refused_before_writing(capsys, tmp_path):
 def _gripper_displacement(overrides):
     import numpy as np
 
-    from yarn_env.model import build_model
+    from yarn_env.physics.model import build_model
     from yarn_env.scene import load_scene
     from yarn_env.simulate import simulate
     scene = load_scene(PIECING, overrides)
@@ -242,7 +242,7 @@ def _scene_with_random(tmp_path, table: str) -> Path:
     ('"hook.gap" = { low = 0.003, high = 0.009 }', "random.hook.gap"),
 ])
 def test_random_range_ends_are_checked_at_load(tmp_path, table, field):
-    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.piecing.env import YarnPiecingEnv
     from yarn_env.errors import SceneError
     with pytest.raises(SceneError) as info:
         YarnPiecingEnv(scene=_scene_with_random(tmp_path, table))
@@ -250,7 +250,7 @@ def test_random_range_ends_are_checked_at_load(tmp_path, table, field):
 
 
 def test_valid_random_ranges_still_load(tmp_path):
-    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.piecing.env import YarnPiecingEnv
     env = YarnPiecingEnv(scene=_scene_with_random(
         tmp_path, '"yarn.diameter" = { low = 0.0006, high = 0.0007 }\n'
                   '"hook.position" = { low = [0.155, -0.06, 0.12], high = [0.165, -0.05, 0.13] }'))
@@ -272,7 +272,7 @@ def test_a_non_finite_reward_ends_the_episode_instead_of_being_returned(monkeypa
 
     import numpy as np
 
-    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.piecing.env import YarnPiecingEnv
     env = YarnPiecingEnv()
     env.reset(seed=0)
     real = env.task.reward_terms
@@ -336,7 +336,7 @@ def _load_with_top(path, key, value):
     (["env.max_episode_time=true"], "env.max_episode_time"),
 ])
 def test_env_times_are_checked(overrides, field):
-    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.piecing.env import YarnPiecingEnv
     from yarn_env.errors import SceneError
     with pytest.raises(SceneError) as info:
         YarnPiecingEnv(overrides=overrides)
@@ -344,7 +344,7 @@ def test_env_times_are_checked(overrides, field):
 
 
 def test_env_max_episode_time_argument_is_a_number():
-    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.piecing.env import YarnPiecingEnv
     with pytest.raises(ValueError, match="max_episode_time = True"):
         YarnPiecingEnv(max_episode_time=True)
     with pytest.raises(ValueError, match="success_min_time"):
@@ -374,7 +374,8 @@ def test_scene_comments_cite_only_files_that_exist():
 # ----------------------------------------------------------------------------
 
 PULL = ["--set", 'ends.start="pinned"', "--set", "gripper.schedule=[{velocity=[50,0,0],duration=0.01}]"]
-WHIP = ["--set", "gripper.schedule=[{velocity=[0,50,0],duration=0.01},{velocity=[0,-50,0],duration=0.01}]",
+BEAM = ["--set", 'model.element="beam"']   # the paper's element (the cable's Newton fails on the whip)
+WHIP = BEAM + ["--set", "gripper.schedule=[{velocity=[0,50,0],duration=0.01},{velocity=[0,-50,0],duration=0.01}]",
         "--set", "run.t_end=0.05", "--set", "run.report_times=[0.05]"]
 
 
@@ -392,20 +393,21 @@ def test_an_unresolved_whip_is_reported_in_the_json(capsys):
     assert main(["simulate", PIECING, "--json"] + WHIP) == 0
     captured = capsys.readouterr()
     result = json.loads(captured.out)
-    assert len(result["warnings"]) == 2
-    assert "axial strain" in result["warnings"][0] and "does not resolve" in result["warnings"][1]
-    assert result["validity"]["max_strain"] > 0.1 and result["validity"]["max_step_turn"] > 0.5
-    assert captured.err.count("yarn-env: warning: ") == 2
+    assert any("does not resolve" in w for w in result["warnings"])
+    assert result["validity"]["max_step_turn"] > 0.5       # measured 1.49 at dt 1e-3
+    assert captured.err.count("yarn-env: warning: ") == len(result["warnings"])
 
 
-def test_the_paper_scene_is_within_the_bounds(capsys):
+@pytest.mark.parametrize("element", ["cable", "beam"])
+def test_the_paper_scene_is_within_the_bounds(capsys, element):
     import json
 
     from yarn_env.validity import STRAIN_WARN, TURN_WARN
-    assert main(["simulate", PIECING, "--json"]) == 0
+    assert main(["simulate", PIECING, "--json", "--set", f'model.element="{element}"']) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["warnings"] == []
-    # Case 2: the yarn hardly stretches (4.4e-4) and turns by 0.04 rad per 1 ms step at most
+    # Case 2: the chords stretch by 1e-4 (cable) / 1.8e-4 (beam), the nodes' slopes turn by
+    # 0.033 / 0.043 rad per 1 ms step at most
     assert result["validity"]["max_strain"] < 0.1 * STRAIN_WARN
     assert result["validity"]["max_step_turn"] < 0.2 * TURN_WARN
 
@@ -413,13 +415,12 @@ def test_the_paper_scene_is_within_the_bounds(capsys):
 def test_the_env_reports_validity_in_info_and_stops_beyond_the_limit():
     import numpy as np
 
-    from yarn_env.env import YarnPiecingEnv
-    env = YarnPiecingEnv(overrides=["gripper.v_max=50"])
+    from yarn_env.piecing.env import YarnPiecingEnv
+    env = YarnPiecingEnv(overrides=["gripper.v_max=50", 'model.element="beam"'])
     env.reset(seed=0)
     _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0]))
     _, _, _, _, info = env.step(np.array([0.0, -1.0, 0.0]))
     assert any("does not resolve" in w for w in info["warnings"])
-    assert any("axial strain" in w for w in info["warnings"])
 
     env = YarnPiecingEnv(overrides=["gripper.v_max=50", 'ends.start="pinned"'])
     env.reset(seed=0)
@@ -438,10 +439,11 @@ def test_the_env_reports_validity_in_info_and_stops_beyond_the_limit():
 # ----------------------------------------------------------------------------
 
 def _rk45_case1(extra=()):
-    from yarn_env.integrators import make_integrator
-    from yarn_env.model import build_model
+    from yarn_env.solvers import make_integrator
+    from yarn_env.physics.model import build_model
     from yarn_env.scene import load_scene
-    scene = load_scene(DROP, ['solver.integrator="rk45"', "model.elements=2"] + list(extra))
+    scene = load_scene(DROP, ['solver.integrator="rk45"', "model.elements=2", 'model.element="beam"']
+                       + list(extra))
     model = build_model(scene)
     state = model.initial_state()
     integ = make_integrator(scene.solver)
@@ -457,7 +459,7 @@ def test_rk45_step_estimate_bounds_the_step_it_takes(extra, horizon):
     """The step controller of a stiff explicit run hovers near the stability limit
     ``3.3 / |lambda|_max``: the mean step is within a factor 2.5 below to 1.5 above
     (measured: 0.41 without viscosity, where the tolerance also limits; 1.23 with it)."""
-    from yarn_env.integrators.rk45 import explicit_step_estimate
+    from yarn_env.solvers.rk45 import explicit_step_estimate
     model, state, integ = _rk45_case1(extra)
     h_est, lam = explicit_step_estimate(model, state)
     integ.advance(model, state, horizon)
@@ -494,12 +496,13 @@ def test_rk45_keeps_only_the_state_it_reports():
 def test_the_out_of_plane_case_is_stopped_as_outside_the_model():
     """The issue's planar case (E_L = 1e4 Pa, g = 1000 m/s^2, no viscosity): the
     weight is 30 EA, the element at the gripper stretches by more than 100 % by
-    14 ms, and the out-of-plane section mode that grows from there (at a rate that
-    does not depend on dt: README, Robustness) is past the model's validity."""
+    13 ms (beam; cable 12 ms), and the out-of-plane section mode of the beam that grows
+    from there (at a rate that does not depend on dt: README, Robustness) is past the
+    model's validity."""
     from yarn_env.errors import ValidityError
     from yarn_env.scene import load_scene
     from yarn_env.simulate import simulate
-    scene = load_scene(DROP, ["yarn.E_L=1e4", "effects.gravity.g=[0,0,-1000]",
+    scene = load_scene(DROP, ['model.element="beam"', "yarn.E_L=1e4", "effects.gravity.g=[0,0,-1000]",
                               "effects.viscosity.eta=0", "run.t_end=0.05", "run.report_times=[0.05]"])
     with pytest.raises(ValidityError) as info:
         simulate(scene, record=False)

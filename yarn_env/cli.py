@@ -68,7 +68,8 @@ def cmd_simulate(args) -> int:
     if out is not None:
         try:
             np.savez_compressed(out, t=traj.times, q=traj.q, v=traj.v,
-                                positions=traj.q.reshape(traj.q.shape[0], -1, 12)[:, :, :3],
+                                positions=traj.q.reshape(traj.q.shape[0], scene.model.elements + 1,
+                                                         -1)[:, :, :3],
                                 report_times=traj.report_times, snapshots=traj.snapshots)
         except OSError as exc:
             raise YarnEnvError(f"--out {out}: cannot write it ({exc.strerror or exc})") from None
@@ -104,7 +105,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_static(args) -> int:
     from .scene import load_scene
-    from .static import solve_static
+    from .solvers.static import solve_static
     scene = load_scene(args.scene, args.overrides)
     res = solve_static(scene)
     if args.json:
@@ -128,7 +129,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from .replay import replay
+    from .piecing.replay import replay
     gif = _check_out(args.gif, args.force) if args.gif else None
     result = replay(args.scene, args.agent, args.overrides, gif=gif)
     if args.json:

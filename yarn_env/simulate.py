@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .integrators import make_integrator
-from .model import Model, State, build_model
+from .solvers import make_integrator
+from .physics.model import Model, State, build_model
 from .scene import Scene
 from .validity import ValidityMonitor
 
@@ -115,7 +115,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         from tqdm import tqdm
         bar = tqdm(total=t_end, unit="s sim", leave=False, disable=None, bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s")
 
-    monitor = ValidityMonitor(model.n_nodes, getattr(integrator, "reports_every_step", True))
+    monitor = ValidityMonitor(model.n_nodes, model.l, getattr(integrator, "reports_every_step", True))
     monitor.reset(state.q)
 
     def on_step(s: State):

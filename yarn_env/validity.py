@@ -3,7 +3,12 @@
 Two bounds, both on the nodes' axial gradients ``r_x`` (every element kind
 stores a node as ``[r, r_x, ...]``: ``r_x`` is coordinates 3-5 of the node):
 
-- **Strain.** The local axial strain ``| |r_x| - 1 |`` at each node. The law
+- **Strain.** Each element's chord stretch ``|r_j - r_i| / l - 1`` (its mean
+  axial strain where it is straight; bending only shortens the chord). It does
+  not depend on the interpolation: the nodal slopes ``|r_x|`` are no measure
+  of the strain (a cable stretched uniformly keeps ``|r_x| = 1``, and an
+  undamped cable's nodal slopes drift by 14 % in Case 1 where its chords
+  stretch by 0.1 %). The law
   is linear in the Green-Lagrange strain with a modulus measured at small
   strain; yarns break at 5-10 % (cotton) to 15-30 % (polyester) strain. Above
   :data:`STRAIN_WARN` (10 %) the run gets a warning; above
@@ -38,22 +43,24 @@ TURN_WARN = 0.5
 
 class ValidityMonitor:
     """Tracks the two bounds over a run (call :meth:`reset`, then :meth:`observe`
-    after every accepted step).
+    after every accepted step) for ``n_nodes`` nodes, elements of length ``l`` [m].
 
     Attributes
     ----------
-    max_strain : float [-] largest ``| |r_x| - 1 |`` seen, at ``strain_t`` [s]
+    max_strain : float [-] largest chord stretch seen, at ``strain_t`` [s] and
+        ``strain_node`` (where, in words)
     max_turn : float [rad] largest ``|r_x|`` change in a step, at ``turn_t`` [s]
     """
 
-    def __init__(self, n_nodes: int, check_steps: bool = True):
+    def __init__(self, n_nodes: int, l: float, check_steps: bool = True):
         self.n_nodes = int(n_nodes)
+        self.l = float(l)
         self.check_steps = bool(check_steps)
         self.reset()
 
     def reset(self, q=None) -> None:
         """Forget the run; ``q`` (n_dof,) the start state (for the first step's change)."""
-        self.max_strain, self.strain_t, self.strain_node = 0.0, 0.0, 0
+        self.max_strain, self.strain_t, self.strain_node = 0.0, 0.0, "element 0"
         self.max_turn, self.turn_t = 0.0, 0.0
         self._rx = None if q is None else self._gradients(q).copy()
 
@@ -64,12 +71,14 @@ class ValidityMonitor:
         """Update the bounds with an accepted ``state``; raise
         :class:`~yarn_env.errors.ValidityError` beyond :data:`STRAIN_LIMIT`."""
         rx = self._gradients(state.q)
-        strain = np.abs(np.sqrt(np.einsum("ij,ij->i", rx, rx)) - 1.0)
-        node = int(np.argmax(strain))
-        if strain[node] > self.max_strain:
-            self.max_strain, self.strain_t, self.strain_node = float(strain[node]), float(state.t), node
+        chord = np.diff(state.q.reshape(self.n_nodes, -1)[:, :3], axis=0)
+        strain = np.sqrt(np.einsum("ij,ij->i", chord, chord)) / self.l - 1.0
+        k = int(np.argmax(strain))
+        if strain[k] > self.max_strain:
+            where = f"element {k}"
+            self.max_strain, self.strain_t, self.strain_node = float(strain[k]), float(state.t), where
             if self.max_strain > STRAIN_LIMIT:
-                raise ValidityError(f"axial strain |r_x| - 1 at node {node}", self.max_strain,
+                raise ValidityError(f"axial strain at {where}", self.max_strain,
                                     STRAIN_LIMIT, state.t, step, state.q, state.v)
         if self.check_steps and self._rx is not None:
             turn = float(np.max(np.linalg.norm(rx - self._rx, axis=1)))
@@ -81,7 +90,7 @@ class ValidityMonitor:
         """One sentence per bound passed so far (empty when the run is valid)."""
         out = []
         if self.max_strain > STRAIN_WARN:
-            out.append(f"axial strain {self.max_strain:.3g} at node {self.strain_node} (t = "
+            out.append(f"axial strain {self.max_strain:.3g} at {self.strain_node} (t = "
                        f"{self.strain_t:.4g} s) is beyond {STRAIN_WARN:g}: outside the elastic "
                        "range of any yarn, where the linear law means nothing")
         if self.max_turn > TURN_WARN:

@@ -1,0 +1,165 @@
+"""Longitudinal viscosity of the yarn: three readings of the paper.
+
+- ``"continuum"``: Kelvin-Voigt on the continuum strain rate of e11 over the
+  whole section (eq. 28 taken literally). It damps stretching *and* bending:
+  the bending strain ``-y kappa`` is part of e11.
+- ``"axial"``: Kelvin-Voigt on the centre-line axial strain rate only
+  (stretching is damped, bending is not): the paper's "viscosity in the
+  longitudinal direction ... due to its tension".
+- ``"relaxation"``: the internal-variable law of eqs. 15-16. A Maxwell branch
+  in parallel with the elastic law carries the stress ``sigma_v = E_L (e - e_v)``
+  with ``de_v/dt = (e - e_v) / tau``, ``tau = eta / E_L``, on the centre-line
+  axial strain ``e``. It dissipates ``eta (de_v/dt)^2 >= 0``. The viscous
+  strains ``e_v`` (one per axial integration point) are extra state.
+
+All three come with exact Jacobians, so that the implicit integrator stays
+stable with ``eta`` of 1e8 Pa s at millisecond steps.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .. import kernels
+from ..element import QuadratureSet
+from .base import ForceTerm
+
+
+class KelvinVoigtTerm(ForceTerm):
+    """Stress ``eta de11/dt`` at the points of ``qs`` (volume or axis points).
+
+    Parameters
+    ----------
+    n_el : int; qs : QuadratureSet (any element kind's: ``sx``, ``w``); eta : float [Pa s]; model : str
+    """
+
+    name = "viscosity"
+    uses_velocity = True
+    fused_slot = "kv"
+
+    def __init__(self, n_el: int, qs: QuadratureSet, eta: float, model: str):
+        self.n_el = n_el
+        self.qs = qs
+        self.eta = float(eta)
+        self.model = model
+        self._ke = np.zeros((3 * qs.sx.shape[1], 3 * qs.sx.shape[1]))
+
+    def fused_data(self):
+        return (self.qs.sx, self.qs.w, self.eta)
+
+    def add_force(self, q, v, t, out):
+        kernels.kv_force(q, v, self.n_el, self.qs.sx, self.qs.w, self.eta, out)
+
+    def add_jacobian(self, q, v, t, cq, cv, band):
+        kernels.kv_jacobian(q, v, self.n_el, self.qs.sx, self.qs.w, self.eta, cq, cv,
+                            band.free_index, band.ab, band.off, self._ke)
+
+    def dissipation(self, q, v, t):
+        Q = np.zeros_like(q)
+        self.add_force(q, v, t, Q)
+        return -float(Q @ v)
+
+
+class RelaxationTerm(ForceTerm):
+    """Maxwell branch on the centre-line axial strain (paper eqs. 15-16).
+
+    State: ``aux (n_el * n_gp,)`` the viscous strains ``e_v`` [-].
+    An implicit integrator calls :meth:`begin_step` before a step of size
+    ``h`` and :meth:`end_step` after it; the viscous strain is then advanced
+    exactly for a strain that varies linearly over the step::
+
+        e_v(n+1) = exp(-x) e_v(n) + (1 - exp(-x)) e(n) + c (e(n+1) - e(n)),
+        x = h / tau,  c = 1 - (1 - exp(-x)) / x
+
+    so the stress is ``k e(n+1) + b`` with ``k = E_L (1 - c)``: an elastic-like
+    fibre term for Newton. An explicit integrator calls :meth:`use_aux`
+    (``k = E_L``, ``b = -E_L e_v``) and integrates :meth:`aux_rate`.
+    """
+
+    name = "viscosity"
+    uses_velocity = False
+    fused_slot = "fibre"
+
+    def __init__(self, n_el: int, qs: QuadratureSet, eta: float, E_L: float):
+        self.n_el = n_el
+        self.qs = qs
+        self.eta = float(eta)
+        self.E_L = float(E_L)
+        self.tau = self.eta / self.E_L
+        self.model = "relaxation"
+        self.aux_size = n_el * qs.w.size
+        self._k = self.E_L
+        self._b = np.zeros(self.aux_size)
+        self._e_n = np.zeros(self.aux_size)
+        self._step = None
+        self._ke = np.zeros((3 * qs.sx.shape[1], 3 * qs.sx.shape[1]))
+
+    # -- internal variables -------------------------------------------------
+    def initial_aux(self, q0):
+        return np.zeros(self.aux_size)
+
+    def strain(self, q) -> np.ndarray:
+        out = np.empty(self.aux_size)
+        kernels.fibre_strain(q, self.n_el, self.qs.sx, out)
+        return out
+
+    def _coefficients(self, h):
+        x = h / self.tau if self.tau > 0 else math.inf
+        if x < 1e-8:
+            c = 0.5 * x
+            ex = 1.0 - x
+        elif math.isinf(x):
+            c, ex = 1.0, 0.0
+        else:
+            ex = math.exp(-x)
+            c = 1.0 - (1.0 - ex) / x
+        return ex, c
+
+    def begin_step(self, q_n, aux_n, h):
+        ex, c = self._coefficients(h)
+        self._e_n = self.strain(q_n)
+        self._step = (ex, c, aux_n.copy())
+        self._k = self.E_L * (1.0 - c)
+        self._b = -self.E_L * (ex * aux_n + (1.0 - ex - c) * self._e_n)
+
+    def end_step(self, q_new):
+        ex, c, aux_n = self._step
+        e1 = self.strain(q_new)
+        return ex * aux_n + (1.0 - ex) * self._e_n + c * (e1 - self._e_n)
+
+    def use_aux(self, aux):
+        self._k = self.E_L
+        self._b = -self.E_L * aux
+
+    def aux_rate(self, q, aux):
+        return (self.strain(q) - aux) / self.tau
+
+    # -- force --------------------------------------------------------------
+    def fused_data(self):
+        return (self.qs.sx, self.qs.w, float(self._k), self._b)
+
+    def add_force(self, q, v, t, out):
+        kernels.fibre_force(q, self.n_el, self.qs.sx, self.qs.w, self._k, self._b, out)
+
+    def add_jacobian(self, q, v, t, cq, cv, band):
+        if cq == 0.0:
+            return
+        kernels.fibre_tangent(q, self.n_el, self.qs.sx, self.qs.w, self._k, self._b, cq,
+                              band.free_index, band.ab, band.off, self._ke)
+
+    def stress(self, q, aux) -> np.ndarray:
+        """Viscous stress ``E_L (e - e_v)`` [Pa] at the points."""
+        return self.E_L * (self.strain(q) - aux)
+
+
+def build_viscosity(spec, scene, n_el: int, l: float, n_ax: int) -> ForceTerm:
+    """The beam element's viscosity term of a :class:`~yarn_env.scene.ViscositySpec`
+    (``n_ax`` Gauss points along the axis)."""
+    radius = scene.yarn.diameter / 2
+    if spec.model == "continuum":
+        return KelvinVoigtTerm(n_el, QuadratureSet.build(l, radius, n_ax, "disk"), spec.eta, "continuum")
+    axis = QuadratureSet.build(l, radius, n_ax, "axis")
+    if spec.model == "axial":
+        return KelvinVoigtTerm(n_el, axis, spec.eta, "axial")
+    return RelaxationTerm(n_el, axis, spec.eta, scene.yarn.E_L)
