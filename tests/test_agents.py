@@ -24,8 +24,8 @@ def test_randomized_scene_is_seeded_and_varies():
     assert a.raw["hook"]["position"] == b.raw["hook"]["position"]
     assert a.yarn == b.yarn
     assert a.raw["hook"]["position"] != c.raw["hook"]["position"]
-    lo = np.array([0.1523, -0.0620, 0.1184])    # the scene's [random] hook.position range
-    hi = np.array([0.1683, -0.0460, 0.1344])
+    lo = np.array([0.2154, -0.0527, 0.0347])    # the scene's [random] hook.position range
+    hi = np.array([0.2314, -0.0367, 0.0507])
     assert np.all(lo <= a.raw["hook"]["position"]) and np.all(a.raw["hook"]["position"] <= hi)
     assert 1.8e8 <= a.yarn.E_L <= 3.0e8
 

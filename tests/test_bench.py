@@ -24,19 +24,20 @@ def runs():
 def test_points_along_the_straight_yarn():
     scene = short(4)
     model = build_model(scene)
-    pts = bench.points_along(model.q0, model.n_el, scene.yarn.length, 17)
+    kind = model.element.name
+    pts = bench.points_along(model.q0, model.n_el, scene.yarn.length, 17, kind)
     expect = np.zeros((17, 3))
     expect[:, 0] = np.linspace(0.0, scene.yarn.length, 17)
     assert np.allclose(pts, expect, atol=1e-15)
     # at the nodes the interpolation returns the nodes
     q = model.q0 + np.random.default_rng(0).normal(scale=1e-3, size=model.q0.size)
-    nodes = q.reshape(-1, 12)[:, :3]
-    assert np.allclose(bench.points_along(q, model.n_el, scene.yarn.length, 5), nodes)
+    nodes = model.positions(q)
+    assert np.allclose(bench.points_along(q, model.n_el, scene.yarn.length, 5, kind), nodes)
 
 
 def test_error_of_a_run_against_itself_is_zero(runs):
     r = runs[4]
-    assert r.ok and r.q.shape == (1, 12 * 5)
+    assert r.ok and r.q.shape == (1, 6 * 5)          # 4 cable elements: 5 nodes of 6
     assert bench.trajectory_error(r, r) == 0.0
     assert bench.node_difference(r, r) == 0.0
 

@@ -122,7 +122,9 @@ def test_out_with_force_overwrites(capsys, tmp_path):
     assert main(["simulate", DROP, "--out", str(target), "--force", "--json"] + CHEAP) == 0
     result = json.loads(capsys.readouterr().out)
     with np.load(target) as data:
-        assert data["q"].shape == (result["steps"] + 1, 12 * 3) and np.all(np.isfinite(data["q"]))
+        # the bundled scene's cable element: 6 coordinates per node, 3 nodes
+        assert data["q"].shape == (result["steps"] + 1, 6 * 3) and np.all(np.isfinite(data["q"]))
+        assert data["positions"].shape == (result["steps"] + 1, 3, 3)
         assert data["t"][-1] == pytest.approx(0.005, abs=1e-12)
 
 

@@ -25,7 +25,7 @@ def make_model(model="paper", wind=None, start="free", end="free", elements=4):
         drag["wind"] = list(wind)
     scene = parse_scene({
         "yarn": {"length": L, "diameter": D, "linear_density": 6.142e-4, "E_L": 1.03e8},
-        "model": {"elements": elements},
+        "model": {"elements": elements, "element": "beam"},
         "effects": {"drag": drag},
         "ends": {"start": start, "end": end},
     })
