@@ -199,12 +199,16 @@ def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--agent", required=True)
-    ap.add_argument("--scene", default=None, help="scene file (default: a training folder's scene from "
-                    "its config.json, else the bundled piecing scene)")
-    ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--agent", required=True,
+                    help="table3, table3_late (schedules), planner (CEM), or a folder written by "
+                    "agents.train (model.zip)")
+    ap.add_argument("--scene", default=None, help="scene file or bundled scene name (default: a "
+                    "training folder's scene from its config.json, else the bundled paper_piecing)")
+    ap.add_argument("--episodes", type=int, default=10, help="number of episodes (default 10)")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="seed of the first episode; episode i uses seed + i (default 0)")
+    ap.add_argument("--json", action="store_true",
+                    help="print one JSON object (the summary and every episode)")
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error(f"--episodes {args.episodes}: expected a positive integer")

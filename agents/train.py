@@ -1,6 +1,6 @@
 """Train a stable-baselines3 agent on the piecing environment.
 
-    python -m agents.train --scene scenes/piecing_random.toml --algo ppo|sac --steps N --out DIR
+    python -m agents.train --scene piecing_random --algo ppo|sac --steps N --out DIR
                            [--n-envs 2] [--seed 0] [--eval-freq 2000] [--eval-episodes 10] [--tensorboard]
                            [--observe-hook] [--observe-time] [--residual NAME [--residual-scale S]]
                            [--set SECTION.KEY=VALUE ...] [--n-steps N] [--resume DIR0] [--force]
@@ -104,6 +104,11 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
     (``"complete": false``) and again at the end (``wall_time_s`` of
     ``learn`` and ``steps_per_s`` = timesteps reached / ``wall_time_s``, evaluations included).
     """
+    from yarn_env.bundled import resolve_scene
+    from yarn_env.extras import require
+    require("stable_baselines3", "rl", "agents.train", package="stable-baselines3")
+    if tensorboard:
+        require("tensorboard", "rl", "--tensorboard")
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize
@@ -118,6 +123,7 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
     if scene is None:
         from yarn_env.env import DEFAULT_SCENE
         scene = str(DEFAULT_SCENE)
+    scene = str(resolve_scene(scene))  # a bundled name: its file (recorded in config.json)
     out = Path(out)
     if (out / "model.zip").exists() and not force:
         raise FileExistsError(f"--out {out}: a trained model is there already; pass --force to replace it")
@@ -313,6 +319,8 @@ def load_trained(folder: Path):
     agent=folder)``, which adds the schedule."""
     import pickle
 
+    from yarn_env.extras import require
+    require("stable_baselines3", "rl", "a trained agent", package="stable-baselines3")
     from stable_baselines3 import PPO, SAC
 
     from .evaluate import NormalizedPolicy
@@ -342,16 +350,20 @@ def load_trained(folder: Path):
 def main(argv=None) -> int:
     from .schedules import SCHEDULES
     ap = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scene", default="scenes/piecing_random.toml")
-    ap.add_argument("--algo", choices=ALGOS, default="ppo")
-    ap.add_argument("--steps", type=int, default=20000)
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--n-envs", type=int, default=2)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--eval-freq", type=int, default=2000)
-    ap.add_argument("--eval-episodes", type=int, default=10)
-    ap.add_argument("--tensorboard", action="store_true")
-    ap.add_argument("--force", action="store_true")
+    ap.add_argument("--scene", default="piecing_random",
+                    help="scene file or bundled scene name (default piecing_random)")
+    ap.add_argument("--algo", choices=ALGOS, default="ppo", help="stable-baselines3 algorithm (default ppo)")
+    ap.add_argument("--steps", type=int, default=20000, help="environment steps to train (default 20000)")
+    ap.add_argument("--out", required=True, help="folder for the model, normalization, curve and config.json")
+    ap.add_argument("--n-envs", type=int, default=2,
+                    help="parallel environments (SubprocVecEnv when > 1; default 2)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the training (default 0)")
+    ap.add_argument("--eval-freq", type=int, default=2000,
+                    help="evaluate every this many environment steps (default 2000)")
+    ap.add_argument("--eval-episodes", type=int, default=10, help="episodes per evaluation (default 10)")
+    ap.add_argument("--tensorboard", action="store_true",
+                    help="write TensorBoard logs to OUT/tb (needs tensorboard: the rl extra)")
+    ap.add_argument("--force", action="store_true", help="replace a model already in --out")
     ap.add_argument("--resume", help="continue the run saved in this folder")
     ap.add_argument("--observe-hook", action="store_true",
                     help="observe the hook's eye centre and normal (env observe_hook=True)")

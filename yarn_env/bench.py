@@ -49,6 +49,7 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from .bundled import scenes_dir
 from .element import shape_functions
 from .errors import SimulationError
 from .integrators import make_integrator
@@ -56,7 +57,7 @@ from .model import build_model
 from .scene import Scene, load_scene, parse_scene, with_changes
 from .simulate import drive_to
 
-SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
+SCENES_DIR = scenes_dir()
 
 #: columns of ``accuracy.csv`` (in this order)
 ACCURACY_COLUMNS = ("study", "case", "method", "integrator", "elements", "dt", "rho_inf", "rtol",
@@ -82,8 +83,7 @@ class Case:
 
     @property
     def path(self) -> Path:
-        p = SCENES_DIR / self.scene_file
-        return p if p.is_file() else Path("scenes") / self.scene_file
+        return SCENES_DIR / self.scene_file
 
 
 CASES = (Case("case1", "Case 1 (paper_drop, 0.6 s)", "paper_drop.toml"),

@@ -7,6 +7,10 @@ Sub-commands::
     yarn-env plot     SCENE [--set ...] [--out PNG] [--force]
     yarn-env replay   SCENE --agent NAME [--set ...] [--json] [--gif FILE]
     yarn-env bench    accuracy [--quick] ...
+    yarn-env --version
+
+SCENE is a scene file or the name of a bundled scene (``paper_drop``; an
+existing file of that name wins).
 
 Errors a user can cause (a bad scene value, a missing file, a numerical
 blow-up) print one line on stderr and exit with status 2; no traceback.
@@ -27,7 +31,9 @@ log = logging.getLogger("yarn_env")
 
 
 def _add_scene_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scene", help="scene file (TOML)")
+    from .bundled import bundled_scenes
+    p.add_argument("scene", help="scene file (TOML), or the name of a bundled scene: "
+                   + ", ".join(bundled_scenes()))
     p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="override a scene value; the value in TOML syntax (repeatable)")
 
@@ -132,8 +138,11 @@ def cmd_bench(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from . import __version__
     ap = argparse.ArgumentParser(prog="yarn-env", description=__doc__.split("\n\n")[0])
     ap.add_argument("-v", "--verbose", action="store_true", help="log progress")
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}",
+                    help="print the version of yarn_env and exit")
     sub = ap.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("simulate", help="integrate a scene in time")
@@ -145,26 +154,28 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("static", help="static equilibrium of a scene")
     _add_scene_args(p)
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_static)
 
     p = sub.add_parser("plot", help="draw a scene's shapes at its report times (PNG)")
     _add_scene_args(p)
     p.add_argument("--out", help="PNG file (default: SCENE_shapes.png beside the current folder)")
-    p.add_argument("--force", action="store_true")
+    p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("replay", help="run a scripted agent in the piecing environment")
     _add_scene_args(p)
     p.add_argument("--agent", required=True, help="table3, table3_late, or scene (the scene file's own schedule)")
-    p.add_argument("--json", action="store_true")
-    p.add_argument("--gif", help="write a GIF of the rollout")
-    p.add_argument("--force", action="store_true")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--gif", help="write a GIF of the rollout (needs the viz extra)")
+    p.add_argument("--force", action="store_true", help="overwrite --gif if it exists")
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("bench", help="benchmarks")
-    p.add_argument("what", choices=["accuracy", "speed", "effects"])
-    p.add_argument("--quick", action="store_true")
+    p.add_argument("what", choices=["accuracy", "speed", "effects"],
+                   help="accuracy: the work-precision sweep; speed: wall times and environment "
+                   "steps/s; effects: what each physics option changes and costs")
+    p.add_argument("--quick", action="store_true", help="a smaller sweep (about 1-2 minutes)")
     p.add_argument("--out", default="bench_out", help="folder for CSV and plots")
     p.set_defaults(func=cmd_bench)
     return ap

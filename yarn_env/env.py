@@ -19,7 +19,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .envs_registration import ENV_ID
+from .bundled import scenes_dir
+from .envs_registration import (DEFAULT_CONTROL_DT, DEFAULT_MAX_EPISODE_TIME, DEFAULT_SCENE_NAME, ENV_ID,
+                                episode_steps)
 from .errors import SceneError, SimulationError, unknown_key_error
 from .hook import HookSpec, HookSpecError, build_hook
 from .integrators import make_integrator
@@ -32,7 +34,8 @@ log = logging.getLogger(__name__)
 __all__ = ["DEFAULT_SCENE", "ENV_ID", "EnvSettings", "YarnPiecingEnv", "load_hook"]
 
 #: the bundled Case 2 scene (Li et al. 2019, Table 3) with its guide hook
-DEFAULT_SCENE = Path(__file__).resolve().parent.parent / "scenes" / "paper_piecing.toml"
+#: (``scenes/paper_piecing.toml``; in a wheel, package data: :mod:`yarn_env.bundled`)
+DEFAULT_SCENE = scenes_dir() / f"{DEFAULT_SCENE_NAME}.toml"
 
 #: bound [m/s] of the optional velocity observations (values beyond are clipped)
 VELOCITY_BOUND = 50.0
@@ -56,8 +59,8 @@ class EnvSettings:
         The ``[env.reward]`` sub-table.
     """
 
-    control_dt: float = 0.01
-    max_episode_time: float = 0.4
+    control_dt: float = DEFAULT_CONTROL_DT
+    max_episode_time: float = DEFAULT_MAX_EPISODE_TIME
     success_min_time: float = 0.0
     reward: RewardWeights = field(default_factory=RewardWeights)
 
@@ -122,7 +125,7 @@ class YarnPiecingEnv(gym.Env):
     eye of the guide hook through the pigtail's gap, never touching the hook.
     The yarn has no contact response, so any touch of the hook's wire (eye or
     support arm) ends the episode as a failure. The paper's Table 3 schedule
-    (``agents.get_agent("table3")``) solves the bundled scene.
+    (``yarn_env.schedules.get_agent("table3")``) solves the bundled scene.
 
     All quantities are SI (m, s, m/s) in the world frame: X along the straight
     yarn, Z up (gravity -Z). The hook pose and size are in the scene's
@@ -202,7 +205,8 @@ class YarnPiecingEnv(gym.Env):
     the hook is touched (checked at every physics sub-step by a conservative
     swept test; the physics stops at that sub-step, ``info["reason"] =
     "contact: <part>"``). *Truncated* at ``max_episode_time``
-    (``"time_limit"``) or when the simulation fails (a
+    (``"time_limit"``: after ``max_episode_steps = ceil(max_episode_time /
+    control_dt)`` control steps, 40 in the bundled scene) or when the simulation fails (a
     :class:`~yarn_env.errors.SimulationError`: ``"blow_up: <message>"``; the
     last good observation is returned). Stepping an ended episode raises
     ``RuntimeError``: call ``reset()``.
@@ -229,6 +233,15 @@ class YarnPiecingEnv(gym.Env):
     | `observe_hook`       | `False`                     | append the eye centre (3, m) and normal (3) |
     | `observe_time`       | `False`                     | append `t / max_episode_time` (1)        |
 
+    ``scene`` may also be the name of a bundled scene (``"piecing_random"``;
+    an existing file of that name wins). ``gymnasium.make`` adds a
+    ``TimeLimit`` of the registered ``max_episode_steps`` (40: the default
+    scene's limit), which ends an episode at the same step as the
+    environment's own truncation. An episode longer than 40 steps (a larger
+    ``max_episode_time`` or a scene with one) needs
+    ``gymnasium.make(..., max_episode_steps=env.unwrapped.max_episode_steps)``
+    (or ``-1``, no ``TimeLimit``), or the wrapper cuts it short.
+
     Physics sub-steps are the integrator's accepted steps (generalized-alpha:
     the scene's ``solver.dt``, or less where a step was cut; RK45: the
     control step split into chunks of at most ``solver.dt``); the contact
@@ -246,8 +259,11 @@ class YarnPiecingEnv(gym.Env):
                  observe_velocities: bool = False, overrides=(), max_episode_time: float | None = None,
                  observe_hook: bool = False, observe_time: bool = False):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            hint = ("; for a window use gymnasium.make(..., render_mode='human'), gymnasium's "
+                    "HumanRendering on the 'rgb_array' frames (needs pygame: pip install "
+                    "'yarn_env[viz]')" if render_mode == "human" else "")
             raise ValueError(f"render_mode = {render_mode!r}: expected None or one of "
-                             f"{self.metadata['render_modes']}")
+                             f"{self.metadata['render_modes']}{hint}")
         if isinstance(scene, Scene):
             scene = with_changes(scene, overrides) if overrides else scene
         else:
@@ -261,6 +277,8 @@ class YarnPiecingEnv(gym.Env):
             raise ValueError(f"max_episode_time = {max_episode_time!r}: expected a number > 0 [s]")
         self.max_episode_time = float(max_episode_time)
         self.control_dt = self.settings.control_dt
+        #: control steps after which an episode is truncated
+        self.max_episode_steps = episode_steps(self.max_episode_time, self.control_dt)
         self.v_max = scene.gripper.v_max
         self.ramp = scene.gripper.ramp
         if self.ramp > self.control_dt:
@@ -390,7 +408,7 @@ class YarnPiecingEnv(gym.Env):
         terms = self.task.reward_terms(status, a)
         reward = sum(terms.values())
         terminated = status.success or self.task.contact is not None
-        truncated = not terminated and state.t >= self.max_episode_time - 1e-9
+        truncated = not terminated and self._steps >= self.max_episode_steps
         info = self._info(status, terms)
         if terminated:
             info["reason"] = "success" if status.success else f"contact: {self.task.contact['part']}"

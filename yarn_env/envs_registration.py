@@ -4,13 +4,54 @@
 
     import gymnasium
     env = gymnasium.make("yarn_env/YarnPiecing-v0")
+
+Without importing yarn_env first, name the module in the id (Gymnasium imports
+it, which registers the environment)::
+
+    env = gymnasium.make("yarn_env:yarn_env/YarnPiecing-v0")
+
+The registration carries ``max_episode_steps``, the default scene's
+``[env] max_episode_time / control_dt`` (40 control steps), so
+``gymnasium.make`` wraps the environment in a ``TimeLimit`` of the same
+length as the environment's own truncation (:func:`episode_steps`).
 """
 from __future__ import annotations
 
-__all__ = ["ENV_ID", "register_envs"]
+import math
+import tomllib
+
+__all__ = ["DEFAULT_CONTROL_DT", "DEFAULT_MAX_EPISODE_TIME", "DEFAULT_SCENE_NAME", "ENV_ID",
+           "default_max_episode_steps", "episode_steps", "register_envs"]
 
 #: id of the piecing environment
 ENV_ID = "yarn_env/YarnPiecing-v0"
+#: the bundled scene an environment made without ``scene=`` plays (Case 2, Table 3)
+DEFAULT_SCENE_NAME = "paper_piecing"
+#: ``[env] control_dt`` [s] of a scene that does not set it
+DEFAULT_CONTROL_DT = 0.01
+#: ``[env] max_episode_time`` [s] of a scene that does not set it
+DEFAULT_MAX_EPISODE_TIME = 0.4
+
+
+def episode_steps(max_episode_time: float, control_dt: float) -> int:
+    """Control steps of an episode truncated at ``max_episode_time`` [s].
+
+    The episode is truncated at the first control step ``k`` whose end time
+    ``k * control_dt`` [s] reaches ``max_episode_time`` (to 1e-9 s), at least
+    one step: ``max(1, ceil((max_episode_time - 1e-9) / control_dt))``.
+    """
+    return max(1, math.ceil((max_episode_time - 1e-9) / control_dt))
+
+
+def default_max_episode_steps() -> int:
+    """:func:`episode_steps` of the default scene's ``[env]`` table (40 for the
+    bundled ``paper_piecing``: 0.4 s / 0.01 s), read without building the scene."""
+    from .bundled import bundled_scene
+
+    with bundled_scene(DEFAULT_SCENE_NAME).open("rb") as fh:
+        table = tomllib.load(fh).get("env", {})
+    return episode_steps(float(table.get("max_episode_time", DEFAULT_MAX_EPISODE_TIME)),
+                         float(table.get("control_dt", DEFAULT_CONTROL_DT)))
 
 
 def register_envs() -> None:
@@ -20,4 +61,5 @@ def register_envs() -> None:
     if ENV_ID in registry:
         return
     register(id=ENV_ID, entry_point="yarn_env.env:YarnPiecingEnv",
+             max_episode_steps=default_max_episode_steps(),
              disable_env_checker=False, order_enforce=True)

@@ -92,3 +92,8 @@ class BlowUpError(SimulationError):
         self.quantity = quantity
         self.value = float(value)
         super().__init__(f"numerical blow-up: {quantity} reached {value:.3e}", t, step, q, v)
+
+
+class MissingDependencyError(YarnEnvError, ImportError):
+    """An optional package that a feature needs is not installed; the message names
+    the extra of yarn_env that installs it (``pip install 'yarn_env[viz]'``)."""

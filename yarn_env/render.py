@@ -162,8 +162,10 @@ def rollout_frames(env, agent, max_steps: int | None = None) -> list[np.ndarray]
 
 
 def write_gif(frames, path, fps: float = 20.0) -> Path:
-    """Write ``frames`` (each ``(h, w, 3) uint8``) as a looping GIF at ``fps`` frames/s."""
-    import imageio.v3 as iio
+    """Write ``frames`` (each ``(h, w, 3) uint8``) as a looping GIF at ``fps`` frames/s
+    (imageio, of the ``viz`` extra)."""
+    from .extras import require
+    iio = require("imageio.v3", "viz", "writing a GIF (--gif)", package="imageio")
 
     path = Path(path)
     frames = [np.asarray(f, dtype=np.uint8) for f in frames]

@@ -17,9 +17,10 @@ __all__ = ["replay", "make_agent"]
 
 
 def make_agent(name: str, env):
-    """The agent ``name`` for ``env``: a named schedule of :data:`agents.SCHEDULES`, or
-    ``"scene"`` for the scene file's own ``[gripper] schedule``."""
-    from agents import ScheduleAgent, get_agent
+    """The agent ``name`` for ``env``: a named schedule of
+    :data:`yarn_env.schedules.SCHEDULES`, or ``"scene"`` for the scene file's own
+    ``[gripper] schedule``."""
+    from .schedules import ScheduleAgent, get_agent
 
     if name == "scene":
         phases = [(ph.velocity, ph.duration) for ph in env.scene.gripper.schedule]
@@ -33,7 +34,8 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None) -> dict:
     Parameters
     ----------
     scene_path : str or Path
-        A scene with a ``[hook]`` table.
+        A scene with a ``[hook]`` table: a file, or the name of a bundled scene
+        (:func:`yarn_env.bundled.resolve_scene`).
     agent_name : str
         ``"table3"``, ``"table3_late"`` or ``"scene"`` (see :func:`make_agent`).
     overrides : sequence of str
@@ -55,6 +57,9 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None) -> dict:
     from .env import YarnPiecingEnv
     from .render import write_gif
 
+    if gif:  # before the episode, not after it
+        from .extras import require
+        require("imageio", "viz", "--gif")
     start = time.perf_counter()
     env = YarnPiecingEnv(scene=scene_path, overrides=tuple(overrides or ()),
                          render_mode="rgb_array" if gif else None)

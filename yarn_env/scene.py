@@ -15,11 +15,11 @@ from __future__ import annotations
 import math
 import tomllib
 from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
+from .bundled import resolve_scene
 from .errors import SceneError, unknown_key_error
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
@@ -620,10 +620,11 @@ def apply_overrides(data: Mapping[str, Any], overrides) -> dict:
 
 
 def load_scene(path, overrides=()) -> Scene:
-    """Load and validate a TOML scene file, applying ``--set`` style overrides."""
-    path = Path(path)
-    if not path.is_file():
-        raise SceneError("scene", str(path), "an existing TOML scene file")
+    """Load and validate a TOML scene file, applying ``--set`` style overrides.
+
+    ``path`` is a file or the name of a bundled scene (``"paper_drop"``; an
+    existing file wins: :func:`yarn_env.bundled.resolve_scene`)."""
+    path = resolve_scene(path)
     try:
         with path.open("rb") as fh:
             data = tomllib.load(fh)

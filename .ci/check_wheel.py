@@ -1,0 +1,159 @@
+"""CI: a normal (non-editable) install works on its own.
+
+Builds the wheel, installs it into a fresh virtual environment (with the
+system site-packages, so nothing is downloaded; ``--no-deps``), and from a
+folder outside the repository checks that
+
+* the wheel holds every module of ``yarn_env/``, every file of ``scenes/``
+  (as ``yarn_env/scenes/``) and no other top-level package (``agents`` stays
+  in the source checkout);
+* the venv imports the wheel's ``yarn_env`` (not the editable one), whose
+  version is the distribution's;
+* ``gymnasium.make("yarn_env:yarn_env/YarnPiecing-v0")`` builds the default
+  scene from package data, with ``spec.max_episode_steps`` 40;
+* ``yarn-env simulate paper_drop --json`` runs the bundled scene by name,
+  ``yarn-env --version`` prints the version, an unknown name is one error line
+  listing the bundled names;
+* ``yarn-env replay paper_piecing --agent table3`` hooks the yarn with
+  ``agents`` made unimportable (the library needs nothing from it).
+
+    python .ci/check_wheel.py        # from the repository root; exit 0 when all hold
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import zipfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def run(cmd, cwd, expect=0, **kw) -> subprocess.CompletedProcess:
+    """Run ``cmd``; fail with its output unless it exits with ``expect``."""
+    t0 = time.perf_counter()
+    proc = subprocess.run([str(c) for c in cmd], cwd=cwd, capture_output=True, text=True, **kw)
+    print(f"  {' '.join(str(c) for c in cmd).replace(chr(10), ' ')[:110]}  -> {proc.returncode} ({time.perf_counter() - t0:.1f} s)")
+    if proc.returncode != expect:
+        sys.exit(f"check_wheel: expected exit {expect}, got {proc.returncode}\n"
+                 f"stdout:\n{proc.stdout[-3000:]}\nstderr:\n{proc.stderr[-3000:]}")
+    return proc
+
+
+def build_wheel(dist: Path) -> Path:
+    """The wheel of the repository, built without build isolation when this
+    Python has the build requirements (no download), else with it."""
+    cmd = [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", dist, ROOT]
+    try:
+        import setuptools
+        import wheel  # noqa: F401
+        if int(setuptools.__version__.split(".")[0]) >= 68:
+            cmd.insert(4, "--no-build-isolation")
+    except ImportError:
+        pass
+    run(cmd, cwd=dist.parent)
+    wheels = sorted(dist.glob("yarn_env-*.whl"))
+    if len(wheels) != 1:
+        sys.exit(f"check_wheel: expected one wheel in {dist}, found {wheels}")
+    return wheels[0]
+
+
+def check_contents(wheel: Path) -> None:
+    names = set(zipfile.ZipFile(wheel).namelist())
+    tops = {n.split("/")[0] for n in names if not n.split("/")[0].endswith(".dist-info")}
+    if tops != {"yarn_env"}:
+        sys.exit(f"check_wheel: the wheel's top-level entries are {sorted(tops)}, expected only yarn_env")
+    want = {p.relative_to(ROOT).as_posix() for p in (ROOT / "yarn_env").rglob("*.py")
+            if "__pycache__" not in p.parts}
+    want |= {"yarn_env/scenes/" + p.name for p in (ROOT / "scenes").iterdir() if p.is_file()}
+    missing = sorted(want - names)
+    if missing:
+        sys.exit(f"check_wheel: the wheel lacks {missing} (pyproject.toml [tool.setuptools] packages "
+                 "or package-data)")
+    print(f"  wheel: {len(names)} files, every module of yarn_env/ and file of scenes/, no agents")
+
+
+CHECK_ENV = r"""
+import importlib.metadata, json, sys
+from pathlib import Path
+import gymnasium as gym
+env = gym.make("yarn_env:yarn_env/YarnPiecing-v0")       # no `import yarn_env` before
+import yarn_env
+from yarn_env.bundled import bundled_scenes, scenes_dir
+obs, info = env.reset(seed=0)
+print(json.dumps({
+    "file": yarn_env.__file__, "version": yarn_env.__version__,
+    "dist_version": importlib.metadata.version("yarn_env"),
+    "max_episode_steps": env.spec.max_episode_steps,
+    "env_steps": env.unwrapped.max_episode_steps,
+    "scene_source": env.unwrapped.scene.source, "scenes_dir": str(scenes_dir()),
+    "scenes": list(bundled_scenes()), "obs_shape": list(obs.shape)}))
+"""
+
+REPLAY_WITHOUT_AGENTS = r"""
+import sys
+sys.modules["agents"] = None   # any `import agents` now fails
+from yarn_env.cli import main
+sys.exit(main(["replay", "paper_piecing", "--agent", "table3", "--json"]))
+"""
+
+
+def main() -> int:
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="yarn_env_wheel_") as tmp:
+        tmp = Path(tmp)
+        (tmp / "dist").mkdir()
+        away = tmp / "elsewhere"
+        away.mkdir()
+        print("check_wheel: build, install into a fresh venv, run from another folder")
+        wheel = build_wheel(tmp / "dist")
+        check_contents(wheel)
+        venv = tmp / "venv"
+        run([sys.executable, "-m", "venv", "--system-site-packages", venv], cwd=tmp)
+        py, cli = venv / "bin" / "python", venv / "bin" / "yarn-env"
+        run([py, "-m", "pip", "install", "-q", "--no-deps", "--ignore-installed", "--no-index", wheel], cwd=tmp)
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+        env["MPLBACKEND"] = "Agg"
+
+        info = json.loads(run([py, "-c", CHECK_ENV], cwd=away, env=env).stdout.splitlines()[-1])
+        site = (venv / "lib").resolve()
+        if not Path(info["file"]).resolve().is_relative_to(site):
+            sys.exit(f"check_wheel: the venv imported yarn_env from {info['file']}, not from the wheel in {site}")
+        if not Path(info["scene_source"]).resolve().is_relative_to(site):
+            sys.exit(f"check_wheel: the default scene came from {info['scene_source']}, not the wheel")
+        repo_scenes = sorted(p.stem for p in (ROOT / "scenes").glob("*.toml"))
+        if info["scenes"] != repo_scenes:
+            sys.exit(f"check_wheel: bundled scenes {info['scenes']}, the repository has {repo_scenes}")
+        if info["version"] != info["dist_version"]:
+            sys.exit(f"check_wheel: yarn_env.__version__ {info['version']} != metadata {info['dist_version']}")
+        if not info["max_episode_steps"] == info["env_steps"] == 40:
+            sys.exit(f"check_wheel: spec.max_episode_steps {info['max_episode_steps']}, the env's own "
+                     f"{info['env_steps']}, expected 40 (0.4 s / 0.01 s)")
+        print(f"  gym.make from {info['file']}: scenes {info['scenes']}, max_episode_steps 40")
+
+        out = run([cli, "--version"], cwd=away, env=env).stdout.strip()
+        if out != f"yarn-env {info['version']}":
+            sys.exit(f"check_wheel: yarn-env --version printed {out!r}")
+        res = json.loads(run([cli, "simulate", "paper_drop", "--json"], cwd=away, env=env).stdout)
+        if res["scene"] != "paper_drop" or res["steps"] < 600 or len(res["snapshots"]) != 6:
+            sys.exit(f"check_wheel: simulate paper_drop gave scene {res['scene']}, {res['steps']} steps, "
+                     f"{len(res['snapshots'])} snapshots (expected paper_drop, >= 600 steps, 6 snapshots)")
+        err = run([cli, "simulate", "no_such_scene"], cwd=away, env=env, expect=2).stderr.splitlines()
+        if len(err) != 1 or not all(name in err[0] for name in repo_scenes):
+            sys.exit(f"check_wheel: an unknown scene name printed {err}, expected one line listing {repo_scenes}")
+        print(f"  yarn-env simulate paper_drop --json: {res['steps']} steps; an unknown name: {err[0]}")
+        rep = json.loads(run([py, "-c", REPLAY_WITHOUT_AGENTS], cwd=away, env=env).stdout)
+        if not rep["success"]:
+            sys.exit(f"check_wheel: replay of table3 without agents did not hook the yarn: {rep}")
+        print(f"  replay paper_piecing --agent table3 with agents unimportable: success, "
+              f"{rep['steps']} steps")
+    print(f"check_wheel: all checks passed ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
