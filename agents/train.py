@@ -106,9 +106,9 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
     """
     from yarn_env.bundled import resolve_scene
     from yarn_env.extras import require
-    require("stable_baselines3", "rl", "agents.train", package="stable-baselines3")
-    if tensorboard:
+    if tensorboard:  # first: stable-baselines3 looks for it once, when it is imported
         require("tensorboard", "rl", "--tensorboard")
+    require("stable_baselines3", "rl", "agents.train", package="stable-baselines3")
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
     from stable_baselines3.common.vec_env import VecNormalize

@@ -62,7 +62,8 @@ def test_bad_value_for_static(capsys):
 def test_missing_scene_file(capsys, tmp_path):
     missing = tmp_path / "nope.toml"
     assert main(["simulate", str(missing)]) == 2
-    assert one_error_line(capsys) == f"scene = '{missing}': expected an existing TOML scene file"
+    assert one_error_line(capsys).startswith(f"scene = '{missing}': expected an existing TOML scene file "
+                                             "or the name of a bundled scene (cantilever, paper_drop, ")
 
 
 @pytest.mark.parametrize("content, allowed", [
