@@ -15,7 +15,9 @@ folder outside the repository checks that
   ``yarn-env --version`` prints the version, an unknown name is one error line
   listing the bundled names;
 * ``yarn-env replay paper_piecing --agent table3`` hooks the yarn with
-  ``agents`` made unimportable (the library needs nothing from it).
+  ``agents`` made unimportable (the library needs nothing from it);
+* ``python -m yarn_env.scenes.place_hook paper_piecing`` (the script that
+  ships with the scenes) prints the hook pose.
 
     python .ci/check_wheel.py        # from the repository root; exit 0 when all hold
 """
@@ -151,6 +153,10 @@ def main() -> int:
             sys.exit(f"check_wheel: replay of table3 without agents did not hook the yarn: {rep}")
         print(f"  replay paper_piecing --agent table3 with agents unimportable: success, "
               f"{rep['steps']} steps")
+        lines = run([py, "-m", "yarn_env.scenes.place_hook", "paper_piecing"], cwd=away, env=env).stdout.split("\n")
+        if [ln.split(" = ")[0] for ln in lines if ln] != ["position", "normal", "arm_direction"]:
+            sys.exit(f"check_wheel: python -m yarn_env.scenes.place_hook printed {lines}")
+        print(f"  python -m yarn_env.scenes.place_hook paper_piecing: {lines[0]}")
     print(f"check_wheel: all checks passed ({time.perf_counter() - t0:.0f} s)")
     return 0
 
