@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -46,10 +47,22 @@ def run(cmd, cwd, expect=0, **kw) -> subprocess.CompletedProcess:
     return proc
 
 
-def build_wheel(dist: Path) -> Path:
-    """The wheel of the repository, built without build isolation when this
+def source_copy(dest: Path) -> Path:
+    """The repository's files (tracked, and untracked ones git does not ignore) copied
+    to ``dest``: the build then sees no stale ``build/`` folder and leaves none here."""
+    listed = run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT).stdout
+    for name in filter(None, listed.split("\0")):
+        src = ROOT / name
+        if src.is_file():
+            (dest / name).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, dest / name)
+    return dest
+
+
+def build_wheel(src: Path, dist: Path) -> Path:
+    """The wheel of the source tree ``src``, built without build isolation when this
     Python has the build requirements (no download), else with it."""
-    cmd = [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", dist, ROOT]
+    cmd = [sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", dist, src]
     try:
         import setuptools
         import wheel  # noqa: F401
@@ -112,7 +125,7 @@ def main() -> int:
         away = tmp / "elsewhere"
         away.mkdir()
         print("check_wheel: build, install into a fresh venv, run from another folder")
-        wheel = build_wheel(tmp / "dist")
+        wheel = build_wheel(source_copy(tmp / "src"), tmp / "dist")
         check_contents(wheel)
         venv = tmp / "venv"
         run([sys.executable, "-m", "venv", "--system-site-packages", venv], cwd=tmp)

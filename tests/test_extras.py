@@ -48,9 +48,9 @@ def test_require_names_the_extra(monkeypatch):
 
 
 def test_gif_without_imageio_is_one_line_before_the_episode(capsys, monkeypatch, tmp_path):
-    import yarn_env.env
+    import yarn_env.piecing.env
     monkeypatch.setitem(sys.modules, "imageio", None)
-    monkeypatch.setattr(yarn_env.env.YarnPiecingEnv, "reset",
+    monkeypatch.setattr(yarn_env.piecing.env.YarnPiecingEnv, "reset",
                         lambda *a, **k: pytest.fail("the episode ran before the check"))
     gif = tmp_path / "r.gif"
     assert main(["replay", "paper_piecing", "--agent", "table3", "--gif", str(gif)]) == 2
@@ -110,6 +110,6 @@ def test_human_rendering_opens_a_window_of_the_frame_size(monkeypatch):
 
 
 def test_direct_human_mode_points_to_gymnasium_make_and_viz():
-    from yarn_env.env import YarnPiecingEnv
+    from yarn_env.piecing.env import YarnPiecingEnv
     with pytest.raises(ValueError, match=r"render_mode = 'human'.*gymnasium.make.*pip install 'yarn_env\[viz\]'"):
         YarnPiecingEnv(render_mode="human")

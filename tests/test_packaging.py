@@ -104,7 +104,7 @@ def test_every_command_takes_a_bundled_name(capsys, monkeypatch, tmp_path):
 
 
 def test_the_environment_takes_a_bundled_name():
-    from yarn_env.env import DEFAULT_SCENE, YarnPiecingEnv
+    from yarn_env.piecing.env import DEFAULT_SCENE, YarnPiecingEnv
     assert DEFAULT_SCENE == bundled_scene(DEFAULT_SCENE_NAME)
     env = YarnPiecingEnv(scene="piecing_random")
     assert Path(env.base_scene.source) == ROOT / "scenes" / "piecing_random.toml"
@@ -149,7 +149,7 @@ def test_the_library_imports_nothing_from_agents():
 
 def test_replay_agents_work_with_agents_unimportable(monkeypatch):
     monkeypatch.setitem(sys.modules, "agents", None)  # `import agents` raises ImportError
-    from yarn_env.replay import make_agent
+    from yarn_env.piecing.replay import make_agent
     env = SimpleNamespace(control_dt=0.01, v_max=5.0,
                           scene=SimpleNamespace(gripper=SimpleNamespace(schedule=[])))
     agent = make_agent("table3", env)
@@ -159,10 +159,10 @@ def test_replay_agents_work_with_agents_unimportable(monkeypatch):
 def test_agents_schedules_re_exports_the_library_schedules():
     import agents
     import agents.schedules
-    import yarn_env.schedules
+    import yarn_env.piecing.schedules
     for name in ("SCHEDULES", "ScheduleAgent", "get_agent"):
-        assert getattr(agents.schedules, name) is getattr(yarn_env.schedules, name)
-        assert getattr(agents, name) is getattr(yarn_env.schedules, name)
+        assert getattr(agents.schedules, name) is getattr(yarn_env.piecing.schedules, name)
+        assert getattr(agents, name) is getattr(yarn_env.piecing.schedules, name)
 
 
 # --------------------------------------------------------------------------
@@ -190,7 +190,7 @@ def test_episode_steps_is_the_first_step_that_reaches_the_time():
 
 
 def test_registered_max_episode_steps_is_the_default_scenes_limit():
-    from yarn_env.env import EnvSettings
+    from yarn_env.piecing.env import EnvSettings
     register_envs()
     settings = EnvSettings.from_table(load_scene(DEFAULT_SCENE_NAME).raw["env"])
     expected = episode_steps(settings.max_episode_time, settings.control_dt)

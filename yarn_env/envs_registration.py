@@ -60,6 +60,6 @@ def register_envs() -> None:
 
     if ENV_ID in registry:
         return
-    register(id=ENV_ID, entry_point="yarn_env.env:YarnPiecingEnv",
+    register(id=ENV_ID, entry_point="yarn_env.piecing.env:YarnPiecingEnv",
              max_episode_steps=default_max_episode_steps(),
              disable_env_checker=False, order_enforce=True)

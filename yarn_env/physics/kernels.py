@@ -1,0 +1,434 @@
+"""Compiled element kernels (numba) on plain arrays.
+
+Conventions shared by every kernel:
+
+- ``q`` is the full coordinate vector ``(n_nodes * 12,)``; element ``e`` owns
+  ``q[12 e : 12 e + 24]``, its shape-function block ``k`` (0..7) the three
+  entries ``q[12 e + 3 k : 12 e + 3 k + 3]``.
+- Integration points come as ``sx, sy, sz (n_gp, 8)`` shape-function
+  derivatives and volume weights ``w (n_gp,)`` (see
+  :class:`yarn_env.physics.element.QuadratureSet`); the same for every element.
+- Forces are *added* into ``out`` as generalized forces on the right-hand side
+  of ``M q'' = sum Q``.
+- Jacobians are added, times ``scale``, into a LAPACK general band matrix
+  ``ab (2 kl + ku + 1, n_free)`` that holds ``A[i, j]`` at ``ab[kl + ku + i - j, j]``,
+  restricted to the free coordinates through ``free_index (n_dof,)`` (``-1`` for
+  a prescribed coordinate). What is added is ``-dQ/dq`` (a stiffness) or
+  ``-dQ/dv`` (a damping matrix), so that ``M + c_v C + c_q K`` is the Newton
+  matrix of an implicit step.
+
+The hot loops are written out by hand: no temporary arrays per point.
+
+Compile time: every compiled function costs its own compilation and is
+compiled again, with all it calls, into each function that calls it. The
+kernels that compiled code calls (a leading underscore) are therefore built
+without a Python entry point (:data:`INNER`), and the term classes call thin
+wrappers of them (``elastic_force`` for ``_elastic_force``, ...); small
+helpers used together are one function.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+CACHE = True
+#: options of the functions that only compiled code calls: no Python entry point
+#: (calling one from Python crashes the interpreter)
+INNER = {"cache": CACHE, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+
+
+@njit(**INNER)
+def _point_stress(q, base, sxg, syg, szg, D, J, gam, sig):
+    """The state of the element at ``base`` at a point, into work arrays.
+
+    ``J (3, 3)``: deformation gradient, columns ``r_x, r_y, r_z``;
+    ``gam (6,)``: Voigt Green-Lagrange strain ``[e11, e22, e33, 2e12, 2e13, 2e23]``;
+    ``sig (6,) = D gam`` [Pa]: second Piola-Kirchhoff stress (``D (6, 6)``).
+    """
+    for a in range(3):
+        s0 = 0.0
+        s1 = 0.0
+        s2 = 0.0
+        for k in range(8):
+            ek = q[base + 3 * k + a]
+            s0 += sxg[k] * ek
+            s1 += syg[k] * ek
+            s2 += szg[k] * ek
+        J[a, 0] = s0
+        J[a, 1] = s1
+        J[a, 2] = s2
+    c00 = J[0, 0] * J[0, 0] + J[1, 0] * J[1, 0] + J[2, 0] * J[2, 0]
+    c11 = J[0, 1] * J[0, 1] + J[1, 1] * J[1, 1] + J[2, 1] * J[2, 1]
+    c22 = J[0, 2] * J[0, 2] + J[1, 2] * J[1, 2] + J[2, 2] * J[2, 2]
+    c01 = J[0, 0] * J[0, 1] + J[1, 0] * J[1, 1] + J[2, 0] * J[2, 1]
+    c02 = J[0, 0] * J[0, 2] + J[1, 0] * J[1, 2] + J[2, 0] * J[2, 2]
+    c12 = J[0, 1] * J[0, 2] + J[1, 1] * J[1, 2] + J[2, 1] * J[2, 2]
+    gam[0] = 0.5 * (c00 - 1.0)
+    gam[1] = 0.5 * (c11 - 1.0)
+    gam[2] = 0.5 * (c22 - 1.0)
+    gam[3] = c01
+    gam[4] = c02
+    gam[5] = c12
+    for m in range(6):
+        s = 0.0
+        for n in range(6):
+            s += D[m, n] * gam[n]
+        sig[m] = s
+
+
+@njit(**INNER)
+def _voigt_b(J, sxg, syg, szg, B):
+    """``B[m, 3k + a] = d gamma_m / d e_{k,a}`` at a point, ``B (6, 24)``."""
+    for k in range(8):
+        for a in range(3):
+            i = 3 * k + a
+            B[0, i] = J[a, 0] * sxg[k]
+            B[1, i] = J[a, 1] * syg[k]
+            B[2, i] = J[a, 2] * szg[k]
+            B[3, i] = J[a, 0] * syg[k] + J[a, 1] * sxg[k]
+            B[4, i] = J[a, 0] * szg[k] + J[a, 2] * sxg[k]
+            B[5, i] = J[a, 1] * szg[k] + J[a, 2] * syg[k]
+
+
+@njit(**INNER)
+def scatter_band(ke, free_index, base, scale, ab, off):
+    """Add ``scale * ke (n_e, n_e)`` of the element whose coordinates start at ``base`` into band ``ab``."""
+    n = ke.shape[0]
+    for i in range(n):
+        fi = free_index[base + i]
+        if fi < 0:
+            continue
+        for j in range(n):
+            fj = free_index[base + j]
+            if fj < 0:
+                continue
+            ab[off + fi - fj, fj] += scale * ke[i, j]
+
+
+@njit(cache=CACHE)
+def elastic_energy(q, n_el, sx, sy, sz, w, D):
+    """Strain energy ``U = 1/2 int gamma^T D gamma dV`` [J]."""
+    J = np.empty((3, 3))
+    gam = np.empty(6)
+    sig = np.empty(6)
+    U = 0.0
+    for e in range(n_el):
+        base = 12 * e
+        for g in range(w.shape[0]):
+            _point_stress(q, base, sx[g], sy[g], sz[g], D, J, gam, sig)
+            s = 0.0
+            for m in range(6):
+                s += gam[m] * sig[m]
+            U += 0.5 * w[g] * s
+    return U
+
+
+@njit(**INNER)
+def _elastic_force(q, n_el, sx, sy, sz, w, D, out):
+    """Add the elastic generalized force ``Q_e = -dU/de`` into ``out (n_dof,)`` [N].
+
+    ``D (n_gp, 6, 6)`` is the law at each point (several integration sets,
+    e.g. the ECM volume and axis sets, are summed as one list of points).
+    """
+    J = np.empty((3, 3))
+    gam = np.empty(6)
+    sig = np.empty(6)
+    P = np.empty((3, 3))
+    for e in range(n_el):
+        base = 12 * e
+        for g in range(w.shape[0]):
+            sxg = sx[g]
+            syg = sy[g]
+            szg = sz[g]
+            _point_stress(q, base, sxg, syg, szg, D[g], J, gam, sig)
+            # first Piola-Kirchhoff P = J S (S symmetric 3x3 from Voigt sig)
+            for a in range(3):
+                P[a, 0] = J[a, 0] * sig[0] + J[a, 1] * sig[3] + J[a, 2] * sig[4]
+                P[a, 1] = J[a, 0] * sig[3] + J[a, 1] * sig[1] + J[a, 2] * sig[5]
+                P[a, 2] = J[a, 0] * sig[4] + J[a, 1] * sig[5] + J[a, 2] * sig[2]
+            wg = w[g]
+            for k in range(8):
+                for a in range(3):
+                    out[base + 3 * k + a] -= wg * (P[a, 0] * sxg[k] + P[a, 1] * syg[k] + P[a, 2] * szg[k])
+
+
+@njit(cache=CACHE)
+def elastic_force(q, n_el, sx, sy, sz, w, D, out):
+    """:func:`_elastic_force` for Python callers."""
+    _elastic_force(q, n_el, sx, sy, sz, w, D, out)
+
+
+@njit(cache=CACHE)
+def elastic_element_tangents(q, n_el, sx, sy, sz, w, D, ke_all):
+    """Exact tangent stiffness ``K_e = d^2 U / de^2`` of every element into ``ke_all (n_el, 24, 24)``."""
+    J = np.empty((3, 3))
+    gam = np.empty(6)
+    sig = np.empty(6)
+    B = np.empty((6, 24))
+    DB = np.empty((6, 24))
+    for e in range(n_el):
+        base = 12 * e
+        ke = ke_all[e]
+        ke[:, :] = 0.0
+        for g in range(w.shape[0]):
+            sxg = sx[g]
+            syg = sy[g]
+            szg = sz[g]
+            wg = w[g]
+            _point_stress(q, base, sxg, syg, szg, D, J, gam, sig)
+            _voigt_b(J, sxg, syg, szg, B)
+            for m in range(6):
+                for i in range(24):
+                    s = 0.0
+                    for n in range(6):
+                        s += D[m, n] * B[n, i]
+                    DB[m, i] = s
+            # material part B^T D B (symmetric: fill the upper triangle)
+            for i in range(24):
+                for j in range(i, 24):
+                    s = 0.0
+                    for m in range(6):
+                        s += B[m, i] * DB[m, j]
+                    ke[i, j] += wg * s
+            # geometric part (s_k . S s_l) I3
+            for k in range(8):
+                sk0 = sxg[k]
+                sk1 = syg[k]
+                sk2 = szg[k]
+                t0 = sig[0] * sk0 + sig[3] * sk1 + sig[4] * sk2
+                t1 = sig[3] * sk0 + sig[1] * sk1 + sig[5] * sk2
+                t2 = sig[4] * sk0 + sig[5] * sk1 + sig[2] * sk2
+                for l in range(k, 8):
+                    gkl = wg * (t0 * sxg[l] + t1 * syg[l] + t2 * szg[l])
+                    for a in range(3):
+                        ke[3 * k + a, 3 * l + a] += gkl
+        for i in range(24):
+            for j in range(i + 1, 24):
+                ke[j, i] = ke[i, j]
+
+
+@njit(cache=CACHE)
+def band_matvec(ab, off, x, out):
+    """``out = A x`` for a band matrix ``A`` stored as in LAPACK's ``gbtrf`` layout (kl = ku)."""
+    n = x.shape[0]
+    half = ab.shape[0] - 1 - off
+    for i in range(n):
+        out[i] = 0.0
+    for j in range(n):
+        xj = x[j]
+        lo = max(0, j - half)
+        hi = min(n, j + half + 1)
+        for i in range(lo, hi):
+            out[i] += ab[off + i - j, j] * xj
+
+
+# ----------------------------------------------------------------------------
+# longitudinal fibre kernels: forces that act through e11 = (|r_x|^2 - 1) / 2
+# ----------------------------------------------------------------------------
+# They take the shape derivatives ``sx (n_gp, n_k)`` of any element kind
+# (:mod:`yarn_env.physics.elements`): ``n_k = 8`` for the beam, 4 for the cable.
+# Element ``e`` starts at ``3 n_k / 2 * e`` (its first node's coordinates).
+
+@njit(**INNER)
+def _rx(q, base, sxg, out):
+    """``out (3,) = r_x`` at a point of shape derivatives ``sxg (n_k,)`` of the element at ``base``."""
+    for a in range(3):
+        s = 0.0
+        for k in range(sxg.shape[0]):
+            s += sxg[k] * q[base + 3 * k + a]
+        out[a] = s
+
+
+@njit(cache=CACHE)
+def fibre_strain(q, n_el, sx, out):
+    """Axial Green-Lagrange strain ``e11`` at every point into ``out (n_el * n_gp,)``."""
+    J1 = np.empty(3)
+    ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
+    for e in range(n_el):
+        for g in range(ng):
+            _rx(q, stride * e, sx[g], J1)
+            out[e * ng + g] = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
+
+
+@njit(**INNER)
+def _kv_force(q, v, n_el, sx, w, eta, out):
+    """Kelvin-Voigt fibre force: stress ``eta * de11/dt``, ``Q_k -= w sigma J1 s1k``."""
+    J1 = np.empty(3)
+    V1 = np.empty(3)
+    ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
+    for e in range(n_el):
+        base = stride * e
+        for g in range(ng):
+            sxg = sx[g]
+            _rx(q, base, sxg, J1)
+            _rx(v, base, sxg, V1)
+            sig = eta * (J1[0] * V1[0] + J1[1] * V1[1] + J1[2] * V1[2]) * w[g]
+            for k in range(nk):
+                c = sig * sxg[k]
+                for a in range(3):
+                    out[base + 3 * k + a] -= c * J1[a]
+
+
+@njit(cache=CACHE)
+def kv_force(q, v, n_el, sx, w, eta, out):
+    """:func:`_kv_force` for Python callers."""
+    _kv_force(q, v, n_el, sx, w, eta, out)
+
+
+@njit(**INNER)
+def _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
+    """Add ``cq K + cv C`` of the Kelvin-Voigt fibre force into band ``ab``.
+
+    ``C_kl = w eta s1k s1l J1 J1^T`` and ``K_kl = w eta s1k s1l (J1 V1^T + e11_dot I)``.
+    The weight ``s1k s1l`` is symmetric in ``k, l``, so block ``(l, k)`` equals
+    block ``(k, l)`` (not its transpose) and only ``k <= l`` is summed.
+    """
+    J1 = np.empty(3)
+    V1 = np.empty(3)
+    A = np.empty(9)
+    ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
+    for e in range(n_el):
+        base = stride * e
+        ke[:, :] = 0.0
+        for g in range(ng):
+            sxg = sx[g]
+            _rx(q, base, sxg, J1)
+            _rx(v, base, sxg, V1)
+            rate = J1[0] * V1[0] + J1[1] * V1[1] + J1[2] * V1[2]
+            for a in range(3):
+                for b in range(3):
+                    A[3 * a + b] = cv * J1[a] * J1[b] + cq * J1[a] * V1[b]
+                A[4 * a] += cq * rate
+            weg = w[g] * eta
+            for k in range(nk):
+                ck = weg * sxg[k]
+                for l in range(k, nk):
+                    c = ck * sxg[l]
+                    for a in range(3):
+                        for b in range(3):
+                            ke[3 * k + a, 3 * l + b] += c * A[3 * a + b]
+        for k in range(nk):
+            for l in range(k + 1, nk):
+                for a in range(3):
+                    for b in range(3):
+                        ke[3 * l + a, 3 * k + b] = ke[3 * k + a, 3 * l + b]
+        scatter_band(ke, free_index, base, 1.0, ab, off)
+
+
+@njit(cache=CACHE)
+def kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
+    """:func:`_kv_jacobian` for Python callers."""
+    _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke)
+
+
+@njit(**INNER)
+def _fibre_force(q, n_el, sx, w, k_mod, b, out):
+    """Fibre stress ``sigma = k_mod e11 + b[point]``, ``Q_k -= w sigma J1 s1k``."""
+    J1 = np.empty(3)
+    ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
+    for e in range(n_el):
+        base = stride * e
+        for g in range(ng):
+            sxg = sx[g]
+            _rx(q, base, sxg, J1)
+            e11 = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
+            sig = (k_mod * e11 + b[e * ng + g]) * w[g]
+            for k in range(nk):
+                c = sig * sxg[k]
+                for a in range(3):
+                    out[base + 3 * k + a] -= c * J1[a]
+
+
+@njit(cache=CACHE)
+def fibre_force(q, n_el, sx, w, k_mod, b, out):
+    """:func:`_fibre_force` for Python callers."""
+    _fibre_force(q, n_el, sx, w, k_mod, b, out)
+
+
+@njit(**INNER)
+def _fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
+    """Add ``cq K`` of :func:`fibre_force`: ``w s1k s1l (k_mod J1 J1^T + sigma I)``."""
+    J1 = np.empty(3)
+    ng = sx.shape[0]
+    nk = sx.shape[1]
+    stride = 3 * nk // 2
+    for e in range(n_el):
+        base = stride * e
+        ke[:, :] = 0.0
+        for g in range(ng):
+            sxg = sx[g]
+            _rx(q, base, sxg, J1)
+            e11 = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
+            sig = k_mod * e11 + b[e * ng + g]
+            for k in range(nk):
+                for l in range(nk):
+                    c = cq * w[g] * sxg[k] * sxg[l]
+                    for a in range(3):
+                        for bb in range(3):
+                            ke[3 * k + a, 3 * l + bb] += c * k_mod * J1[a] * J1[bb]
+                        ke[3 * k + a, 3 * l + a] += c * sig
+        scatter_band(ke, free_index, base, 1.0, ab, off)
+
+
+@njit(cache=CACHE)
+def fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
+    """:func:`_fibre_tangent` for Python callers."""
+    _fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke)
+
+
+@njit(cache=CACHE)
+def band_equilibrate(ab, off, half, s, out):
+    """``out = diag(s) A diag(s)`` with ``s = 1 / sqrt(|A_ii|)``, in LAPACK band layout
+    (the fill-in rows zeroed). Returns False (``out`` undefined) if a diagonal
+    entry is zero or not finite."""
+    n = ab.shape[1]
+    for j in range(n):
+        d = abs(ab[off, j])
+        if not (d > 0.0 and d < np.inf):
+            return False
+        s[j] = 1.0 / np.sqrt(d)
+    for r in range(off - half):
+        for j in range(n):
+            out[r, j] = 0.0
+    for j in range(n):
+        lo = max(0, j - half)
+        hi = min(n, j + half + 1)
+        for r in range(off - half, off + half + 1):
+            out[r, j] = 0.0
+        sj = s[j]
+        for i in range(lo, hi):
+            out[off + i - j, j] = ab[off + i - j, j] * s[i] * sj
+    return True
+
+
+@njit(cache=CACHE)
+def state_extremes(q, v, node_dof):
+    """``(finite, max node speed [m/s], max |gradient component| [-])`` of a state
+    with ``node_dof`` coordinates per node (position first)."""
+    finite = True
+    vmax = 0.0
+    gmax = 0.0
+    n = q.shape[0] // node_dof
+    for i in range(n):
+        for c in range(node_dof):
+            qi = q[node_dof * i + c]
+            vi = v[node_dof * i + c]
+            if not (np.isfinite(qi) and np.isfinite(vi)):
+                finite = False
+            if c < 3:
+                a = abs(vi)
+                if a > vmax:
+                    vmax = a
+            else:
+                a = abs(qi)
+                if a > gmax:
+                    gmax = a
+    return finite, vmax, gmax

@@ -1,0 +1,842 @@
+"""Yarn-hook contact through python-fcl, and the eye-crossing geometry.
+
+The yarn is a chain of capsules: the segment between consecutive centre-line
+samples, of radius ``yarn_radius``.
+
+Swept test and its guarantee
+----------------------------
+:meth:`ContactChecker.check` receives the samples at two instants and assumes
+each sample moves on a straight line between them (linear interpolation in
+time).  For a segment whose ends move ``p0 -> p0'`` and ``p1 -> p1'`` every
+point of the swept segment lies within ``h = max(|p0'-p0|, |p1'-p1|) / 2`` of
+the mid-time segment ``((p0+p0')/2, (p1+p1')/2)``, so the capsule around it of
+radius ``yarn_radius + h`` encloses the swept capsule.  If that capsule does
+not touch a part there is no contact; otherwise the time interval is bisected
+(halving ``h``) until ``h <= sweep_tolerance * yarn_radius`` and the true
+capsule at the sub-interval's mid-time is tested.  The state at ``p_now`` is
+always tested exactly.  Hence
+
+* every reported contact is real: the true capsule touches the part at some
+  interpolated instant;
+* no contact is missed if at some instant the yarn capsule *shrunk* to radius
+  ``(1 - sweep_tolerance) * yarn_radius`` touches the part (contact deeper
+  than ``sweep_tolerance * yarn_radius``), however far the yarn moved between
+  the two checks; contact at ``p_now`` is never missed.
+
+Solids
+------
+A parametric hook is represented exactly by solid ``fcl.Capsule`` chains along
+its wire centrelines (a tube around a polyline is exactly a union of
+capsules), so a yarn capsule inside the wire is in contact.  A mesh part is an
+``fcl.BVHModel``, which is only a surface; a capsule that touches no triangle
+is also tested for lying inside the solid (generalised winding number of one
+of its points, which needs a closed mesh) when it lies within the part's box
+and is thin enough to fit inside it.
+
+Clearance
+---------
+``min_clearance`` is the surface-to-surface distance at ``p_now``, never
+overestimated.  Within ``clearance_horizon`` of a part it is exact to the
+relative tolerance ``clearance_rtol``; farther away a cheap lower bound is
+reported (see :class:`ContactChecker`).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from scipy.spatial.distance import cdist
+
+from yarn_env.piecing.hook import PART_NAMES, Hook
+
+logger = logging.getLogger(__name__)
+
+__all__ = [
+    "ContactChecker",
+    "ContactInputError",
+    "ContactReport",
+    "EyeCrossing",
+    "crosses_eye",
+    "eye_crossing",
+]
+
+_TINY = 1e-300
+_TOUCH_NOW = 2
+_TOUCH_SWEPT = 1
+_SQRT3 = math.sqrt(3.0)
+_BATCH_PAIRS = 16  # above this many pairs, clearances are batched in numpy
+_INSTALL_HINT = "python-fcl is required for contact checks: install it with `pip install python-fcl`"
+
+
+def _import_fcl() -> Any:
+    try:
+        import fcl  # noqa: PLC0415  (imported at the point of use)
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(_INSTALL_HINT) from exc
+    return fcl
+
+
+class ContactInputError(ValueError):
+    """Invalid argument to a contact function (the message names it)."""
+
+
+def _is_number(value: object) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, bool)
+
+
+# --------------------------------------------------------------------------
+# results
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ContactReport:
+    """Result of one :meth:`ContactChecker.check` (same keys for every part).
+
+    Attributes
+    ----------
+    contact : mapping of str to bool
+        Per part: whether the yarn touched it at some instant of the checked
+        interval (see the module's sweep guarantee).
+    min_clearance : mapping of str to float
+        Per part: surface-to-surface distance at ``p_now`` [m]; 0.0 when
+        touching or overlapping.
+    first_sample : mapping of str to int or None
+        Per part: index ``i`` of the first yarn capsule (samples ``i, i+1``)
+        found in contact, or None.
+    """
+
+    contact: Mapping[str, bool]
+    min_clearance: Mapping[str, float]
+    first_sample: Mapping[str, int | None]
+
+    @property
+    def any_contact(self) -> bool:
+        """Whether any part was touched."""
+        return any(self.contact.values())
+
+
+@dataclass(frozen=True)
+class EyeCrossing:
+    """Where a yarn polyline passes through the eye.
+
+    Attributes
+    ----------
+    point : (3,) float
+        Intersection with the eye plane [m].
+    radial_distance : float
+        Distance of ``point`` from the eye centre [m].
+    segment : int
+        Index ``i`` of the crossing segment (samples ``i, i+1``).
+    direction : int
+        +1 when the segment goes along the eye normal, -1 against it.
+    """
+
+    point: np.ndarray
+    radial_distance: float
+    segment: int
+    direction: int
+
+
+# --------------------------------------------------------------------------
+# eye crossing
+# --------------------------------------------------------------------------
+
+
+def _polyline(name: str, points: object, min_points: int = 2) -> np.ndarray:
+    try:
+        arr = np.asarray(points, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ContactInputError(f"{name}: could not convert to a float array ({exc})") from exc
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < min_points:
+        raise ContactInputError(
+            f"{name}: got an array of shape {arr.shape}; expected (n, 3) with n >= {min_points}"
+        )
+    if not np.isfinite(arr).all():
+        raise ContactInputError(f"{name}: contains non-finite values; expected finite coordinates [m]")
+    return arr
+
+
+def _points(name: str, points: object) -> np.ndarray:
+    """Like :func:`_polyline` without the finiteness test (done by the caller)."""
+    arr = np.asarray(points, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 2:
+        return _polyline(name, arr)
+    return arr
+
+
+def eye_crossing(hook: Hook, points: object, margin: float = 0.0) -> EyeCrossing | None:
+    """First crossing of the eye's open disc by a yarn polyline.
+
+    A segment crosses when its end points lie on different sides of the eye
+    plane (a point on the plane counts as the negative side) and the
+    intersection point is strictly closer to the eye centre than
+    ``inner_radius - margin``.
+
+    Parameters
+    ----------
+    hook : Hook
+    points : (n, 3) float
+        Yarn centre-line samples [m], n >= 2.
+    margin : float
+        Clearance subtracted from the rim's inner radius [m], typically the
+        yarn radius; ``0 <= margin < inner_radius``.
+
+    Returns
+    -------
+    EyeCrossing or None
+        The crossing with the lowest segment index, or None.
+    """
+    pts = _polyline("points", points)
+    ring = hook.eye
+    if not (_is_number(margin) and math.isfinite(margin) and 0.0 <= margin < ring.inner_radius):
+        raise ContactInputError(
+            f"margin: got {margin!r}; expected a number in [0, inner_radius={ring.inner_radius!r}) [m]"
+        )
+    h = (pts - ring.centre) @ ring.normal
+    side = h > 0.0
+    seg = np.flatnonzero(side[:-1] != side[1:])
+    if seg.size == 0:
+        return None
+    t = h[seg] / (h[seg] - h[seg + 1])
+    x = pts[seg] + t[:, None] * (pts[seg + 1] - pts[seg])
+    rad = np.linalg.norm(x - ring.centre, axis=1)
+    inside = np.flatnonzero(rad < ring.inner_radius - margin)
+    if inside.size == 0:
+        return None
+    k = int(inside[0])
+    i = int(seg[k])
+    point = x[k].copy()
+    point.setflags(write=False)
+    return EyeCrossing(
+        point=point,
+        radial_distance=float(rad[k]),
+        segment=i,
+        direction=1 if h[i + 1] > h[i] else -1,
+    )
+
+
+def crosses_eye(hook: Hook, points: object, margin: float = 0.0) -> bool:
+    """Whether the yarn polyline passes through the eye's open disc.
+
+    See :func:`eye_crossing` for the definition and parameters.
+    """
+    return eye_crossing(hook, points, margin) is not None
+
+
+# --------------------------------------------------------------------------
+# fcl plumbing
+# --------------------------------------------------------------------------
+
+
+class _YarnCapsule:
+    """One reusable fcl capsule whose size and pose are updated in place."""
+
+    def __init__(self, fcl: Any) -> None:
+        self.geom = fcl.Capsule(1.0, 1.0)
+        self.obj = fcl.CollisionObject(self.geom, fcl.Transform())
+        self.p = np.zeros(3)
+        self.q = np.zeros(3)
+        self.radius = 1.0
+        self._quat = np.array([1.0, 0.0, 0.0, 0.0])
+        self._t = np.zeros(3)
+
+    def set(self, p: np.ndarray, q: np.ndarray, radius: float) -> None:
+        """Place the capsule around segment ``p -> q`` (each (3,)) [m] with ``radius`` [m]."""
+        self.p, self.q, self.radius = p, q, radius
+        px, py, pz = p.tolist()
+        qx, qy, qz = q.tolist()
+        dx, dy, dz = qx - px, qy - py, qz - pz
+        length = math.sqrt(dx * dx + dy * dy + dz * dz)
+        self.geom.radius = radius
+        self.geom.lz = length
+        if length > 0.0:
+            dx, dy, dz = dx / length, dy / length, dz / length
+        else:
+            dx, dy, dz = 0.0, 0.0, 1.0
+        # rotation taking +z (the fcl capsule axis) onto d; quaternion (w, x, y, z)
+        quat = self._quat
+        w = 1.0 + dz
+        if w < 1e-9:
+            quat[0], quat[1], quat[2], quat[3] = 0.0, 1.0, 0.0, 0.0
+        else:
+            n = math.sqrt(w * w + dx * dx + dy * dy)
+            quat[0], quat[1], quat[2], quat[3] = w / n, -dy / n, dx / n, 0.0
+        self.obj.setQuatRotation(quat)
+        t = self._t
+        t[0], t[1], t[2] = 0.5 * (px + qx), 0.5 * (py + qy), 0.5 * (pz + qz)
+        self.obj.setTranslation(t)
+
+    def aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        """Axis-aligned box of the capsule: ``(lo, hi)``, each (3,) [m]."""
+        return np.minimum(self.p, self.q) - self.radius, np.maximum(self.p, self.q) + self.radius
+
+
+class _ChainPart:
+    """Solid union of capsules along a wire centreline polyline.
+
+    Contact tests go through one ``fcl.Capsule`` per polyline piece.  Large
+    batches of clearances use :func:`_segment_distances`, the same exact
+    capsule-capsule distance evaluated in numpy.
+    """
+
+    def __init__(
+        self, fcl: Any, name: str, line: np.ndarray, radius: float, max_piece: float, group_radius: float
+    ) -> None:
+        a, b = _split_polyline(line, max_piece)
+        self.fcl = fcl
+        self.name = name
+        self.radius = radius
+        self.starts = a
+        self.dirs = b - a
+        self.centres = 0.5 * (a + b)
+        self.radii = 0.5 * np.linalg.norm(b - a, axis=1) + radius
+        self.reach = self.radii  # plus the yarn radius, set by the checker
+        self.spheres = np.column_stack([self.centres, self.radii]).tolist()
+        self.group_centres, self.group_radii = _group_spheres(a, b, radius, group_radius)
+        self.objs = []
+        placer = _YarnCapsule(fcl)
+        for p, q in zip(a, b):
+            placer.set(p, q, radius)
+            geom = fcl.Capsule(radius, float(np.linalg.norm(q - p)))
+            self.objs.append(fcl.CollisionObject(geom, placer.obj.getTransform()))
+        self._req = fcl.DistanceRequest()
+
+    def signed_distance(self, yarn: _YarnCapsule, j: int) -> float:
+        """Signed surface distance of the placed yarn capsule to piece ``j`` [m]."""
+        return self.fcl.distance(yarn.obj, self.objs[j], self._req, self.fcl.DistanceResult())
+
+    def touches(self, yarn: _YarnCapsule, cand: np.ndarray) -> bool:
+        """Whether the placed yarn capsule overlaps any candidate piece."""
+        distance, objs, req, result = self.fcl.distance, self.objs, self._req, self.fcl.DistanceResult
+        for j in cand.tolist():
+            if distance(yarn.obj, objs[j], req, result()) <= 0.0:
+                return True
+        return False
+
+
+class _MeshPart:
+    """Triangle-mesh part: fcl surface model plus a winding-number solid test.
+
+    Bounding spheres of triangle clusters, widened by ``max_inscribed`` (an
+    upper bound on the radius of any ball inside the solid: half the smallest
+    box extent), cover the whole solid, not just its surface.
+    """
+
+    def __init__(self, fcl: Any, name: str, mesh: Any) -> None:
+        self.fcl = fcl
+        self.name = name
+        verts = np.asarray(mesh.vertices, dtype=float)
+        faces = np.asarray(mesh.faces, dtype=np.int64)
+        if not mesh.is_watertight:
+            logger.warning("hook part %r is not watertight: a yarn inside it may go undetected", name)
+        model = fcl.BVHModel()
+        model.beginModel(len(verts), len(faces))
+        model.addSubModel(verts, faces.astype(np.int32))
+        model.endModel()
+        self.obj = fcl.CollisionObject(model, fcl.Transform())
+        self.triangles = verts[faces]
+        self.lo = verts.min(axis=0)
+        self.hi = verts.max(axis=0)
+        self.max_inscribed = 0.5 * float((self.hi - self.lo).min())
+        self.centres, radii = _triangle_clusters(self.triangles, depth=4)
+        self.radii = radii + self.max_inscribed
+        self.reach = self.radii  # plus the yarn radius, set by the checker
+        self.spheres = np.column_stack([self.centres, self.radii]).tolist()
+        self.group_centres, self.group_radii = self.centres, self.radii
+        self._creq = fcl.CollisionRequest()
+        self._dreq = fcl.DistanceRequest()
+
+    def _inside(self, yarn: _YarnCapsule, gap: float = 0.0) -> bool:
+        """Whether the placed capsule, touching no triangle, lies inside the solid.
+
+        ``gap`` is a known lower bound of its distance to the surface [m].
+        """
+        if yarn.radius + gap > self.max_inscribed:
+            return False
+        lo, hi = yarn.aabb()
+        if (lo < self.lo).any() or (hi > self.hi).any():
+            return False  # the solid lies within its box, so must the capsule
+        return abs(_winding_number(self.triangles, yarn.p)) > 0.5  # either orientation
+
+    def touches(self, yarn: _YarnCapsule, cand: np.ndarray) -> bool:
+        """Whether the placed yarn capsule touches the surface or lies inside."""
+        hit = self.fcl.collide(yarn.obj, self.obj, self._creq, self.fcl.CollisionResult())
+        return hit > 0 or self._inside(yarn)
+
+    def surface_distance(self, yarn: _YarnCapsule) -> float:
+        """Distance of the placed yarn capsule to the solid, 0 when touching or inside [m]."""
+        if self.fcl.collide(yarn.obj, self.obj, self._creq, self.fcl.CollisionResult()) > 0:
+            return 0.0
+        d = max(0.0, self.fcl.distance(yarn.obj, self.obj, self._dreq, self.fcl.DistanceResult()))
+        return 0.0 if self._inside(yarn, d) else d
+
+
+def _triangle_clusters(triangles: np.ndarray, depth: int) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding spheres of up to ``2**depth`` clusters of triangles.
+
+    Clusters come from median splits of the triangle centroids along the
+    longest box axis.
+
+    Returns
+    -------
+    centres : (c, 3) float
+    radii : (c,) float
+        [m]; each triangle lies inside its cluster's sphere.
+    """
+    centroids = triangles.mean(axis=1)
+    leaves = [np.arange(len(triangles))]
+    for _ in range(depth):
+        split = []
+        for idx in leaves:
+            if len(idx) < 8:
+                split.append(idx)
+                continue
+            c = centroids[idx]
+            axis = int(np.argmax(c.max(axis=0) - c.min(axis=0)))
+            order = idx[np.argsort(c[:, axis], kind="stable")]
+            half = len(order) // 2
+            split += [order[:half], order[half:]]
+        leaves = split
+    centres, radii = [], []
+    for idx in leaves:
+        pts = triangles[idx].reshape(-1, 3)
+        centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        centres.append(centre)
+        radii.append(float(np.linalg.norm(pts - centre, axis=1).max()))
+    return np.array(centres), np.array(radii)
+
+
+class _FineData:
+    """Per-segment quantities of one check, computed once for the parts near the yarn.
+
+    Attributes
+    ----------
+    seg : (k, 3) float
+        Segment vectors at p_now [m].
+    half_len : (k,) float
+        Half segment lengths [m].
+    mids : (k, 3) float
+        Segment midpoints at p_now [m].
+    half : (k,) float
+        Sweep inflation per segment, half the larger end displacement [m].
+    """
+
+    __slots__ = ("seg", "half_len", "mids", "half")
+
+    def __init__(self, x1: np.ndarray, seg: np.ndarray, dx: np.ndarray) -> None:
+        self.seg = seg
+        self.half_len = 0.5 * np.sqrt(np.einsum("ij,ij->i", seg, seg))
+        self.mids = x1[:-1] + 0.5 * seg
+        disp = np.sqrt(np.einsum("ij,ij->i", dx, dx))
+        self.half = 0.5 * np.maximum(disp[:-1], disp[1:])
+
+
+def _near_pieces(part: _ChainPart | _MeshPart, yarn: _YarnCapsule, cand: np.ndarray) -> np.ndarray:
+    """Candidates whose bounding sphere meets the placed yarn capsule's sphere."""
+    if cand.size <= 2:
+        return cand
+    (px, py, pz), (qx, qy, qz) = yarn.p.tolist(), yarn.q.tolist()
+    cx, cy, cz = 0.5 * (px + qx), 0.5 * (py + qy), 0.5 * (pz + qz)
+    reach = 0.5 * math.sqrt((qx - px) ** 2 + (qy - py) ** 2 + (qz - pz) ** 2) + yarn.radius
+    spheres = part.spheres
+    keep = []
+    for j in cand.tolist():
+        x, y, z, r = spheres[j]
+        if (x - cx) ** 2 + (y - cy) ** 2 + (z - cz) ** 2 <= (reach + r) ** 2:
+            keep.append(j)
+    return np.array(keep, dtype=np.int64) if len(keep) < cand.size else cand
+
+
+def _split_polyline(line: np.ndarray, max_piece: float) -> tuple[np.ndarray, np.ndarray]:
+    """Split polyline segments longer than ``max_piece``; returns starts, ends (m, 3)."""
+    a, b = [], []
+    for p, q in zip(line[:-1], line[1:]):
+        n = max(1, math.ceil(float(np.linalg.norm(q - p)) / max_piece))
+        s = np.linspace(0.0, 1.0, n + 1)[:, None]
+        pts = p + s * (q - p)
+        a.append(pts[:-1])
+        b.append(pts[1:])
+    return np.vstack(a), np.vstack(b)
+
+
+def _group_spheres(
+    a: np.ndarray, b: np.ndarray, radius: float, limit: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Bounding spheres of runs of consecutive pieces, each of radius <= ``limit``.
+
+    Returns
+    -------
+    centres : (g, 3) float
+    radii : (g,) float
+        [m]; every piece lies inside the sphere of its run.
+    """
+    centres, radii = [], []
+    start = 0
+    while start < len(a):
+        stop = start + 1
+        best = _sphere(a[start:stop], b[start:stop], radius)
+        while stop < len(a):
+            trial = _sphere(a[start : stop + 1], b[start : stop + 1], radius)
+            if trial[1] > limit:
+                break
+            best, stop = trial, stop + 1
+        centres.append(best[0])
+        radii.append(best[1])
+        start = stop
+    return np.array(centres), np.array(radii)
+
+
+def _sphere(a: np.ndarray, b: np.ndarray, radius: float) -> tuple[np.ndarray, float]:
+    pts = np.vstack([a, b])
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    return centre, float(np.linalg.norm(pts - centre, axis=1).max()) + radius
+
+
+def _winding_number(triangles: np.ndarray, point: np.ndarray) -> float:
+    """Generalised winding number of a closed triangle surface about a point.
+
+    Parameters
+    ----------
+    triangles : (f, 3, 3) float
+        Triangle corners [m], consistently oriented.
+    point : (3,) float
+        [m].
+
+    Returns
+    -------
+    float
+        About 1 inside, 0 outside (Van Oosterom-Strackee solid angles).
+    """
+    v = triangles - point
+    a, b, c = v[:, 0], v[:, 1], v[:, 2]
+    la, lb, lc = (np.linalg.norm(x, axis=1) for x in (a, b, c))
+    num = np.einsum("ij,ij->i", a, np.cross(b, c))
+    den = (
+        la * lb * lc
+        + np.einsum("ij,ij->i", a, b) * lc
+        + np.einsum("ij,ij->i", a, c) * lb
+        + np.einsum("ij,ij->i", b, c) * la
+    )
+    return float(np.arctan2(num, den).sum() / (2.0 * np.pi))
+
+
+# --------------------------------------------------------------------------
+# checker
+# --------------------------------------------------------------------------
+
+
+class ContactChecker:
+    """Conservative swept contact between a capsule-chain yarn and a hook.
+
+    Parameters
+    ----------
+    hook : Hook
+    yarn_radius : float
+        Yarn radius [m], > 0.
+    sweep_tolerance : float
+        Bisection stops once the sweep inflation is at most this fraction of
+        ``yarn_radius``; in (0, 1).  See the module docstring for the
+        resulting guarantee.
+    clearance_rtol : float
+        Relative accuracy of ``min_clearance`` near the hook, in [0, 1).
+    clearance_horizon : float
+        Distance [m] beyond which ``min_clearance`` is only a cheap lower
+        bound, > 0 (``math.inf`` for always accurate).
+
+    Notes
+    -----
+    ``min_clearance`` never exceeds the true clearance ``d``.  It is 0.0
+    exactly when touching; when ``d < clearance_horizon`` it satisfies
+    ``d * (1 - clearance_rtol) <= min_clearance <= d``; beyond the horizon it
+    may be lower, by at most about the part's coarse bounding-sphere diameter
+    plus a yarn segment length, and it is still ``>= clearance_horizon``.
+
+    The fcl objects for the hook are built once and the yarn capsule object
+    is reused.  Each check first bounds the distance of every yarn segment to
+    a few coarse spheres per part; a part that the yarn cannot reach during
+    the interval and that lies beyond the horizon costs nothing more.  Near
+    the hook, a segment-versus-piece bounding-sphere prefilter decides which
+    pairs reach fcl.  A checker reuses one fcl object for the yarn, so it is
+    not safe to share between threads.
+    """
+
+    def __init__(
+        self,
+        hook: Hook,
+        yarn_radius: float,
+        sweep_tolerance: float = 0.1,
+        clearance_rtol: float = 0.01,
+        clearance_horizon: float = 0.01,
+    ) -> None:
+        if not (_is_number(yarn_radius) and math.isfinite(yarn_radius) and yarn_radius > 0):
+            raise ContactInputError(
+                f"yarn_radius: got {yarn_radius!r}; expected a finite number > 0 [m]"
+            )
+        if not (_is_number(sweep_tolerance) and 0.0 < sweep_tolerance < 1.0):
+            raise ContactInputError(
+                f"sweep_tolerance: got {sweep_tolerance!r}; expected a number in (0, 1)"
+            )
+        if not (_is_number(clearance_rtol) and 0.0 <= clearance_rtol < 1.0):
+            raise ContactInputError(
+                f"clearance_rtol: got {clearance_rtol!r}; expected a number in [0, 1)"
+            )
+        if not (_is_number(clearance_horizon) and clearance_horizon > 0.0):
+            raise ContactInputError(
+                f"clearance_horizon: got {clearance_horizon!r}; "
+                "expected a number > 0 [m] (math.inf allowed)"
+            )
+        fcl = _import_fcl()
+        self.hook = hook
+        self.yarn_radius = float(yarn_radius)
+        self.sweep_tolerance = float(sweep_tolerance)
+        self.clearance_rtol = float(clearance_rtol)
+        self.clearance_horizon = float(clearance_horizon)
+        self._yarn = _YarnCapsule(fcl)
+        parts: list[_ChainPart | _MeshPart] = []
+        if hook.centrelines is not None:
+            r = float(hook.wire_radius)  # type: ignore[arg-type]
+            group = 1.25 * (hook.eye.inner_radius + 2.0 * r)
+            for name in PART_NAMES:
+                line = np.asarray(hook.centrelines[name])
+                parts.append(_ChainPart(fcl, name, line, r, 4.0 * r, group))
+        else:
+            for name in PART_NAMES:
+                parts.append(_MeshPart(fcl, name, hook.parts[name]))
+        for part in parts:
+            part.reach = part.radii + self.yarn_radius
+        self._parts = parts
+        self._group_centres = np.vstack([p.group_centres for p in parts])
+        self._group_reach = np.concatenate([p.group_radii for p in parts]) + self.yarn_radius
+        self._group_reach = self._group_reach.tolist()
+        counts = np.cumsum([0] + [len(p.group_radii) for p in parts])
+        self._group_slices = [(int(s), int(e)) for s, e in zip(counts[:-1], counts[1:])]
+
+    @property
+    def part_names(self) -> tuple[str, ...]:
+        """Names of the hook parts, as used in every report."""
+        return tuple(p.name for p in self._parts)
+
+    # ------------------------------------------------------------------
+    def check(self, p_prev: object, p_now: object) -> ContactReport:
+        """Swept contact over one interval and the clearance at its end.
+
+        Parameters
+        ----------
+        p_prev, p_now : (n, 3) float
+            Yarn centre-line samples at the previous and current instant [m],
+            same sampling, n >= 2.
+
+        Returns
+        -------
+        ContactReport
+        """
+        x0 = _points("p_prev", p_prev)
+        x1 = _points("p_now", p_now)
+        if x0.shape != x1.shape:
+            raise ContactInputError(
+                f"p_now: got shape {x1.shape}; expected the shape of p_prev {x0.shape} (same sampling)"
+            )
+        dx = x1 - x0
+        seg = x1[1:] - x1[:-1]
+        # sqrt(3) * max |component| bounds the largest sample displacement and
+        # segment length; a non-finite input makes it non-finite.
+        reach = _SQRT3 * float(np.abs(dx).max())
+        seg_half = 0.5 * _SQRT3 * float(np.abs(seg).max())
+        if not (math.isfinite(reach) and math.isfinite(seg_half)):
+            _polyline("p_prev", x0)
+            _polyline("p_now", x1)
+        # coarse lower bound per part: every point of the yarn at p_now lies
+        # within seg_half of a sample, and the capsule swept over the interval
+        # lies within `reach` of the capsule at p_now
+        col_min = cdist(x1, self._group_centres).min(axis=0).tolist()
+
+        contact: dict[str, bool] = {}
+        clearance: dict[str, float] = {}
+        first: dict[str, int | None] = {}
+        fine = None
+        for part, (g0, g1) in zip(self._parts, self._group_slices):
+            bound = min(c - r for c, r in zip(col_min[g0:g1], self._group_reach[g0:g1])) - seg_half
+            if bound > reach and bound > self.clearance_horizon:
+                contact[part.name], first[part.name], clearance[part.name] = False, None, bound
+                continue
+            if fine is None:
+                fine = _FineData(x1, seg, dx)
+            hit, c = self._near_part(part, x0, x1, fine)
+            contact[part.name], first[part.name], clearance[part.name] = hit is not None, hit, c
+        return ContactReport(
+            contact=MappingProxyType(contact),
+            min_clearance=MappingProxyType(clearance),
+            first_sample=MappingProxyType(first),
+        )
+
+    # ------------------------------------------------------------------
+    def _near_part(
+        self, part: _ChainPart | _MeshPart, x0: np.ndarray, x1: np.ndarray, fine: _FineData
+    ) -> tuple[int | None, float]:
+        """Swept contact (first capsule or None) and clearance for one part."""
+        half_len, half, seg = fine.half_len, fine.half, fine.seg
+        centre_dist = cdist(fine.mids, part.centres)
+        # lower[i, j]: lower bound of the distance between yarn capsule i at
+        # p_now and piece j.  The capsule swept over the interval lies within
+        # 2 * half[i] of the capsule at p_now.
+        lower = centre_dist - half_len[:, None]
+        lower -= part.reach
+        near = lower <= 2.0 * half[:, None]
+        hit = None
+        if near.any():
+            for i in np.flatnonzero(near.any(axis=1)).tolist():
+                cand = np.flatnonzero(near[i])
+                cand = cand[np.argsort(lower[i, cand])]
+                state = self._swept_hit(part, x0, x1, i, float(half[i]), cand)
+                if state == _TOUCH_NOW:
+                    return i, 0.0
+                if state:
+                    hit = i
+                    break
+        if isinstance(part, _MeshPart):
+            return hit, self._mesh_clearance(part, x1, lower.min(axis=1))
+        # the segment midpoints lie on both centrelines: an upper bound
+        upper = float(centre_dist.min()) - self.yarn_radius - part.radius
+        return hit, self._chain_clearance(part, x1, seg, lower, upper)
+
+    def _swept_hit(
+        self,
+        part: _ChainPart | _MeshPart,
+        x0: np.ndarray,
+        x1: np.ndarray,
+        i: int,
+        half: float,
+        cand: np.ndarray,
+    ) -> int:
+        """Whether yarn capsule ``i`` touches ``part`` during the interval.
+
+        Returns
+        -------
+        int
+            ``_TOUCH_NOW`` (touching at ``p_now``), ``_TOUCH_SWEPT`` (touching
+            earlier in the interval) or 0.
+        """
+        ry = self.yarn_radius
+        yarn = self._yarn
+        a0, b0 = x0[i], x0[i + 1]
+        da, db = x1[i] - a0, x1[i + 1] - b0
+        leaf = self.sweep_tolerance * ry
+        yarn.set(x1[i], x1[i + 1], ry)
+        if part.touches(yarn, _near_pieces(part, yarn, cand)):
+            return _TOUCH_NOW
+        # Depth-first bisection of [0, 1], earliest sub-interval first.  The
+        # capsule of radius ry + (tb - ta) * half around the mid-time segment
+        # encloses everything swept during [ta, tb]; a piece it misses is
+        # dropped for the sub-intervals too.
+        stack = [(0.0, 1.0, cand)] if half > 0.0 else []
+        while stack:
+            ta, tb, cand = stack.pop()
+            inflation = (tb - ta) * half
+            tm = 0.5 * (ta + tb)
+            is_leaf = inflation <= leaf
+            yarn.set(a0 + tm * da, b0 + tm * db, ry if is_leaf else ry + inflation)
+            cand = _near_pieces(part, yarn, cand)
+            if cand.size == 0 or not part.touches(yarn, cand):
+                continue
+            if is_leaf:
+                return _TOUCH_SWEPT
+            stack.append((tm, tb, cand))
+            stack.append((ta, tm, cand))
+        return 0
+
+    def _chain_clearance(
+        self, part: _ChainPart, x1: np.ndarray, seg: np.ndarray, lower: np.ndarray, upper: float
+    ) -> float:
+        """Clearance of the yarn at ``x1`` to a capsule chain by branch and bound [m].
+
+        ``lower`` (yarn capsules, pieces) bounds each pair distance from below
+        and ``upper`` the part's distance from above.  The result ``c``
+        satisfies ``d * (1 - rtol) <= c <= d`` for the true distance ``d``:
+        pairs whose lower bound reaches ``(1 - rtol) * upper`` are never
+        evaluated, and the search stops once the next lower bound reaches
+        ``(1 - rtol)`` times the best distance found.
+        """
+        if upper <= 0.0:
+            return 0.0
+        keep = 1.0 - self.clearance_rtol
+        target = upper * keep
+        ii, jj = np.nonzero(lower < target)
+        if ii.size == 0:
+            return target
+        if ii.size > _BATCH_PAIRS:
+            d = _segment_distances(x1[ii], seg[ii], part.starts[jj], part.dirs[jj])
+            best = float(d.min()) - self.yarn_radius - part.radius
+            return max(0.0, min(best, target))
+        bounds = lower[ii, jj].tolist()
+        ii, jj = ii.tolist(), jj.tolist()
+        best = math.inf
+        placed = -1
+        yarn = self._yarn
+        for k in sorted(range(len(bounds)), key=bounds.__getitem__):
+            if bounds[k] >= keep * best:
+                return max(0.0, min(best, bounds[k]))
+            i = ii[k]
+            if i != placed:
+                yarn.set(x1[i], x1[i + 1], self.yarn_radius)
+                placed = i
+            best = min(best, part.signed_distance(yarn, jj[k]))
+            if best <= 0.0:
+                return 0.0
+        return max(0.0, min(best, target))
+
+    def _mesh_clearance(self, part: _MeshPart, x1: np.ndarray, row_lower: np.ndarray) -> float:
+        """Clearance of the yarn at ``x1`` to a mesh part [m].
+
+        Branch and bound over yarn capsules (``row_lower`` bounds each from
+        below), one fcl distance each, with the same stopping rule as
+        :meth:`_chain_clearance`.
+        """
+        keep = 1.0 - self.clearance_rtol
+        bounds = row_lower.tolist()
+        best = math.inf
+        yarn = self._yarn
+        for i in sorted(range(len(bounds)), key=bounds.__getitem__):
+            if bounds[i] >= keep * best:
+                return max(0.0, min(best, bounds[i]))
+            yarn.set(x1[i], x1[i + 1], self.yarn_radius)
+            best = min(best, part.surface_distance(yarn))
+            if best <= 0.0:
+                return 0.0
+        return best
+
+
+def _segment_distances(p1: np.ndarray, d1: np.ndarray, p2: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    """Closest distance between segments ``p1 + s d1`` and ``p2 + t d2``.
+
+    Parameters
+    ----------
+    p1, d1, p2, d2 : (p, 3) float
+        Segment starts and ``end - start`` vectors [m]; zero-length segments
+        are allowed.
+
+    Returns
+    -------
+    (p,) float
+        Distances [m] (Ericson, Real-Time Collision Detection, sec. 5.1.9).
+    """
+    r = p1 - p2
+    m = np.stack((d1, d2, r))
+    g = np.einsum("aij,bij->abi", m, m)
+    a, b, c, e, f = g[0, 0], g[0, 1], g[0, 2], g[1, 1], g[1, 2]
+    denom = a * e - b * b
+    s = (b * f - c * e) / np.maximum(denom, _TINY)
+    s *= denom > 1e-12 * a * e  # s = 0 for (near) parallel segments
+    np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
+    t = (b * s + f) / np.maximum(e, _TINY)
+    np.minimum(np.maximum(t, 0.0, out=t), 1.0, out=t)
+    s = (b * t - c) / np.maximum(a, _TINY)
+    np.minimum(np.maximum(s, 0.0, out=s), 1.0, out=s)
+    diff = r + s[:, None] * d1 - t[:, None] * d2
+    return np.sqrt(np.einsum("ij,ij->i", diff, diff))
