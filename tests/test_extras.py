@@ -39,7 +39,8 @@ def test_the_test_extra_installs_rl_and_viz():
 
 
 def test_require_names_the_extra(monkeypatch):
-    monkeypatch.setitem(sys.modules, "imageio", None)   # as if not installed
+    for name in ("imageio", "imageio.v3"):   # as if not installed (also when imported before)
+        monkeypatch.setitem(sys.modules, name, None)
     with pytest.raises(MissingDependencyError) as exc:
         require("imageio.v3", "viz", "--gif", package="imageio")
     assert str(exc.value) == "--gif needs imageio, which is not installed: pip install 'yarn_env[viz]'"
