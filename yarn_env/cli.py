@@ -5,7 +5,7 @@ Sub-commands::
     yarn-env simulate SCENE [--set section.key=value ...] [--json] [--out FILE] [--force]
     yarn-env static   SCENE [--set ...] [--json]
     yarn-env plot     SCENE [--set ...] [--out PNG] [--force]
-    yarn-env replay   SCENE --agent NAME [--set ...] [--json] [--gif FILE]
+    yarn-env replay   SCENE --agent NAME [--set ...] [--json] [--gif FILE [--gif-slowdown X]]
     yarn-env bench    accuracy [--quick] ...
 
 Errors a user can cause (a bad scene value, a missing file, a numerical
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import sys
 from pathlib import Path
 
@@ -117,7 +118,11 @@ def cmd_plot(args) -> int:
 def cmd_replay(args) -> int:
     from .replay import replay
     gif = _check_out(args.gif, args.force) if args.gif else None
-    result = replay(args.scene, args.agent, args.overrides, gif=gif)
+    slowdown = args.gif_slowdown
+    if not (math.isfinite(slowdown) and slowdown > 0):
+        raise YarnEnvError(f"--gif-slowdown = {slowdown!r}: expected a number > 0 "
+                           "(1 plays the GIF at real time, 10 ten times slower)")
+    result = replay(args.scene, args.agent, args.overrides, gif=gif, gif_slowdown=slowdown)
     if args.json:
         print(json.dumps(result))
     else:
@@ -159,6 +164,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--agent", required=True, help="table3, table3_late, or scene (the scene file's own schedule)")
     p.add_argument("--json", action="store_true")
     p.add_argument("--gif", help="write a GIF of the rollout")
+    p.add_argument("--gif-slowdown", type=float, default=1.0, metavar="X",
+                   help="play the GIF X times slower than real time (default 1: real time)")
     p.add_argument("--force", action="store_true")
     p.set_defaults(func=cmd_replay)
 

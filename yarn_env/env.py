@@ -210,7 +210,8 @@ class YarnPiecingEnv(gym.Env):
     ## Info
     ``t`` [s], ``reward_terms``, ``is_success``, ``in_eye``, ``eye_distance`` [m],
     ``eye_radial_distance`` [m] (of the crossing; None when not in the eye),
-    ``contact`` (None or ``{"part", "t"}``), ``min_clearance`` (per part, over
+    ``contact`` (None or ``{"part", "t", "point"}``: the first contact, its time [s] and
+    the nearest point of the touched part's surface [m]), ``min_clearance`` (per part, over
     the episode) [m], ``reason`` (at the end).
 
     ## Arguments
@@ -222,7 +223,7 @@ class YarnPiecingEnv(gym.Env):
     | Parameter            | Default                     | Description                              |
     |----------------------|-----------------------------|------------------------------------------|
     | `scene`              | `scenes/paper_piecing.toml` | scene file (or a loaded `Scene`)         |
-    | `render_mode`        | `None`                      | `"rgb_array"`: a matplotlib 3D view      |
+    | `render_mode`        | `None`                      | `"rgb_array"` or `"human"` (Rendering)   |
     | `observe_velocities` | `False`                     | append node velocities                   |
     | `overrides`          | `()`                        | `"section.key=value"` strings (`--set`)  |
     | `max_episode_time`   | `[env]` value or 0.4 s      | truncation time [s]                      |
@@ -234,13 +235,25 @@ class YarnPiecingEnv(gym.Env):
     control step split into chunks of at most ``solver.dt``); the contact
     check runs after every sub-step.
 
+    ## Rendering
+    ``render_mode="rgb_array"``: ``render()`` returns a ``(480, 960, 3) uint8``
+    frame (:class:`~yarn_env.render.Renderer`): a 3D view framed on the yarn,
+    the gripper's path and the hook, with a legend and the contact point
+    marked once the hook is touched, and the eye seen along its normal.
+    ``render_mode="human"``: ``reset()`` and every ``step()`` show the frame
+    in a matplotlib window, paced to at most real time (drawing a frame takes
+    about 0.1 s, so a 10 ms control step plays slower); ``render()`` returns
+    None. Where no window can open (no display: the backend matplotlib picks
+    is Agg; or ``MPLBACKEND`` names a file backend) the env warns once and
+    draws nothing; everything else runs as without rendering.
+
     ## Version History
     * v0: initial version (Case 2 scene, pigtail hook, Table 3 solvable;
       randomized scenes through ``[random]``; optional hook-pose and time
       observations, off by default).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
 
     def __init__(self, scene: str | Path | Scene | None = None, render_mode: str | None = None,
                  observe_velocities: bool = False, overrides=(), max_episode_time: float | None = None,
@@ -301,6 +314,8 @@ class YarnPiecingEnv(gym.Env):
         self._done = False
         self._last_obs: np.ndarray | None = None
         self._renderer = None
+        self._window = None
+        self._no_window = False
 
     def _build(self, scene: Scene) -> None:
         """Physics, hook and task of ``scene`` (at construction, and per episode
@@ -341,6 +356,13 @@ class YarnPiecingEnv(gym.Env):
         self.task.reset_episode(self.sampler(self.state.q, out=self._points))
         obs = self._observation()
         self._last_obs = obs
+        if self._renderer is not None:  # a new episode; a randomized scene has a new hook
+            if self._renderer.hook is self.hook:
+                self._renderer.reset()
+            else:
+                self._renderer.set_hook(self.hook)
+        if self.render_mode == "human":
+            self.render()
         info = {"t": 0.0, "is_success": False, "in_eye": False,
                 "contact": self.task.contact, "min_clearance": dict(self.task.min_clearance)}
         return obs.copy(), info
@@ -399,6 +421,8 @@ class YarnPiecingEnv(gym.Env):
         self._done = terminated or truncated
         obs = self._observation()
         self._last_obs = obs
+        if self.render_mode == "human":
+            self.render()
         return obs.copy(), float(reward), bool(terminated), bool(truncated), info
 
     # ------------------------------------------------------------------
@@ -442,18 +466,49 @@ class YarnPiecingEnv(gym.Env):
         """Centre-line samples ``(n_samples, 3)`` [m] of the current state (a copy)."""
         return self.sampler(self.state.q)
 
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
+    @property
+    def renderer(self):
+        """The :class:`~yarn_env.render.Renderer` that draws the frames (made on first use;
+        set its ``caption`` to label them)."""
         if self._renderer is None:
             from .render import Renderer
             self._renderer = Renderer(self.hook, self.scene)
+        return self._renderer
+
+    def render(self):
+        """The current frame ``(480, 960, 3) uint8`` (``"rgb_array"``), or None after showing
+        it in the window (``"human"``; see Rendering in the class docstring)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
         if self.state is None:
             raise RuntimeError("call reset() before render()")
-        return self._renderer.draw(self.model.centreline(self.state.q, 16), self.state.t, self.task)
+        if self.render_mode == "human" and self._human_window() is None:
+            return None
+        frame = self.renderer.draw(self.model.centreline(self.state.q, 16), self.state.t, self.task,
+                                   gripper=self.state.q[self.model.drive])
+        if self.render_mode == "rgb_array":
+            return frame
+        self._window.show(frame, self.control_dt)
+        return None
+
+    def _human_window(self):
+        """The live window, or None (with one warning) where none can open."""
+        if self._window is None and not self._no_window:
+            from .render import LiveWindow
+            try:
+                self._window = LiveWindow(self.renderer.size, f"yarn_env: {self.scene.name}")
+            except RuntimeError as exc:
+                self._no_window = True
+                gym.logger.warn(f"render_mode='human': {exc}; nothing is drawn (render() returns "
+                                "None). Use render_mode='rgb_array' for frames, or "
+                                "`yarn-env replay ... --gif FILE` for a GIF.")
+        return self._window
 
     def close(self):
+        if self._window is not None:
+            self._window.close()
+            self._window = None
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

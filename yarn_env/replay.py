@@ -11,6 +11,8 @@ from __future__ import annotations
 import logging
 import time
 
+import numpy as np
+
 log = logging.getLogger(__name__)
 
 __all__ = ["replay", "make_agent"]
@@ -27,7 +29,34 @@ def make_agent(name: str, env):
     return get_agent(name, env.control_dt, env.v_max)
 
 
-def replay(scene_path, agent_name: str, overrides=(), gif=None) -> dict:
+def _episode(env, agent, frames=None, stride: int = 1):
+    """One seeded episode of ``agent``; with ``frames`` (a list) the first frame, every
+    ``stride``-th and the last are appended to it.
+
+    Returns the last ``info``, the return, the steps and the yarn's bounding box
+    over the episode ``(2, 3)`` [m] (low and high corners).
+    """
+    obs, info = env.reset(seed=0)
+    agent.reset()
+    if frames is not None:
+        frames.append(env.render())
+    lo = hi = env.yarn_points
+    lo, hi = lo.min(axis=0), hi.max(axis=0)
+    total, steps, done = 0.0, 0, False
+    while not done:
+        action, _ = agent.predict(obs, deterministic=True)
+        obs, reward, terminated, truncated, info = env.step(action)
+        total += reward
+        steps += 1
+        done = terminated or truncated
+        pts = env.yarn_points
+        lo, hi = np.minimum(lo, pts.min(axis=0)), np.maximum(hi, pts.max(axis=0))
+        if frames is not None and (done or steps % stride == 0):
+            frames.append(env.render())
+    return info, total, steps, np.vstack([lo, hi])
+
+
+def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: float = 1.0) -> dict:
     """Run one episode of ``agent_name`` in the scene's environment.
 
     Parameters
@@ -39,43 +68,46 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None) -> dict:
     overrides : sequence of str
         ``section.key=value`` scene overrides.
     gif : str or Path, optional
-        Write a GIF of the rollout there.
+        Write a GIF of the rollout there: one frame per control step (every
+        few steps where the GIF's shortest frame delay needs it), the last
+        frame held 1 s, the speed in each frame's title. The episode is run
+        a second time for the frames, framed from the start on the yarn's
+        whole motion in the first run (the runs are identical: same seed).
+    gif_slowdown : float
+        The GIF plays this many times slower than real time (1: real time;
+        the factor achieved, :func:`~yarn_env.render.gif_timing`, is the one
+        in the title), > 0.
 
     Returns
     -------
     dict (JSON-serializable)
         ``success`` (bool: the yarn was hooked), ``contact`` (None or
-        ``{"part": name, "t": s}``, the first contact), ``min_clearance_m``
+        ``{"part": name, "t": s, "point": [x, y, z] m}``, the first contact
+        and the touched part's surface point nearest the yarn), ``min_clearance_m``
         (per part, the least clearance over the episode [m]), ``steps``
         (control steps), ``t_end_s`` (simulated time at the end),
         ``reason`` (why the episode ended), ``episode_return``,
         ``eye_radial_distance_m`` (of the final crossing, None when not in the eye),
-        ``wall_time_s``.
+        ``wall_time_s`` (of the first run).
     """
     from .env import YarnPiecingEnv
-    from .render import write_gif
+    from .render import gif_timing, speed_label, write_gif
 
     start = time.perf_counter()
     env = YarnPiecingEnv(scene=scene_path, overrides=tuple(overrides or ()),
                          render_mode="rgb_array" if gif else None)
     try:
         agent = make_agent(agent_name, env)
-        obs, info = env.reset(seed=0)
-        agent.reset()
-        frames = [env.render()] if gif else None
-        total, steps, done = 0.0, 0, False
-        while not done:
-            action, _ = agent.predict(obs, deterministic=True)
-            obs, reward, terminated, truncated, info = env.step(action)
-            total += reward
-            steps += 1
-            done = terminated or truncated
-            if frames is not None:
-                frames.append(env.render())
+        info, total, steps, reached = _episode(env, agent)
         wall = time.perf_counter() - start
         if gif:
-            path = write_gif(frames, gif, fps=min(25.0, 1.0 / env.control_dt))
-            log.info("rollout GIF written to %s", path)
+            stride, delay_ms, slowdown = gif_timing(env.control_dt, gif_slowdown)
+            env.renderer.caption = speed_label(slowdown)
+            env.renderer.keep_in_view(reached)  # one framing for the whole GIF
+            frames = []
+            _episode(env, agent, frames, stride)
+            path = write_gif(frames, gif, fps=1000.0 / delay_ms)
+            log.info("rollout GIF written to %s (%s)", path, env.renderer.caption)
     finally:
         env.close()
     radial = info.get("eye_radial_distance")

@@ -66,7 +66,8 @@ from .contact import ContactChecker, EyeCrossing, eye_crossing
 from .errors import SceneError, unknown_key_error
 from .hook import Hook
 
-__all__ = ["CentrelineSampler", "PiecingTask", "RewardWeights", "StepStatus", "TERM_NAMES"]
+__all__ = ["CentrelineSampler", "PiecingTask", "RewardWeights", "StepStatus", "TERM_NAMES",
+           "nearest_surface_point"]
 
 #: names of the reward terms, in the order they are summed
 TERM_NAMES: tuple[str, ...] = ("progress", "clearance", "contact", "success", "control")
@@ -196,6 +197,24 @@ def point_polyline_distance(c: np.ndarray, pts: np.ndarray) -> float:
     return float(np.sqrt(np.einsum("ij,ij->i", diff, diff).min()))
 
 
+def nearest_surface_point(mesh, a: np.ndarray, b: np.ndarray, samples: int = 17) -> np.ndarray:
+    """Point ``(3,)`` [m] of the surface of ``mesh`` nearest to the segment ``a -> b``.
+
+    The segment (``a, b``: (3,) [m]) is sampled at ``samples`` evenly spaced
+    points; the result is the closest surface point (on the triangles of the
+    ``trimesh.Trimesh`` ``mesh``) of the sample nearest to the surface.
+    """
+    from trimesh.triangles import closest_point
+
+    tri = np.asarray(mesh.triangles)
+    s = np.linspace(0.0, 1.0, samples)[:, None]
+    pts = np.asarray(a, dtype=float) + s * (np.asarray(b, dtype=float) - a)
+    queries = np.repeat(pts, len(tri), axis=0)
+    near = closest_point(np.tile(tri, (samples, 1, 1)), queries)
+    diff = near - queries
+    return near[int(np.argmin(np.einsum("ij,ij->i", diff, diff)))]
+
+
 class PiecingTask:
     """Contact, clearance, success and reward of the yarn-hooking task.
 
@@ -211,8 +230,11 @@ class PiecingTask:
     Attributes
     ----------
     contact : dict or None
-        The first contact of the episode: ``{"part": name, "t": time [s]}``,
-        where ``t`` is the end of the sub-step in which it was detected.
+        The first contact of the episode: ``{"part": name, "t": time [s],
+        "point": [x, y, z] [m]}``, where ``t`` is the end of the sub-step in
+        which it was detected and ``point`` the point of the part's surface
+        nearest to the touching yarn segment at that time
+        (:func:`nearest_surface_point`).
     min_clearance : dict part -> float [m]
         Smallest clearance to each part over the episode so far.
     succeeded : bool
@@ -265,7 +287,9 @@ class PiecingTask:
                 sc[p] = c
         if report.any_contact and self.contact is None:
             part = next(p for p in self.parts if report.contact[p])
-            self.contact = {"part": part, "t": float(t)}
+            i = report.first_sample[part]
+            point = nearest_surface_point(self.hook.parts[part], self._prev[i], self._prev[i + 1])
+            self.contact = {"part": part, "t": float(t), "point": point.tolist()}
             self._new_contact = True
             mc[part] = sc[part] = 0.0
             return True
