@@ -92,7 +92,7 @@ def cmd_simulate(args) -> int:
 
 def cmd_static(args) -> int:
     from .scene import load_scene
-    from .static import solve_static
+    from .solvers.static import solve_static
     scene = load_scene(args.scene, args.overrides)
     res = solve_static(scene)
     if args.json:
@@ -116,7 +116,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    from .replay import replay
+    from .piecing.replay import replay
     gif = _check_out(args.gif, args.force) if args.gif else None
     slowdown = args.gif_slowdown
     if not (math.isfinite(slowdown) and slowdown > 0):

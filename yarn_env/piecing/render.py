@@ -9,7 +9,7 @@
   scale). A legend names the yarn, the gripper and its path, the hook's
   parts and, once the yarn touched the hook, the contact point (the touched
   part's surface point nearest to the yarn, from
-  :attr:`PiecingTask.contact <yarn_env.task.PiecingTask.contact>`);
+  :attr:`PiecingTask.contact <yarn_env.piecing.task.PiecingTask.contact>`);
 * right, the eye seen along its normal (hook frame, mm): the hook's triangles
   projected on the eye plane (:func:`add_hook_2d`, the wire's true outline
   for a parametric or a mesh hook), the yarn at its true thickness where it is
@@ -60,7 +60,7 @@ def hook_triangles(hook, coarse: bool = False) -> dict[str, np.ndarray]:
     """The hook's triangles per part, ``(n_faces, 3, 3)`` world [m].
 
     ``coarse`` rebuilds a parametric hook at the coarsest mesh tolerance of
-    :func:`~yarn_env.hook.build_hook` (0.1 of the wire radius), for 3D views
+    :func:`~yarn_env.piecing.hook.build_hook` (0.1 of the wire radius), for 3D views
     where each triangle costs drawing time; a mesh hook is always as loaded.
     """
     from .hook import build_hook
@@ -144,7 +144,7 @@ class Renderer:
 
     Parameters
     ----------
-    hook : yarn_env.hook.Hook
+    hook : yarn_env.piecing.hook.Hook
     scene : yarn_env.scene.Scene
         For the yarn's diameter.
     size : (int, int)
@@ -286,7 +286,7 @@ class Renderer:
     def draw(self, points: np.ndarray, t: float, task=None, gripper=None) -> np.ndarray:
         """One frame ``(height, width, 3) uint8`` of the yarn at ``points (n, 3)`` [m], time ``t`` [s].
 
-        ``task`` (a :class:`~yarn_env.task.PiecingTask`) adds its contact and
+        ``task`` (a :class:`~yarn_env.piecing.task.PiecingTask`) adds its contact and
         clearances; ``gripper (3,)`` [m] is the gripper's position (default
         the last point), appended to its path when ``t`` is later than the
         previous frame's.

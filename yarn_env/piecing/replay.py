@@ -2,7 +2,7 @@
 
 Example::
 
-    from yarn_env.replay import replay
+    from yarn_env.piecing.replay import replay
     result = replay("scenes/paper_piecing.toml", "table3")
     result["success"], result["min_clearance_m"]
 """
@@ -75,7 +75,7 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
         whole motion in the first run (the runs are identical: same seed).
     gif_slowdown : float
         The GIF plays this many times slower than real time (1: real time;
-        the factor achieved, :func:`~yarn_env.render.gif_timing`, is the one
+        the factor achieved, :func:`~yarn_env.piecing.render.gif_timing`, is the one
         in the title), > 0.
 
     Returns
