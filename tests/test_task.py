@@ -10,7 +10,7 @@ from yarn_env.errors import SceneError
 from yarn_env.piecing.hook import HookSpec, build_hook
 from yarn_env.physics.model import build_model
 from yarn_env.piecing.task import (TERM_NAMES, CentrelineSampler, PiecingTask, RewardWeights,
-                           point_polyline_distance)
+                           nearest_surface_point, point_polyline_distance)
 from tests.conftest import make_scene
 
 # default pigtail at the origin, normal +z: 1.8 mm wire, 8 mm eye, 3 mm gap at 180 deg
@@ -91,7 +91,12 @@ def test_touching_the_wire_is_a_contact_and_spoils_success(hook):
     task.reset_episode(start)
     # one sub-step straight across the wire at +y into the eye: caught by the sweep
     assert task.observe_substep(vertical_yarn(0.0, 0.0), 0.002)
-    assert task.contact == {"part": "eye", "t": 0.002}
+    assert task.contact["part"] == "eye" and task.contact["t"] == 0.002
+    # the contact point is on the eye wire's surface, on the inner rim nearest the yarn
+    # (now on the eye's axis): R_WIRE from the wire's centre-line, R_IN from the axis
+    point = np.asarray(task.contact["point"])
+    assert point_polyline_distance(point, hook.centrelines["eye"]) == pytest.approx(R_WIRE, rel=0.02)
+    assert math.hypot(point[0], point[1]) == pytest.approx(R_IN, rel=0.01)
     assert task.min_clearance["eye"] == 0.0
     status = task.evaluate(vertical_yarn(0.0, 0.0), 0.01)
     assert status.in_eye and not status.success and status.new_contact
@@ -105,6 +110,18 @@ def test_arm_contact_is_named(hook):
     task.reset_episode(vertical_yarn(0.02, 0.01))
     assert task.observe_substep(vertical_yarn(0.02, -0.01), 0.001)
     assert task.contact["part"] == "arm"
+    # the arm (along +x at y = z = 0) nearest the yarn now at x = 0.02, y = -0.01: its
+    # surface point toward -y at z = 0 (a vertex row of the tube mesh lies there)
+    np.testing.assert_allclose(task.contact["point"], [0.02, -R_WIRE, 0.0], atol=1e-9)
+
+
+def test_nearest_surface_point_of_a_box():
+    """A unit cube and a segment above its top face, tilted: the nearest point of the
+    face is below the segment's lower end."""
+    import trimesh
+    cube = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
+    p = nearest_surface_point(cube, np.array([0.1, 0.2, 0.7]), np.array([0.3, -0.1, 1.5]))
+    np.testing.assert_allclose(p, [0.1, 0.2, 0.5], atol=1e-12)
 
 
 def test_yarn_near_the_rim_is_not_in_the_eye(hook):

@@ -27,7 +27,6 @@ from typing import Mapping, Sequence
 
 import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
-from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 
 from .errors import YarnEnvError
@@ -224,21 +223,16 @@ def load_hook(scene: Scene):
 
 def draw_hook_plane(ax, hook, dims: str) -> None:
     """The hook's triangles projected on the plane ``dims``, light grey (its silhouette)."""
+    from .piecing.render import add_hook_2d
     i, j = _AXIS[dims[0]], _AXIS[dims[1]]
-    for name, mesh in hook.parts.items():
-        tri = np.asarray(mesh.vertices)[np.asarray(mesh.faces)][:, :, [i, j]]
-        ax.add_collection(PolyCollection(tri, facecolors=_HOOK_COLOUR, edgecolors="none",
-                                         alpha=0.35, zorder=1))
+    add_hook_2d(ax, hook, lambda p: p[:, [i, j]], dict.fromkeys(hook.parts, _HOOK_COLOUR), alpha=0.35)
     ax.plot([], [], ls="none", marker="s", ms=6, color=_HOOK_COLOUR, alpha=0.5, label="hook")
 
 
 def draw_hook_3d(ax, hook) -> None:
     """The hook's triangles in a 3D axes, light grey."""
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-    for mesh in hook.parts.values():
-        tri = np.asarray(mesh.vertices)[np.asarray(mesh.faces)]
-        ax.add_collection3d(Poly3DCollection(tri, facecolors=_HOOK_COLOUR, edgecolors="none",
-                                             alpha=0.3))
+    from .piecing.render import add_hook_3d
+    add_hook_3d(ax, hook, dict.fromkeys(hook.parts, _HOOK_COLOUR), alpha=0.3, coarse=False)
 
 
 def hook_points(hook) -> np.ndarray:

@@ -495,9 +495,9 @@ class YarnPiecingEnv(gym.Env):
     def _human_window(self):
         """The live window, or None (with one warning) where none can open."""
         if self._window is None and not self._no_window:
-            from .render import LiveWindow
+            from .render import FRAME_SIZE, LiveWindow
             try:
-                self._window = LiveWindow(self.renderer.size, f"yarn_env: {self.scene.name}")
+                self._window = LiveWindow(FRAME_SIZE, f"yarn_env: {self.scene.name}")
             except RuntimeError as exc:
                 self._no_window = True
                 gym.logger.warn(f"render_mode='human': {exc}; nothing is drawn (render() returns "

@@ -33,9 +33,11 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["HOOK_COLOURS", "LiveWindow", "Renderer", "add_hook_2d", "add_hook_3d", "gif_timing",
+__all__ = ["FRAME_SIZE", "HOOK_COLOURS", "LiveWindow", "Renderer", "add_hook_2d", "add_hook_3d", "gif_timing",
            "hook_triangles", "rollout_frames", "speed_label", "window_backend", "write_gif"]
 
+#: width and height [px] of a frame
+FRAME_SIZE = (960, 480)
 #: face colour of each hook part
 HOOK_COLOURS = {"eye": "tab:red", "arm": "0.45"}
 _YARN = "tab:blue"
@@ -82,7 +84,7 @@ def add_hook_3d(ax, hook, colours=None, alpha: float = 1.0, coarse: bool = True)
     for name, tri in hook_triangles(hook, coarse).items():
         colour = colours.get(name, "k")
         coll = Poly3DCollection(tri, facecolors=colour, edgecolors=colour, linewidths=0.0,
-                                alpha=alpha, shade=True)
+                                alpha=alpha, shade=alpha == 1.0)
         ax.add_collection3d(coll)
         out.append(coll)
     return out
@@ -97,11 +99,12 @@ def add_hook_2d(ax, hook, project, colours=None, alpha: float = 1.0, zorder: flo
     from matplotlib.collections import PolyCollection
 
     colours = HOOK_COLOURS if colours is None else colours
+    seam = 0.25 if alpha == 1.0 else 0.0  # opaque: edges of the face colour close the seams
     out = []
     for name, tri in hook_triangles(hook).items():
         flat = project(tri.reshape(-1, 3)).reshape(len(tri), 3, 2)
-        colour = colours.get(name, "k")  # edges of the face colour close the seams
-        coll = PolyCollection(flat, facecolors=colour, edgecolors=colour, linewidths=0.25,
+        colour = colours.get(name, "k")
+        coll = PolyCollection(flat, facecolors=colour, edgecolors=colour, linewidths=seam,
                               alpha=alpha, zorder=zorder)
         ax.add_collection(coll)
         out.append(coll)
@@ -161,7 +164,7 @@ class Renderer:
     caption : str
     """
 
-    def __init__(self, hook, scene, size: tuple[int, int] = (960, 480), caption: str = "") -> None:
+    def __init__(self, hook, scene, size: tuple[int, int] = FRAME_SIZE, caption: str = "") -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
@@ -171,8 +174,7 @@ class Renderer:
         self.fig = Figure(figsize=(size[0] / _DPI, size[1] / _DPI), dpi=_DPI)
         self.canvas = FigureCanvasAgg(self.fig)
         self._title = self.fig.text(0.5, 0.975, "", ha="center", va="top", fontsize=12)
-        self.ax3d = self.fig.add_axes((0.0, 0.0, 0.55, 0.93), projection="3d")
-        self.ax3d.view_init(elev=20, azim=-60)
+        self.ax3d = self.fig.add_axes((0.0, 0.0, 0.57, 0.95), projection="3d")
         self.ax_eye = self.fig.add_axes((0.615, 0.11, 0.36, 0.72))
         self._hook_artists: list = []
         self._keep = np.empty((0, 3))
@@ -204,10 +206,18 @@ class Renderer:
 
     def _setup_3d(self) -> None:
         ax = self.ax3d
+        # the camera looks across the eye's normal (120 deg from it in azimuth), so the
+        # yarn's passage through the eye is seen from the side; the eye view shows it face-on
+        n = self.hook.eye.normal
+        ax.view_init(elev=22, azim=math.degrees(math.atan2(n[1], n[0])) + 120.0)
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
-        ax.set_zlabel("z [m]")
+        ax.zaxis.set_rotate_label(False)  # upright, whichever side the camera is on
+        ax.set_zlabel("z [m]", rotation=90)
         ax.tick_params(labelsize=8)
+        from matplotlib.ticker import MaxNLocator
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(MaxNLocator(5))
         if not hasattr(self, "_yarn3d"):
             (self._yarn3d,) = ax.plot([], [], [], color=_YARN, lw=1.5, zorder=3)
             (self._path3d,) = ax.plot([], [], [], color=_PATH, ls="--", lw=1.2, zorder=2)
@@ -280,7 +290,7 @@ class Renderer:
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_zlim(lo[2], hi[2])
-        ax.set_box_aspect(tuple(hi - lo), zoom=0.95)
+        ax.set_box_aspect(tuple(hi - lo), zoom=1.0)
 
     # ------------------------------------------------------------------
     def draw(self, points: np.ndarray, t: float, task=None, gripper=None) -> np.ndarray:

@@ -70,7 +70,8 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
     gif : str or Path, optional
         Write a GIF of the rollout there: one frame per control step (every
         few steps where the GIF's shortest frame delay needs it), the last
-        frame held 1 s, the speed in each frame's title. The episode is run
+        frame held 1 s, the agent, the scene and the GIF's speed in each
+        frame's title. The episode is run
         a second time for the frames, framed from the start on the yarn's
         whole motion in the first run (the runs are identical: same seed).
     gif_slowdown : float
@@ -102,7 +103,7 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
         wall = time.perf_counter() - start
         if gif:
             stride, delay_ms, slowdown = gif_timing(env.control_dt, gif_slowdown)
-            env.renderer.caption = speed_label(slowdown)
+            env.renderer.caption = f"{agent_name} in {env.scene.name}; GIF {speed_label(slowdown)}"
             env.renderer.keep_in_view(reached)  # one framing for the whole GIF
             frames = []
             _episode(env, agent, frames, stride)
