@@ -128,6 +128,23 @@ def test_contact_point_is_drawn_on_the_failing_episode(late):
     assert magenta(rows[-1]["frame"]) > 20
 
 
+def test_a_randomized_scene_redraws_its_hook_each_episode():
+    env = YarnPiecingEnv(scene=SCENES / "piecing_random.toml", render_mode="rgb_array")
+    env.reset(seed=1)
+    env.render()
+    n_artists = len(env.renderer.ax_eye.collections) + len(env.renderer.ax3d.collections)
+    first = np.asarray(env.hook.eye.centre)
+    env.reset(seed=2)
+    env.render()
+    r = env.renderer
+    assert r.hook is env.hook and not np.allclose(env.hook.eye.centre, first)
+    assert len(r.ax_eye.collections) + len(r.ax3d.collections) == n_artists  # the old one removed
+    lo, hi = r.limits[:, 0], r.limits[:, 1]
+    assert np.all(env.hook.eye.centre >= lo) and np.all(env.hook.eye.centre <= hi)
+    assert r.yarn_diameter == env.scene.yarn.diameter
+    env.close()
+
+
 def test_a_mesh_hook_is_drawn_as_a_surface(tmp_path, table3):
     env, _ = table3
     s = env.hook.spec
@@ -152,25 +169,25 @@ def test_a_mesh_hook_is_drawn_as_a_surface(tmp_path, table3):
     r.close()
 
 
-def test_human_mode_without_a_display_warns_once_and_runs(monkeypatch):
-    """Without a display matplotlib picks Agg; the env then warns once, draws nothing
-    and plays the episode exactly as without rendering."""
+def test_human_mode_without_a_display_warns_once_and_runs(monkeypatch, caplog):
+    """Without a display matplotlib picks Agg; the env then logs one warning, draws
+    nothing and plays the episode exactly as without rendering."""
     import matplotlib.pyplot as plt
     monkeypatch.setattr(plt, "get_backend", lambda: "agg")
     assert render.window_backend() is None
-    with pytest.warns(UserWarning, match="no window can open.*rgb_array"):
-        human = YarnPiecingEnv(render_mode="human")
-        obs_h, _ = human.reset(seed=0)
+    human = YarnPiecingEnv(render_mode="human")
     plain = YarnPiecingEnv()
-    obs_p, _ = plain.reset(seed=0)
-    import warnings
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")  # warned once only
+    with caplog.at_level("WARNING", logger="yarn_env.piecing.env"):
+        obs_h, _ = human.reset(seed=0)
+        obs_p, _ = plain.reset(seed=0)
         for _ in range(3):
             a = np.array([0.0, 0.3, 0.3], np.float32)
             assert human.render() is None
             obs_h = human.step(a)[0]
             obs_p = plain.step(a)[0]
+    warned = [r.getMessage() for r in caplog.records if r.name == "yarn_env.piecing.env"]
+    assert len(warned) == 1
+    assert "no window can open" in warned[0] and "render_mode='rgb_array'" in warned[0]
     assert obs_h.tobytes() == obs_p.tobytes()
     assert human._renderer is None  # nothing was drawn
     human.close()

@@ -242,10 +242,11 @@ class YarnPiecingEnv(gym.Env):
     marked once the hook is touched, and the eye seen along its normal.
     ``render_mode="human"``: ``reset()`` and every ``step()`` show the frame
     in a matplotlib window, paced to at most real time (drawing a frame takes
-    about 0.1 s, so a 10 ms control step plays slower); ``render()`` returns
-    None. Where no window can open (no display: the backend matplotlib picks
-    is Agg; or ``MPLBACKEND`` names a file backend) the env warns once and
-    draws nothing; everything else runs as without rendering.
+    longer than a 10 ms control step, so the window plays slower); ``render()``
+    returns None. Where no window can open (no display: the backend matplotlib picks
+    is Agg; or ``MPLBACKEND`` names a file backend) the env logs one warning
+    (logger ``yarn_env.piecing.env``) and draws nothing; everything else runs
+    as without rendering.
 
     ## Version History
     * v0: initial version (Case 2 scene, pigtail hook, Table 3 solvable;
@@ -356,11 +357,8 @@ class YarnPiecingEnv(gym.Env):
         self.task.reset_episode(self.sampler(self.state.q, out=self._points))
         obs = self._observation()
         self._last_obs = obs
-        if self._renderer is not None:  # a new episode; a randomized scene has a new hook
-            if self._renderer.hook is self.hook:
-                self._renderer.reset()
-            else:
-                self._renderer.set_hook(self.hook)
+        if self._renderer is not None:  # a randomized scene has a new hook and yarn
+            self._renderer.reset(self.hook, self.scene)
         if self.render_mode == "human":
             self.render()
         info = {"t": 0.0, "is_success": False, "in_eye": False,
@@ -500,9 +498,9 @@ class YarnPiecingEnv(gym.Env):
                 self._window = LiveWindow(FRAME_SIZE, f"yarn_env: {self.scene.name}")
             except RuntimeError as exc:
                 self._no_window = True
-                gym.logger.warn(f"render_mode='human': {exc}; nothing is drawn (render() returns "
-                                "None). Use render_mode='rgb_array' for frames, or "
-                                "`yarn-env replay ... --gif FILE` for a GIF.")
+                log.warning("render_mode='human': %s; nothing is drawn (render() returns None). "
+                            "Use render_mode='rgb_array' for frames, or `yarn-env replay ... "
+                            "--gif FILE` for a GIF.", exc)
         return self._window
 
     def close(self):

@@ -149,7 +149,7 @@ class Renderer:
     ----------
     hook : yarn_env.piecing.hook.Hook
     scene : yarn_env.scene.Scene
-        For the yarn's diameter.
+        For the yarn's diameter [m].
     size : (int, int)
         Image width and height [px].
     caption : str
@@ -179,76 +179,80 @@ class Renderer:
         self._hook_artists: list = []
         self._keep = np.empty((0, 3))
         self.hook = None
-        self.set_hook(hook)
+        self._build_3d()
+        self._build_eye()
+        self._draw_hook(hook)
+        self.reset()
+
+    def _build_3d(self) -> None:
+        from matplotlib.ticker import MaxNLocator
+
+        ax = self.ax3d
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.zaxis.set_rotate_label(False)  # upright, whichever side the camera is on
+        ax.set_zlabel("z [m]", rotation=90)
+        ax.tick_params(labelsize=8)
+        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
+            axis.set_major_locator(MaxNLocator(5))
+        (self._yarn3d,) = ax.plot([], [], [], color=_YARN, lw=1.5)
+        (self._path3d,) = ax.plot([], [], [], color=_PATH, ls="--", lw=1.2)
+        (self._grip3d,) = ax.plot([], [], [], "s", color="k", ms=6)
+        (self._contact3d,) = ax.plot([], [], [], "X", color=_CONTACT, mec="k", ms=13)
+
+    def _build_eye(self) -> None:
+        e = self.ax_eye
+        e.set_aspect("equal")
+        e.set_xlabel("hook x (toward the arm) [mm]")
+        e.set_ylabel("hook y [mm]")
+        e.set_title("the eye, seen along its normal", fontsize=10)
+        (self._rim2d,) = e.plot([], [], ":", color=HOOK_COLOURS["eye"], lw=0.8)
+        (self._yarn2d,) = e.plot([], [], color=_YARN, alpha=0.6, solid_capstyle="round", zorder=3)
+        (self._cross2d,) = e.plot([], [], "o", color=_YARN, mec="k", ms=5, zorder=4)
+        (self._contact2d,) = e.plot([], [], "X", color=_CONTACT, mec="k", ms=13, zorder=5)
+        self._text = e.text(0.02, 0.98, "", transform=e.transAxes, va="top",
+                            family="monospace", fontsize=8, zorder=6)
 
     # ------------------------------------------------------------------
-    def set_hook(self, hook) -> None:
-        """Draw ``hook`` (a new episode's, for randomized scenes) and start a new episode."""
+    def _draw_hook(self, hook) -> None:
+        """Draw ``hook`` in both views (in place of the one drawn before)."""
         for artist in self._hook_artists:
             artist.remove()
         self.hook = hook
         self._rot = np.asarray(hook.spec.frame)  # hook -> world, columns x, y, z
         self._centre = np.asarray(hook.eye.centre)
         self._hook_pts = np.vstack([t.reshape(-1, 3) for t in hook_triangles(hook, True).values()])
-        self._setup_3d()
-        self._setup_eye()
-        self.reset()
+        # the camera looks across the eye's normal (120 deg from it in azimuth), so the
+        # yarn's passage through the eye is seen from the side; the eye view shows it face-on
+        n = hook.eye.normal
+        self.ax3d.view_init(elev=22, azim=math.degrees(math.atan2(n[1], n[0])) + 120.0)
+        self._hook_artists = add_hook_3d(self.ax3d, hook)
+        e = self.ax_eye
+        r_in = hook.eye.inner_radius * 1e3
+        lim = 2.5 * r_in
+        e.set_xlim(-lim, lim)
+        e.set_ylim(-lim, lim)
+        self._hook_artists += add_hook_2d(e, hook, lambda p: self._local(p)[:, :2] * 1e3)
+        phi = np.linspace(0, 2 * math.pi, 97)
+        self._rim2d.set_data(r_in * np.cos(phi), r_in * np.sin(phi))
 
-    def reset(self) -> None:
+    def reset(self, hook=None, scene=None) -> None:
         """Start a new episode: the gripper's path and the contact mark are cleared and
-        the framing is fitted again at the next frame."""
+        the framing is fitted again at the next frame. ``hook``, ``scene``: the episode's
+        (a randomized scene draws a new hook and yarn diameter), default the last ones."""
+        if hook is not None and hook is not self.hook:
+            self._draw_hook(hook)
+        if scene is not None:
+            self.yarn_diameter = float(scene.yarn.diameter)
+        e = self.ax_eye  # the yarn at its true width in the eye view
+        pt_per_mm = e.get_position().width * self.size[0] / np.diff(e.get_xlim())[0] * 72.0 / _DPI
+        self._yarn2d.set_linewidth(max(1.0, self.yarn_diameter * 1e3 * pt_per_mm))
         self._path: list[np.ndarray] = []
         self._last_t = -math.inf
         self.limits = None
         self._contact3d.set_data_3d([], [], [])
         self._contact2d.set_data([], [])
         self._legend(False)
-
-    def _setup_3d(self) -> None:
-        ax = self.ax3d
-        # the camera looks across the eye's normal (120 deg from it in azimuth), so the
-        # yarn's passage through the eye is seen from the side; the eye view shows it face-on
-        n = self.hook.eye.normal
-        ax.view_init(elev=22, azim=math.degrees(math.atan2(n[1], n[0])) + 120.0)
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.zaxis.set_rotate_label(False)  # upright, whichever side the camera is on
-        ax.set_zlabel("z [m]", rotation=90)
-        ax.tick_params(labelsize=8)
-        from matplotlib.ticker import MaxNLocator
-        for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
-            axis.set_major_locator(MaxNLocator(5))
-        if not hasattr(self, "_yarn3d"):
-            (self._yarn3d,) = ax.plot([], [], [], color=_YARN, lw=1.5, zorder=3)
-            (self._path3d,) = ax.plot([], [], [], color=_PATH, ls="--", lw=1.2, zorder=2)
-            (self._grip3d,) = ax.plot([], [], [], "s", color="k", ms=6, zorder=4)
-            (self._contact3d,) = ax.plot([], [], [], "X", color=_CONTACT, mec="k", ms=13, zorder=5)
-        self._hook_artists = add_hook_3d(ax, self.hook)
-
-    def _setup_eye(self) -> None:
-        e = self.ax_eye
-        lim = 2.5 * self.hook.eye.inner_radius * 1e3
-        e.set_xlim(-lim, lim)
-        e.set_ylim(-lim, lim)
-        e.set_aspect("equal")
-        e.set_xlabel("hook x (toward the arm) [mm]")
-        e.set_ylabel("hook y [mm]")
-        e.set_title("the eye, seen along its normal", fontsize=10)
-        self._hook_artists += add_hook_2d(e, self.hook, lambda p: self._local(p)[:, :2] * 1e3)
-        if not hasattr(self, "_yarn2d"):
-            # points per mm, to draw the yarn at its thickness
-            width_px = e.get_position().width * self.size[0]
-            pt_per_mm = width_px / (2 * lim) * 72.0 / _DPI
-            (self._rim2d,) = e.plot([], [], ":", color=HOOK_COLOURS["eye"], lw=0.8)
-            (self._yarn2d,) = e.plot([], [], color=_YARN, alpha=0.6, solid_capstyle="round",
-                                     lw=max(1.0, self.yarn_diameter * 1e3 * pt_per_mm), zorder=3)
-            (self._cross2d,) = e.plot([], [], "o", color=_YARN, mec="k", ms=5, zorder=4)
-            (self._contact2d,) = e.plot([], [], "X", color=_CONTACT, mec="k", ms=13, zorder=5)
-            self._text = e.text(0.02, 0.98, "", transform=e.transAxes, va="top",
-                                family="monospace", fontsize=8, zorder=6)
-        phi = np.linspace(0, 2 * math.pi, 97)
-        r_in = self.hook.eye.inner_radius * 1e3
-        self._rim2d.set_data(r_in * np.cos(phi), r_in * np.sin(phi))
 
     def _legend(self, contact: bool) -> None:
         from matplotlib.lines import Line2D
