@@ -194,6 +194,23 @@ def test_human_mode_without_a_display_warns_once_and_runs(monkeypatch, caplog):
     plain.close()
 
 
+def test_human_mode_shows_every_step_in_a_window():
+    """Where a display exists (skipped without one): the window shows the frame of the
+    last step, and render() returns None."""
+    if render.window_backend() is None:
+        pytest.skip("no display: matplotlib has no window backend here")
+    env = YarnPiecingEnv(render_mode="human")
+    env.reset(seed=0)
+    for _ in range(2):
+        env.step(np.array([0.0, 0.3, 0.3], np.float32))
+    assert env.render() is None and env._window.is_open
+    shown = np.asarray(env._window._image.get_array())
+    expected = env.renderer.draw(env.model.centreline(env.state.q, 16), env.state.t, env.task,
+                                 gripper=env.state.q[env.model.drive])
+    assert shown.shape == (480, 960, 3) and np.array_equal(shown, expected)
+    env.close()
+
+
 @pytest.mark.parametrize("name, expected", [("TkAgg", "TkAgg"), ("QtAgg", "QtAgg"),
                                             ("pdf", None),
                                             ("module://matplotlib_inline.backend_inline", None)])
