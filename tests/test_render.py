@@ -31,7 +31,7 @@ def _episode(agent_name: str):
     done = False
     while True:
         frame = env.render()
-        nodes = env.state.q.reshape(env.model.n_nodes, 12)[:, :3].copy()
+        nodes = env.model.positions(env.state.q)
         rows.append({"frame": frame, "nodes": nodes, "line": env.yarn_points,
                      "limits": env.renderer.limits.copy(), "contact": env.task.contact})
         if done:

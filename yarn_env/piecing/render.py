@@ -481,9 +481,13 @@ def write_gif(frames, path, fps: float = 20.0, hold_last: float = 1.0) -> Path:
 
     Above 50 frames/s (:data:`GIF_MIN_DELAY_MS`) every ``stride``-th frame is
     kept, and the last, so the GIF still plays at the pace ``fps`` asks for
-    (:func:`gif_timing`). The last frame is held ``hold_last`` [s] more.
+    (:func:`gif_timing`). The last frame is held ``hold_last`` [s] more. All
+    frames share one palette (from the first and last frames' pixels and a
+    sample of the others), without dithering, so that a frame is stored as
+    its change from the one before; a frame equal to the one before is merged
+    into it (its time added), so the GIF's pace is kept.
     """
-    import imageio.v3 as iio
+    from PIL import Image
 
     frames = [np.asarray(f, dtype=np.uint8) for f in frames]
     if not frames:
@@ -496,6 +500,13 @@ def write_gif(frames, path, fps: float = 20.0, hold_last: float = 1.0) -> Path:
         kept.append(frames[-1])
     durations = [delay_ms] * len(kept)
     durations[-1] += 10 * round(100 * hold_last)
+    # the palette's colours: every pixel of the first and last frames, every 16th of the others
+    sample = np.concatenate([kept[0].reshape(-1, 3), kept[-1].reshape(-1, 3)]
+                            + [f[::4, ::4].reshape(-1, 3) for f in kept[1:-1]])
+    palette = Image.fromarray(sample[:, None, :]).quantize(
+        colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    images = [Image.fromarray(f).quantize(palette=palette, dither=Image.Dither.NONE) for f in kept]
     path = Path(path)
-    iio.imwrite(path, np.stack(kept), extension=".gif", duration=durations, loop=0)
+    images[0].save(path, format="GIF", save_all=True, append_images=images[1:],
+                   duration=durations, loop=0)
     return path
