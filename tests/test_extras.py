@@ -28,7 +28,7 @@ def extras() -> dict[str, list[str]]:
 
 @pytest.mark.parametrize("extra, package", [
     ("rl", "stable-baselines3"), ("rl", "torch"), ("rl", "tensorboard"),
-    ("viz", "imageio"), ("viz", "moviepy"), ("viz", "pygame"),
+    ("viz", "moviepy"),
 ])
 def test_each_feature_package_is_in_its_extra(extra, package):
     assert any(req.split("=")[0].split(">")[0].strip() == package for req in extras()[extra])
@@ -39,25 +39,21 @@ def test_the_test_extra_installs_rl_and_viz():
 
 
 def test_require_names_the_extra(monkeypatch):
-    for name in ("imageio", "imageio.v3"):   # as if not installed (also when imported before)
-        monkeypatch.setitem(sys.modules, name, None)
+    monkeypatch.setitem(sys.modules, "moviepy", None)   # as if not installed
     with pytest.raises(MissingDependencyError) as exc:
-        require("imageio.v3", "viz", "--gif", package="imageio")
-    assert str(exc.value) == "--gif needs imageio, which is not installed: pip install 'yarn_env[viz]'"
+        require("moviepy", "viz", "RecordVideo")
+    assert str(exc.value) == "RecordVideo needs moviepy, which is not installed: pip install 'yarn_env[viz]'"
     assert isinstance(exc.value, ImportError)
     assert require("numpy", "core", "arrays") is np
 
 
-def test_gif_without_imageio_is_one_line_before_the_episode(capsys, monkeypatch, tmp_path):
-    import yarn_env.piecing.env
+def test_gif_needs_no_extra(monkeypatch, tmp_path):
+    """GIFs are written with Pillow (a matplotlib dependency): no imageio needed."""
+    from yarn_env.piecing.render import write_gif
     monkeypatch.setitem(sys.modules, "imageio", None)
-    monkeypatch.setattr(yarn_env.piecing.env.YarnPiecingEnv, "reset",
-                        lambda *a, **k: pytest.fail("the episode ran before the check"))
-    gif = tmp_path / "r.gif"
-    assert main(["replay", "paper_piecing", "--agent", "table3", "--gif", str(gif)]) == 2
-    err = capsys.readouterr().err
-    assert err == "yarn-env: error: --gif needs imageio, which is not installed: pip install 'yarn_env[viz]'\n"
-    assert not gif.exists()
+    frames = [np.full((8, 8, 3), c, np.uint8) for c in (0, 255)]
+    path = write_gif(frames, tmp_path / "a.gif", fps=10.0)
+    assert path.stat().st_size > 0
 
 
 def test_tensorboard_flag_without_tensorboard_exits_2_naming_rl(capsys, monkeypatch, tmp_path):
@@ -92,25 +88,3 @@ def test_record_video_writes_an_mp4(tmp_path):
     env.close()
     videos = list(folder.glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
-
-
-def test_human_rendering_opens_a_window_of_the_frame_size(monkeypatch):
-    monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")   # no display needed
-    monkeypatch.setenv("SDL_AUDIODRIVER", "dummy")
-    pygame = pytest.importorskip("pygame")
-    with pytest.warns(UserWarning, match="HumanRendering wrapper is being applied"):
-        env = gym.make(ENV_ID, render_mode="human", **SHORT)
-    try:
-        env.reset(seed=0)
-        env.step(np.zeros(3, np.float32))
-        frame = env.unwrapped.render()
-        surface = pygame.display.get_surface()
-        assert surface is not None and surface.get_size() == (frame.shape[1], frame.shape[0])
-    finally:
-        env.close()
-
-
-def test_direct_human_mode_points_to_gymnasium_make_and_viz():
-    from yarn_env.piecing.env import YarnPiecingEnv
-    with pytest.raises(ValueError, match=r"render_mode = 'human'.*gymnasium.make.*pip install 'yarn_env\[viz\]'"):
-        YarnPiecingEnv(render_mode="human")

@@ -5,11 +5,12 @@ The extras of ``pyproject.toml`` and what needs them:
 | extra | packages | for |
 |---|---|---|
 | ``rl`` | torch, stable-baselines3, tensorboard | ``python -m agents.train`` (``--tensorboard``), trained agents |
-| ``viz`` | imageio, moviepy, pygame | ``--gif``; Gymnasium's ``RecordVideo`` (moviepy) and ``render_mode="human"`` (pygame) |
+| ``viz`` | moviepy | Gymnasium's ``RecordVideo`` |
 
-:func:`require` imports a module or raises
-:class:`~yarn_env.errors.MissingDependencyError` (an ``ImportError``) that
-names the extra, e.g. ``--gif needs imageio: pip install 'yarn_env[viz]'``.
+GIFs (``--gif``) are written with Pillow and ``render_mode="human"`` draws in a
+matplotlib window, both of the base install. :func:`require` imports a module or
+raises :class:`~yarn_env.errors.MissingDependencyError` (an ``ImportError``) that
+names the extra, e.g. ``--tensorboard needs tensorboard: pip install 'yarn_env[rl]'``.
 """
 from __future__ import annotations
 
