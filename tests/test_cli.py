@@ -62,7 +62,8 @@ def test_bad_value_for_static(capsys):
 def test_missing_scene_file(capsys, tmp_path):
     missing = tmp_path / "nope.toml"
     assert main(["simulate", str(missing)]) == 2
-    assert one_error_line(capsys) == f"scene = '{missing}': expected an existing TOML scene file"
+    assert one_error_line(capsys).startswith(f"scene = '{missing}': expected an existing TOML scene file "
+                                             "or the name of a bundled scene (cantilever, paper_drop, ")
 
 
 @pytest.mark.parametrize("content, allowed", [
@@ -122,7 +123,9 @@ def test_out_with_force_overwrites(capsys, tmp_path):
     assert main(["simulate", DROP, "--out", str(target), "--force", "--json"] + CHEAP) == 0
     result = json.loads(capsys.readouterr().out)
     with np.load(target) as data:
-        assert data["q"].shape == (result["steps"] + 1, 12 * 3) and np.all(np.isfinite(data["q"]))
+        # the bundled scene's cable element: 6 coordinates per node, 3 nodes
+        assert data["q"].shape == (result["steps"] + 1, 6 * 3) and np.all(np.isfinite(data["q"]))
+        assert data["positions"].shape == (result["steps"] + 1, 3, 3)
         assert data["t"][-1] == pytest.approx(0.005, abs=1e-12)
 
 

@@ -112,3 +112,8 @@ class ValidityError(SimulationError):
         self.limit = float(limit)
         super().__init__(f"outside the yarn model's validity: {quantity} reached {value:.3g} "
                          f"(limit {limit:g})", t, step, q, v)
+
+
+class MissingDependencyError(YarnEnvError, ImportError):
+    """An optional package that a feature needs is not installed; the message names
+    the extra of yarn_env that installs it (``pip install 'yarn_env[viz]'``)."""

@@ -19,7 +19,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..envs_registration import ENV_ID
+from ..bundled import scenes_dir
+from ..envs_registration import (DEFAULT_CONTROL_DT, DEFAULT_MAX_EPISODE_TIME, DEFAULT_SCENE_NAME, ENV_ID,
+                                 episode_steps)
 from ..errors import SceneError, SimulationError, ValidityError, unknown_key_error
 from .hook import HookSpec, HookSpecError, build_hook
 from ..solvers import make_integrator
@@ -33,7 +35,8 @@ log = logging.getLogger(__name__)
 __all__ = ["DEFAULT_SCENE", "ENV_ID", "EnvSettings", "YarnPiecingEnv", "load_hook"]
 
 #: the bundled Case 2 scene (Li et al. 2019, Table 3) with its guide hook
-DEFAULT_SCENE = Path(__file__).resolve().parents[2] / "scenes" / "paper_piecing.toml"
+#: (``scenes/paper_piecing.toml``; in a wheel, package data: :mod:`yarn_env.bundled`)
+DEFAULT_SCENE = scenes_dir() / f"{DEFAULT_SCENE_NAME}.toml"
 
 #: bound [m/s] of the optional velocity observations (values beyond are clipped)
 VELOCITY_BOUND = 50.0
@@ -57,8 +60,8 @@ class EnvSettings:
         The ``[env.reward]`` sub-table.
     """
 
-    control_dt: float = 0.01
-    max_episode_time: float = 0.4
+    control_dt: float = DEFAULT_CONTROL_DT
+    max_episode_time: float = DEFAULT_MAX_EPISODE_TIME
     success_min_time: float = 0.0
     reward: RewardWeights = field(default_factory=RewardWeights)
 
@@ -128,7 +131,7 @@ class YarnPiecingEnv(gym.Env):
     eye of the guide hook through the pigtail's gap, never touching the hook.
     The yarn has no contact response, so any touch of the hook's wire (eye or
     support arm) ends the episode as a failure. The paper's Table 3 schedule
-    (``agents.get_agent("table3")``) solves the bundled scene.
+    (``yarn_env.piecing.schedules.get_agent("table3")``) solves the bundled scene.
 
     All quantities are SI (m, s, m/s) in the world frame: X along the straight
     yarn, Z up (gravity -Z). The hook pose and size are in the scene's
@@ -208,9 +211,10 @@ class YarnPiecingEnv(gym.Env):
     the hook is touched (checked at every physics sub-step by a conservative
     swept test; the physics stops at that sub-step, ``info["reason"] =
     "contact: <part>"``). *Truncated* at ``max_episode_time``
-    (``"time_limit"``), when the yarn leaves the model's validity (a strain
-    beyond :data:`~yarn_env.validity.STRAIN_LIMIT`: ``"model_invalid:
-    <message>"``) or when the simulation fails (a
+    (``"time_limit"``: after ``max_episode_steps = ceil(max_episode_time /
+    control_dt)`` control steps, 40 in the bundled scene), when the yarn leaves the
+    model's validity (a strain beyond :data:`~yarn_env.validity.STRAIN_LIMIT`:
+    ``"model_invalid: <message>"``) or when the simulation fails (a
     :class:`~yarn_env.errors.SimulationError`: ``"blow_up: <message>"``; the
     last good observation is returned), and so when a reward term or the
     observation is not finite (``"non_finite: <what>"``, reward 0): the env
@@ -220,7 +224,8 @@ class YarnPiecingEnv(gym.Env):
     ## Info
     ``t`` [s], ``reward_terms``, ``is_success``, ``in_eye``, ``eye_distance`` [m],
     ``eye_radial_distance`` [m] (of the crossing; None when not in the eye),
-    ``contact`` (None or ``{"part", "t"}``), ``min_clearance`` (per part, over
+    ``contact`` (None or ``{"part", "t", "point"}``: the first contact, its time [s] and
+    the nearest point of the touched part's surface [m]), ``min_clearance`` (per part, over
     the episode) [m], ``reason`` (at the end), ``warnings`` (list of str: where
     the episode left the model's validity, :mod:`yarn_env.validity`; empty when
     it did not).
@@ -234,17 +239,39 @@ class YarnPiecingEnv(gym.Env):
     | Parameter            | Default                     | Description                              |
     |----------------------|-----------------------------|------------------------------------------|
     | `scene`              | `scenes/paper_piecing.toml` | scene file (or a loaded `Scene`)         |
-    | `render_mode`        | `None`                      | `"rgb_array"`: a matplotlib 3D view      |
+    | `render_mode`        | `None`                      | `"rgb_array"` or `"human"` (Rendering)   |
     | `observe_velocities` | `False`                     | append node velocities                   |
     | `overrides`          | `()`                        | `"section.key=value"` strings (`--set`)  |
     | `max_episode_time`   | `[env]` value or 0.4 s      | truncation time [s]                      |
     | `observe_hook`       | `False`                     | append the eye centre (3, m) and normal (3) |
     | `observe_time`       | `False`                     | append `t / max_episode_time` (1)        |
 
+    ``scene`` may also be the name of a bundled scene (``"piecing_random"``;
+    an existing file of that name wins). ``gymnasium.make`` adds a
+    ``TimeLimit`` of the registered ``max_episode_steps`` (40: the default
+    scene's limit), which ends an episode at the same step as the
+    environment's own truncation. An episode longer than 40 steps (a larger
+    ``max_episode_time`` or a scene with one) needs
+    ``gymnasium.make(..., max_episode_steps=env.unwrapped.max_episode_steps)``
+    (or ``-1``, no ``TimeLimit``), or the wrapper cuts it short.
+
     Physics sub-steps are the integrator's accepted steps (generalized-alpha:
     the scene's ``solver.dt``, or less where a step was cut; RK45: the
     control step split into chunks of at most ``solver.dt``); the contact
     check runs after every sub-step.
+
+    ## Rendering
+    ``render_mode="rgb_array"``: ``render()`` returns a ``(480, 960, 3) uint8``
+    frame (:class:`~yarn_env.piecing.render.Renderer`): a 3D view framed on the yarn,
+    the gripper's path and the hook, with a legend and the contact point
+    marked once the hook is touched, and the eye seen along its normal.
+    ``render_mode="human"``: ``reset()`` and every ``step()`` show the frame
+    in a matplotlib window, paced to at most real time (drawing a frame takes
+    longer than a 10 ms control step, so the window plays slower); ``render()``
+    returns None. Where no window can open (no display: the backend matplotlib picks
+    is Agg; or ``MPLBACKEND`` names a file backend) the env logs one warning
+    (logger ``yarn_env.piecing.env``) and draws nothing; everything else runs
+    as without rendering.
 
     ## Version History
     * v0: initial version (Case 2 scene, pigtail hook, Table 3 solvable;
@@ -252,14 +279,17 @@ class YarnPiecingEnv(gym.Env):
       observations, off by default).
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
 
     def __init__(self, scene: str | Path | Scene | None = None, render_mode: str | None = None,
                  observe_velocities: bool = False, overrides=(), max_episode_time: float | None = None,
                  observe_hook: bool = False, observe_time: bool = False):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            hint = ("; for a window use gymnasium.make(..., render_mode='human'), gymnasium's "
+                    "HumanRendering on the 'rgb_array' frames (needs pygame: pip install "
+                    "'yarn_env[viz]')" if render_mode == "human" else "")
             raise ValueError(f"render_mode = {render_mode!r}: expected None or one of "
-                             f"{self.metadata['render_modes']}")
+                             f"{self.metadata['render_modes']}{hint}")
         if isinstance(scene, Scene):
             scene = with_changes(scene, overrides) if overrides else scene
         else:
@@ -277,6 +307,8 @@ class YarnPiecingEnv(gym.Env):
                              "(no episode could succeed)")
         self.max_episode_time = float(max_episode_time)
         self.control_dt = self.settings.control_dt
+        #: control steps after which an episode is truncated
+        self.max_episode_steps = episode_steps(self.max_episode_time, self.control_dt)
         self.v_max = scene.gripper.v_max
         self.ramp = scene.gripper.ramp
         if self.ramp > self.control_dt:
@@ -319,6 +351,8 @@ class YarnPiecingEnv(gym.Env):
         self._done = False
         self._last_obs: np.ndarray | None = None
         self._renderer = None
+        self._window = None
+        self._no_window = False
 
     def _build(self, scene: Scene) -> None:
         """Physics, hook and task of ``scene`` (at construction, and per episode
@@ -361,6 +395,10 @@ class YarnPiecingEnv(gym.Env):
         self.task.reset_episode(self.sampler(self.state.q, out=self._points))
         obs = self._observation()
         self._last_obs = obs
+        if self._renderer is not None:  # a randomized scene has a new hook and yarn
+            self._renderer.reset(self.hook, self.scene)
+        if self.render_mode == "human":
+            self.render()
         info = {"t": 0.0, "is_success": False, "in_eye": False,
                 "contact": self.task.contact, "min_clearance": dict(self.task.min_clearance)}
         return obs.copy(), info
@@ -422,7 +460,7 @@ class YarnPiecingEnv(gym.Env):
             log.warning("episode truncated: %s", info["reason"])
             return self._last_obs.copy(), 0.0, False, True, info
         terminated = status.success or self.task.contact is not None
-        truncated = not terminated and state.t >= self.max_episode_time - 1e-9
+        truncated = not terminated and self._steps >= self.max_episode_steps
         info = self._info(status, terms)
         if terminated:
             info["reason"] = "success" if status.success else f"contact: {self.task.contact['part']}"
@@ -430,6 +468,8 @@ class YarnPiecingEnv(gym.Env):
             info["reason"] = "time_limit"
         self._done = terminated or truncated
         self._last_obs = obs
+        if self.render_mode == "human":
+            self.render()
         return obs.copy(), float(reward), bool(terminated), bool(truncated), info
 
     # ------------------------------------------------------------------
@@ -475,18 +515,49 @@ class YarnPiecingEnv(gym.Env):
         """Centre-line samples ``(n_samples, 3)`` [m] of the current state (a copy)."""
         return self.sampler(self.state.q)
 
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
-            return None
+    @property
+    def renderer(self):
+        """The :class:`~yarn_env.piecing.render.Renderer` that draws the frames (made on first use;
+        set its ``caption`` to label them)."""
         if self._renderer is None:
             from .render import Renderer
             self._renderer = Renderer(self.hook, self.scene)
+        return self._renderer
+
+    def render(self):
+        """The current frame ``(480, 960, 3) uint8`` (``"rgb_array"``), or None after showing
+        it in the window (``"human"``; see Rendering in the class docstring)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; pass render_mode='rgb_array'")
+            return None
         if self.state is None:
             raise RuntimeError("call reset() before render()")
-        return self._renderer.draw(self.model.centreline(self.state.q, 16), self.state.t, self.task)
+        if self.render_mode == "human" and self._human_window() is None:
+            return None
+        frame = self.renderer.draw(self.model.centreline(self.state.q, 16), self.state.t, self.task,
+                                   gripper=self.state.q[self.model.drive])
+        if self.render_mode == "rgb_array":
+            return frame
+        self._window.show(frame, self.control_dt)
+        return None
+
+    def _human_window(self):
+        """The live window, or None (with one warning) where none can open."""
+        if self._window is None and not self._no_window:
+            from .render import FRAME_SIZE, LiveWindow
+            try:
+                self._window = LiveWindow(FRAME_SIZE, f"yarn_env: {self.scene.name}")
+            except RuntimeError as exc:
+                self._no_window = True
+                log.warning("render_mode='human': %s; nothing is drawn (render() returns None). "
+                            "Use render_mode='rgb_array' for frames, or `yarn-env replay ... "
+                            "--gif FILE` for a GIF.", exc)
+        return self._window
 
     def close(self):
+        if self._window is not None:
+            self._window.close()
+            self._window = None
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
