@@ -8,6 +8,7 @@ from yarn_env.solvers import RK45, GeneralizedAlpha
 from yarn_env.physics.model import build_model
 
 from .conftest import make_scene
+from .reference_newton import ReferenceGeneralizedAlpha
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +107,7 @@ def test_gripper_motion_met_to_round_off():
     np.testing.assert_allclose(tr.snapshots[:, -1], expect, atol=1e-14)
 
 
-class _CheckedGeneralizedAlpha(GeneralizedAlpha):
+class _CheckedGeneralizedAlpha(ReferenceGeneralizedAlpha):
     """Records, after each converged Newton iteration, the correction that a Jacobian
     built at the accepted iterate still asks for [m, -]."""
 
@@ -136,7 +137,6 @@ def test_accepted_newton_iterates_pass_a_fresh_check():
     s = sc.solver
     integ = _CheckedGeneralizedAlpha(dt=s.dt, rho_inf=s.rho_inf, newton_tol=s.newton_tol,
                                      max_iter=s.newton_max_iter, jacobian_reuse=s.jacobian_reuse)
-    integ.compiled = False  # the Python loop; the compiled one is checked against it below
     tr = simulate(sc, integrator=integ, record=False)
     assert tr.rejected == 0 and len(integ.left) == tr.steps == 80
     assert max(integ.left) <= 10 * s.newton_tol
@@ -149,19 +149,17 @@ def test_accepted_newton_iterates_pass_a_fresh_check():
     ['effects.viscosity.model="axial"', "solver.jacobian_reuse=5"],  # whipping, modified Newton
 ])
 def test_compiled_step_equals_the_python_loop(overrides):
-    """The compiled step (ga_kernel) follows the rules of the Python Newton loop: the same
+    """The compiled step (ga_kernel) follows the rules of the Python Newton loop
+    (tests/reference_newton.py): the same
     accepted steps, corrections and factorizations, the same states up to round-off
     (its band LU is not LAPACK's)."""
     from yarn_env.scene import load_scene
     from yarn_env.simulate import simulate
     sc = load_scene("scenes/paper_drop.toml", overrides + ["run.t_end=0.1", "run.report_times=[0.1]"])
     runs = []
-    for compiled in (True, False):
-        integ = GeneralizedAlpha(dt=sc.solver.dt, rho_inf=sc.solver.rho_inf,
-                                 newton_tol=sc.solver.newton_tol,
-                                 max_iter=sc.solver.newton_max_iter,
-                                 jacobian_reuse=sc.solver.jacobian_reuse)
-        integ.compiled = compiled
+    for kind in (GeneralizedAlpha, ReferenceGeneralizedAlpha):
+        integ = kind(dt=sc.solver.dt, rho_inf=sc.solver.rho_inf, newton_tol=sc.solver.newton_tol,
+                     max_iter=sc.solver.newton_max_iter, jacobian_reuse=sc.solver.jacobian_reuse)
         runs.append(simulate(sc, integrator=integ))
     fast, slow = runs
     assert fast.steps == slow.steps >= 100 and fast.rejected == slow.rejected
@@ -187,3 +185,24 @@ def test_paper_piecing_undamped_bending_without_step_failures(viscosity, drag):
                                                   f'effects.drag.model="{drag}"'])
     tr = simulate(sc, record=False)
     assert tr.rejected <= 1 and np.all(np.isfinite(tr.snapshots))
+
+
+def test_a_term_without_a_compiled_slot_is_refused():
+    """One Newton: generalized-alpha steps only models whose terms are all compiled; a
+    term that declares no ``fused_slot`` is named in the error (no silent slow path)."""
+    from yarn_env.physics.fused import FusedTerms
+    from yarn_env.physics.terms.base import ForceTerm
+
+    class Custom(ForceTerm):
+        name = "custom"
+
+        def add_force(self, q, v, t, out):
+            pass
+
+    m = build_model(make_scene())
+    terms = m.terms + (Custom(),)
+    object.__setattr__(m, "terms", terms)
+    object.__setattr__(m, "fused", FusedTerms.build(m.n_el, m.n_dof, m.node_dof, terms))
+    assert m.fused is None
+    with pytest.raises(ValueError, match="Custom"):
+        GeneralizedAlpha().prepare(m, m.initial_state())

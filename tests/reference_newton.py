@@ -1,0 +1,217 @@
+"""Generalized-alpha's Newton iteration in Python: the reference for the compiled one.
+
+:class:`ReferenceGeneralizedAlpha` is :class:`~yarn_env.solvers.GeneralizedAlpha` with
+its compiled step (:mod:`yarn_env.solvers.ga_kernel`) replaced by the same rules written
+as a Python loop on the model's term-by-term evaluation (``Model.force``,
+``Model.newton_matrix``) and LAPACK's band LU. ``tests/test_integrators.py`` checks that
+both take the same steps, corrections and factorizations to the same states. The rules
+are documented once, in :mod:`yarn_env.solvers.generalized_alpha`.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from yarn_env.solvers import GeneralizedAlpha
+from yarn_env.solvers.generalized_alpha import _StepFailed
+
+
+class ReferenceGeneralizedAlpha(GeneralizedAlpha):
+    """Generalized-alpha with the Newton iteration in Python (slow; for tests)."""
+
+    def _solve(self, model, state, h):
+        system = self._system(model, state, h)
+        x, it = self._newton(model, system, self._predict(model, system, state, h), h)
+        q, v = system.at(x)
+        return q, v, x, it
+
+    def _refresh(self, model, q, v, t, h):
+        bp = self.beta * (1 - self.alpha_f) / (1 - self.alpha_m)
+        gp = self.gamma * (1 - self.alpha_f) / (1 - self.alpha_m)
+        model.newton_matrix(self._band, q, v, t, 1.0, h * h * bp, h * gp)
+        if not self._band.factor():
+            raise _StepFailed(np.inf)
+        self._band_h = h
+        self._band_age = 0
+        self.factorizations += 1
+
+    def _system(self, model, state, h) -> "_StepSystem":
+        """The step's equations in the unknown ``x = q''_{n+1}`` of the free coordinates."""
+        am, af, g, b = self.alpha_m, self.alpha_f, self.gamma, self.beta
+        f = self._free
+        hist = (af * state.acc - am * state.alg) / (1 - am)
+        drift = (0.5 - b) * state.alg + b * hist
+        if model.aux_terms:
+            model.begin_step(state.q, state.aux, h)
+        q = state.q.copy()
+        v = state.v.copy()
+        a_drive = model.advance_prescribed(state, q, v, h)
+        bp = b * (1 - af) / (1 - am)
+        return _StepSystem(
+            model, f, q, v, state.t + h,
+            q_base=state.q[f] + h * state.v[f] + h * h * drift,
+            v_base=state.v[f] + h * ((1 - g) * state.alg + g * hist),
+            cq=h * h * bp, cv=h * g * (1 - af) / (1 - am),
+            x_coast=drift * (-1.0 / bp),
+            inertia_p=model.M_fd @ a_drive if a_drive.any() else None, out=self._Q)
+
+    def _predict(self, model, system, state, h) -> np.ndarray:
+        """Start of Newton: the last acceleration where the motion is smooth,
+        else the ``x`` that moves the free coordinates at their velocity.
+
+        ``x_a = a_n`` (constant acceleration) is off by about ``|a_n - a_{n-1}|``,
+        ``x_v`` (``q_{n+1} = q_n + h v_n``) by about ``|a_n - x_v|`` (2-norms);
+        ``x_a`` is taken when its estimate is below ``predict_ratio`` times the
+        other. In a whipping yarn the section gradients ``r_y, r_z`` carry
+        modes near 1e4-1e6 rad/s that the step does not resolve; their
+        accelerations alternate from step to step and, extrapolated, put strain
+        rates of 10 1/s into the yarn: a viscous stress of 1e9 Pa (1e6 Pa in the
+        solution) whose geometric stiffness makes the first Newton matrix
+        indefinite. ``x_v`` is the limit of the scheme for those modes. The
+        Newton matrix is built here, at the prediction, when the step needs one.
+        """
+        x = self._start_value(system, state, h)
+        if self._needs_refresh(h):
+            self._refresh(model, *system.at(x), system.t, h)
+        return x
+
+    def _start_value(self, system, state, h) -> np.ndarray:
+        """The prediction of :meth:`_predict`, without the Newton matrix."""
+        x = system.x_coast
+        if self._acc_prev is not None and abs(self._acc_prev_t - state.t) <= 1e-9 * h:
+            d_a = (state.acc - self._acc_prev) * (h / self._acc_prev_h)
+            d_v = state.acc - x
+            if d_a @ d_a < self.predict_ratio ** 2 * (d_v @ d_v):
+                x = state.acc
+        return x
+
+    def _newton(self, model, system, x, h):
+        """Newton on ``x`` from the prediction; returns (x, iterations) or raises _StepFailed.
+
+        The Jacobian is rebuilt at the current iterate after a limited
+        correction and whenever the one in hand contracts the corrections too
+        slowly (:meth:`_slow`): Newton is full where the step is hard and
+        modified where it is easy. A correction larger than ``max_correction``
+        is limited (:meth:`_limit`). The iterate has converged when a
+        correction is at most ``newton_tol`` [m, -]. Neither the residual nor a
+        contraction estimate decides: the residual's entries span thirteen
+        orders of magnitude (axial viscous forces to section moments) and grow
+        near the solution of a whipping step while the iterate converges; the
+        estimate ``corr theta / (1 - theta)`` from two corrections accepts
+        iterates 100-1000 times off when the Jacobian changes along the
+        iteration (found by a fresh Newton correction after acceptance).
+        """
+        r = system.residual(x)
+        dx, corr = self._correction(system, r)
+        prev = np.inf
+        for it in range(1, self.max_iter + 1):
+            if self._converged(corr, prev):
+                return x - dx, it
+            prev = corr
+            limited = corr > self.max_correction
+            if limited:
+                dx = self._limit(system, r, dx, corr)
+            x = x - dx
+            r = system.residual(x)
+            if not limited:
+                dx_new, corr_new = self._correction(system, r)
+            if limited or self._slow(corr_new, corr, self.max_iter - it):
+                self._refresh(model, *system.at(x), system.t, h)
+                dx_new, corr_new = self._correction(system, r)
+            dx, corr = dx_new, corr_new
+        if self._converged(corr, prev):
+            return x - dx, self.max_iter
+        raise _StepFailed(corr)
+
+    def _slow(self, corr, prev, left) -> bool:
+        """Whether the Jacobian in hand contracts the corrections (``prev`` to
+        ``corr``) too slowly: by less than ``theta_refresh``, or too slowly to
+        reach ``newton_tol`` in the ``left`` iterations."""
+        theta = corr / prev
+        return theta > self.theta_refresh or corr * theta ** left > self.newton_tol
+
+    def _converged(self, corr, prev) -> bool:
+        """Whether the correction ``corr`` [m, -] ends the iteration (``prev``: the one before).
+
+        ``corr <= newton_tol``, or round-off: within ``10 newton_tol`` a
+        correction that no longer halves cannot be improved on (the residual's
+        rounding, amplified by the soft section modes, sets a floor that a
+        tight ``newton_tol`` can reach).
+        """
+        return corr <= self.newton_tol or (corr <= 10.0 * self.newton_tol and corr > 0.5 * prev)
+
+    def _limit(self, system, r, dx, corr):
+        """A correction of at most ``max_correction`` [m, -] for the residual ``r``.
+
+        A linearized rotation of a gradient by more than a few degrees
+        stretches it, and the stiff section modes answer. The Newton matrix is
+        shifted by ``mu J_ii`` (Levenberg-Marquardt), ``mu`` growing tenfold
+        from ``lm_mu0``, until the correction fits: the shift shortens the
+        nearly singular directions (the spin of a free end's section) and keeps
+        the well-determined ones at their Newton values. A correction that
+        still does not fit is scaled down. The band is left with a shifted
+        factorization; the caller rebuilds it.
+        """
+        band = self._band
+        diag = band.ab[band.off].copy()
+        mu = self.lm_mu0
+        try:
+            for _ in range(self.lm_tries):
+                band.ab[band.off] = diag * (1.0 + mu)
+                if not band.factor():
+                    break
+                dx, corr = self._correction(system, r)
+                if corr <= self.max_correction:
+                    return dx
+                mu *= 10.0
+        finally:
+            band.ab[band.off] = diag
+        return dx * (self.max_correction / corr)
+
+    def _correction(self, system, r):
+        """Newton correction of ``x`` for residual ``r`` and its size in coordinates [m, -]."""
+        dx = self._band.solve(r)
+        corr = system.cq * float(np.max(np.abs(dx)))
+        if not np.isfinite(corr):
+            raise _StepFailed(corr)
+        return dx, corr
+
+
+class _StepSystem:
+    """The equations of one step: ``r(x) = M x - Q(q(x), v(x)) (+ drive inertia)`` on the
+    free coordinates, with ``q = q_base + cq x``, ``v = v_base + cv x``.
+
+    ``q, v`` are full-size work arrays that hold the prescribed coordinates at
+    the end of the step; ``cq`` [s^2] and ``cv`` [s] are ``h^2 beta'`` and
+    ``h gamma'``; ``x_coast`` is the ``x`` with ``q_{n+1} = q_n + h v_n``.
+    """
+
+    def __init__(self, model, free, q, v, t, q_base, v_base, cq, cv, x_coast, inertia_p, out):
+        self.model, self.free, self.q, self.v, self.t = model, free, q, v, t
+        self.q_base, self.v_base, self.cq, self.cv = q_base, v_base, cq, cv
+        self.x_coast = x_coast
+        self.inertia_p = inertia_p
+        self._Q = out
+        # views into q, v when the free coordinates are a slice (the usual case)
+        self._views = (q[free], v[free]) if isinstance(free, slice) else None
+
+    def at(self, x):
+        """``q, v`` (the work arrays) at the iterate ``x``."""
+        if self._views is None:
+            self.q[self.free] = self.q_base + self.cq * x
+            self.v[self.free] = self.v_base + self.cv * x
+        else:
+            qf, vf = self._views
+            np.multiply(x, self.cq, out=qf)
+            qf += self.q_base
+            np.multiply(x, self.cv, out=vf)
+            vf += self.v_base
+        return self.q, self.v
+
+    def residual(self, x) -> np.ndarray:
+        """``r(x)`` [N, N m] on the free coordinates."""
+        q, v = self.at(x)
+        self.model.force(q, v, self.t, out=self._Q)
+        r = self.model.mass.matvec(x) - self._Q[self.free]
+        if self.inertia_p is not None:
+            r += self.inertia_p
+        return r
