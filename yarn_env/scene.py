@@ -14,14 +14,15 @@ from __future__ import annotations
 
 import math
 import tomllib
-from dataclasses import dataclass, field, fields, replace
-from pathlib import Path
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping
 
 import numpy as np
 
+from .bundled import resolve_scene
 from .errors import SceneError, unknown_key_error
 from .physics.elements import ELEMENTS
+from .scene_fields import _check_keys, _float, _finite_float, _int, _bool, _choice, _vec3, _unit
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
 FORMULATIONS = ("ecm", "continuum")
@@ -35,123 +36,6 @@ SECTIONS = ("name", "description", "yarn", "model", "effects", "ends", "gripper"
 #: sections kept as raw tables for other modules (checked here only to be tables)
 RAW_SECTIONS = ("hook", "env", "random")
 
-
-# ----------------------------------------------------------------------------
-# small typed readers
-# ----------------------------------------------------------------------------
-
-def _check_keys(section: str, table: Mapping[str, Any], allowed) -> None:
-    if not isinstance(table, Mapping):
-        raise SceneError(section, table, "a table (e.g. [" + section + "])")
-    for key in table:
-        if key not in allowed:
-            raise unknown_key_error(section, str(key), allowed)
-
-
-def _float(section, table, key, default=None, lo=None, hi=None, lo_open=False,
-           hi_open=False, unit="", hint_big="") -> float:
-    name = f"{section}.{key}"
-    if key not in table:
-        if default is None:
-            raise SceneError(name, "<missing>", f"a number{' [' + unit + ']' if unit else ''}")
-        return float(default)
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise SceneError(name, value, f"a number{' [' + unit + ']' if unit else ''}")
-    rng = _range_text(lo, hi, lo_open, hi_open, unit)
-    number = _finite_float(value)
-    if number is None:
-        raise SceneError(name, value, "a finite number, " + rng)
-    value = number
-    if lo is not None and (value < lo or (lo_open and value == lo)):
-        raise SceneError(name, value, rng)
-    if hi is not None and (value > hi or (hi_open and value == hi)):
-        raise SceneError(name, value, rng, hint_big if value > hi else "")
-    return value
-
-
-def _finite_float(x) -> float | None:
-    """``float(x)`` if it is finite, else ``None`` (NaN, inf, or an int beyond float range)."""
-    try:
-        value = float(x)
-    except OverflowError:
-        return None
-    return value if math.isfinite(value) else None
-
-
-def _range_text(lo, hi, lo_open, hi_open, unit) -> str:
-    left = "(" if lo_open else "["
-    right = ")" if hi_open else "]"
-    lo_s = "-inf" if lo is None else f"{lo:g}"
-    hi_s = "inf" if hi is None else f"{hi:g}"
-    return f"a value in {left}{lo_s}, {hi_s}{right}" + (f" {unit}" if unit else "")
-
-
-def _int(section, table, key, default=None, lo=None, hi=None) -> int:
-    name = f"{section}.{key}"
-    if key not in table:
-        if default is None:
-            raise SceneError(name, "<missing>", "an integer")
-        return int(default)
-    value = table[key]
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise SceneError(name, value, f"an integer in [{lo}, {hi}]")
-    if (lo is not None and value < lo) or (hi is not None and value > hi):
-        raise SceneError(name, value, f"an integer in [{lo}, {hi}]")
-    return int(value)
-
-
-def _bool(section, table, key, default) -> bool:
-    if key not in table:
-        return bool(default)
-    value = table[key]
-    if not isinstance(value, bool):
-        raise SceneError(f"{section}.{key}", value, "true or false")
-    return value
-
-
-def _choice(section, table, key, choices, default=None) -> str:
-    name = f"{section}.{key}"
-    if key not in table:
-        if default is None:
-            raise SceneError(name, "<missing>", "one of " + ", ".join(repr(c) for c in choices))
-        return default
-    value = table[key]
-    if value not in choices:
-        import difflib
-        close = difflib.get_close_matches(str(value), choices, n=1)
-        raise SceneError(name, value, "one of " + ", ".join(repr(c) for c in choices),
-                         f"did you mean {close[0]!r}?" if close else "")
-    return value
-
-
-def _vec3(section, table, key, default=None, unit="", bound=None) -> tuple[float, float, float]:
-    name = f"{section}.{key}"
-    if key not in table:
-        if default is None:
-            raise SceneError(name, "<missing>", f"a list of 3 numbers{' [' + unit + ']' if unit else ''}")
-        return tuple(float(x) for x in default)
-    value = table[key]
-    ok = (isinstance(value, (list, tuple)) and len(value) == 3
-          and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in value))
-    if not ok or not all(_finite_float(x) is not None for x in value):
-        raise SceneError(name, value, f"a list of 3 finite numbers{' [' + unit + ']' if unit else ''}")
-    vec = tuple(float(x) for x in value)
-    if bound is not None and max(abs(x) for x in vec) > bound:
-        raise SceneError(name, value, f"components of magnitude <= {bound:g} {unit}".rstrip())
-    return vec
-
-
-def _unit(section, vec, key) -> tuple[float, float, float]:
-    n = math.sqrt(sum(x * x for x in vec))
-    if n < 1e-12:
-        raise SceneError(f"{section}.{key}", list(vec), "a non-zero vector")
-    return tuple(x / n for x in vec)
-
-
-# ----------------------------------------------------------------------------
-# sections
-# ----------------------------------------------------------------------------
 
 @dataclass(frozen=True)
 class YarnSpec:
@@ -187,10 +71,12 @@ class YarnSpec:
         s = "yarn"
         _check_keys(s, t, cls.KEYS)
         mm = "the value looks like millimetres: lengths are in metres"
-        length = _float(s, t, "length", lo=0, hi=20.0, lo_open=True, unit="m", hint_big=mm)
-        diameter = _float(s, t, "diameter", lo=0, hi=0.02, lo_open=True, unit="m", hint_big=mm)
+        length = _float(s, t, "length", lo=0, hi=20.0, lo_open=True, unit="m", hint_big=mm,
+                        hint_scale=1e-3)
+        diameter = _float(s, t, "diameter", lo=0, hi=0.02, lo_open=True, unit="m", hint_big=mm,
+                          hint_scale=1e-3)
         lam = _float(s, t, "linear_density", lo=0, hi=0.1, lo_open=True, unit="kg/m",
-                     hint_big="the value looks like tex (g/km): 1 tex = 1e-6 kg/m")
+                     hint_big="the value looks like tex (g/km): 1 tex = 1e-6 kg/m", hint_scale=1e-6)
         E_L = _float(s, t, "E_L", lo=1e3, hi=1e13, unit="Pa",
                      hint_big="the value is beyond any fibre; moduli are in Pa")
         E_T = _float(s, t, "E_T", default=E_L, lo=1e3, hi=1e13, unit="Pa")
@@ -416,15 +302,32 @@ class GripperSpec:
         return np.zeros(3)
 
     def commands(self) -> list[tuple[float, np.ndarray, float]]:
-        """``(time, velocity, ramp)`` commands that realise the schedule: a ramp
-        centred on each change (starting at 0 for the first phase)."""
-        out = []
+        """``(time, velocity, ramp)`` commands that realise the schedule.
+
+        Sharp (``ramp = 0``): one command per change, ``ramp = 0``. With a ramp,
+        each change ``dv_i`` at ``t_i`` is spread over ``[s_i, s_i + ramp]``,
+        ``s_i = t_i - ramp / 2`` (``s_0 = 0`` for the first phase); ramps that
+        overlap add, so the velocity is ``sum_i dv_i clip((t - s_i) / ramp, 0, 1)``
+        and the gripper ends each phase where the sharp schedule is, less
+        ``v_1 ramp / 2``. The commands are the pieces of constant acceleration:
+        at each piece's start, the velocity at its end and its duration (the
+        ``ramp`` argument of :meth:`~yarn_env.model.Model.set_drive_velocity`).
+        """
         times = self.change_times()
-        for i, t in enumerate(times):
-            v = np.array(self.schedule[i].velocity) if i < len(self.schedule) else np.zeros(3)
-            start = t if i == 0 else t - 0.5 * self.ramp
-            out.append((max(start, 0.0), v, self.ramp))
-        return out
+        targets = [np.array(ph.velocity) for ph in self.schedule] + [np.zeros(3)]
+        if self.ramp <= 0.0:
+            return [(t, v, 0.0) for t, v in zip(times, targets)]
+        starts, dvs, prev = [], [], np.zeros(3)
+        for i, (t, v) in enumerate(zip(times, targets)):
+            starts.append(0.0 if i == 0 else max(t - 0.5 * self.ramp, 0.0))
+            dvs.append(v - prev)
+            prev = v
+        knots = sorted({round(s + k * self.ramp, 12) for s in starts for k in (0, 1)})
+
+        def velocity(t):
+            return sum(dv * min(max((t - s) / self.ramp, 0.0), 1.0) for s, dv in zip(starts, dvs))
+
+        return [(a, velocity(b), b - a) for a, b in zip(knots, knots[1:])]
 
     def change_times(self) -> list[float]:
         """Times [s] at which the scheduled velocity changes (including 0)."""
@@ -572,6 +475,9 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
         raise SceneError("yarn.diameter", yarn.diameter,
                          f"a diameter smaller than the element length L / elements = {l_el:g} m",
                          "use fewer elements or check the units")
+    for key in ("name", "description"):
+        if key in data and not isinstance(data[key], str):
+            raise SceneError(key, data[key], "a string")
     scene = Scene(
         name=str(data.get("name", name)),
         yarn=yarn,
@@ -620,19 +526,24 @@ def apply_overrides(data: Mapping[str, Any], overrides) -> dict:
         if keys[0] not in SECTIONS:
             raise unknown_key_error("", keys[0], SECTIONS)
         node = out
-        for k in keys[:-1]:
-            if k not in node or not isinstance(node[k], dict):
+        for i, k in enumerate(keys[:-1]):
+            if k not in node:
                 node[k] = {}
+            elif not isinstance(node[k], dict):
+                field = ".".join(keys[:i + 1])
+                raise SceneError(field, node[k], f"a table for --set {text}",
+                                 f"{field} is a value, not a table; set it with --set {field}=VALUE")
             node = node[k]
         node[keys[-1]] = value
     return out
 
 
 def load_scene(path, overrides=()) -> Scene:
-    """Load and validate a TOML scene file, applying ``--set`` style overrides."""
-    path = Path(path)
-    if not path.is_file():
-        raise SceneError("scene", str(path), "an existing TOML scene file")
+    """Load and validate a TOML scene file, applying ``--set`` style overrides.
+
+    ``path`` is a file or the name of a bundled scene (``"paper_drop"``; an
+    existing file wins: :func:`yarn_env.bundled.resolve_scene`)."""
+    path = resolve_scene(path)
     try:
         with path.open("rb") as fh:
             data = tomllib.load(fh)
