@@ -1,19 +1,41 @@
 """Train a stable-baselines3 agent on the piecing environment.
 
-    python -m agents.train --scene scenes/piecing_random.toml --algo ppo|sac --steps N --out DIR
-                           [--n-envs 2] [--seed 0] [--eval-freq 2000] [--eval-episodes 10] [--tensorboard]
+    python -m agents.train --scene scenes/piecing_random.toml --algo ppo|sac --out DIR
+                           [--hyperparams FILE] [--hp KEY=VALUE ...] [--steps N] [--n-envs N]
+                           [--n-steps N] [--seed 0] [--eval-freq 2000] [--eval-episodes 10]
+                           [--checkpoint-freq 2000] [--verbose 0|1|2] [--tensorboard]
                            [--observe-hook] [--observe-time] [--residual NAME [--residual-scale S]]
-                           [--set SECTION.KEY=VALUE ...] [--n-steps N] [--resume DIR0] [--force]
+                           [--set SECTION.KEY=VALUE ...] [--baseline NAME=RATE ...]
+                           [--max-minutes M] [--resume DIR0] [--force]
+
+Hyperparameters are read from a file in rl-zoo3's layout
+(:mod:`agents.hyperparams`; default ``agents/hyperparams/<algo>.yml``, another
+with ``--hyperparams``); ``--steps`` (``n_timesteps``), ``--n-envs``,
+``--n-steps`` and ``--hp KEY=VALUE`` override its values.
 
 Writes ``DIR/model.zip``, ``DIR/vecnormalize.pkl`` (observation and reward
 normalization, which helps here: positions are O(0.1 m), rewards O(1)),
 ``DIR/evaluations.npz`` (stable-baselines3's EvalCallback, with success
-rates), ``DIR/curve.csv`` and ``DIR/curve.png`` (the training curve),
-``DIR/config.json`` (everything needed to rebuild the agent and its
-environment: algorithm, residual schedule and scale, environment options,
-scene, steps, wall time; :mod:`agents.evaluate` reads it), and ``DIR/tb/``
-TensorBoard logs with ``--tensorboard``. An existing ``DIR/model.zip`` is never
-overwritten (choose another ``--out`` or pass ``--force``).
+rates), ``DIR/best/`` (the best model by evaluation return, with its
+normalization and config: an agent folder of its own), ``DIR/progress.csv``
+(stable-baselines3's logger: ``rollout/ep_rew_mean``,
+``rollout/success_rate``, ``eval/success_rate``, losses),
+``DIR/checkpoints/`` (every ``--checkpoint-freq`` steps: model and
+normalization), ``DIR/curve.csv`` and ``DIR/curve.png`` (the training curve,
+``--baseline`` rates as lines), ``DIR/config.json`` (everything needed to
+rebuild the agent and its environment: algorithm, hyperparameters, residual
+schedule and scale, environment options, scene, steps, wall time;
+:mod:`agents.evaluate` reads it), and ``DIR/tb/`` TensorBoard logs with
+``--tensorboard``. An existing ``DIR/model.zip`` is never overwritten (choose
+another ``--out`` or pass ``--force``), except by ``--resume DIR --out DIR``,
+which continues that run in place.
+
+Ctrl-C (SIGINT) or SIGTERM saves the model, normalization and config.json
+(``"interrupted": true``) and exits with status 130; a killed run loses at
+most the steps since its last checkpoint. ``--resume DIR0`` continues from
+the newest of ``DIR0/model.zip`` and its checkpoints (model, normalization,
+step count) for ``--steps`` more steps; ``evaluations.npz`` and
+``progress.csv`` carry on from that step.
 
 ``--observe-hook`` / ``--observe-time`` add the hook's eye pose and the
 episode time to the observation (the environment's ``observe_hook`` /
@@ -21,28 +43,46 @@ episode time to the observation (the environment's ``observe_hook`` /
 of :mod:`agents.schedules` (Johannink et al. 2019, :mod:`agents.residual`):
 the environment receives ``clip(base(t) + S * a, -1, 1)``, ``S =
 --residual-scale`` (default 0.3). PPO then starts with a small action noise
-(``log_std_init = -1``), so the untrained agent plays nearly the schedule.
+(``log_std_init = -1`` unless the file's ``policy_kwargs`` sets it), so the
+untrained agent plays nearly the schedule.
 ``--set`` changes the scene like ``yarn-env --set`` (recorded in config.json).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import hashlib
+import io
 import json
+import logging
+import signal
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 
+from .curve import parse_baseline, write_curve
+
+log = logging.getLogger(__name__)
+
 ALGOS = ("ppo", "sac")
+#: the environment id (also the key of the hyperparameter files)
+ENV_ID = "yarn_env/YarnPiecing-v0"
 #: name of the run description in a training folder
 CONFIG_NAME = "config.json"
+#: default steps between checkpoints
+DEFAULT_CHECKPOINT_FREQ = 2000
 #: PPO's initial log standard deviation with a residual: std 0.37, so the
 #: exploration noise on the gripper velocity is 0.37 * scale * v_max
 RESIDUAL_LOG_STD_INIT = -1.0
+#: exit status after Ctrl-C (128 + SIGINT)
+INTERRUPTED_STATUS = 130
+
+__all__ = ["ALGOS", "ENV_ID", "load_trained", "main", "read_config", "train", "write_config", "write_curve"]
 
 
 def _vec_env(scene, n_envs, seed, subproc, overrides=(), env_kwargs=None, residual=None,
@@ -61,15 +101,16 @@ def _vec_env(scene, n_envs, seed, subproc, overrides=(), env_kwargs=None, residu
 
 class ProgressCallback:
     """A tqdm bar over timesteps (stable-baselines3's own bar needs ``rich``);
-    with ``max_seconds`` it also stops training once that wall time has passed."""
+    with ``max_seconds`` it also stops training once that wall time has passed
+    (``bar=False``: only that)."""
 
-    def __new__(cls, total, max_seconds: float | None = None):
+    def __new__(cls, total, max_seconds: float | None = None, bar: bool = True):
         from stable_baselines3.common.callbacks import BaseCallback
         from tqdm import tqdm
 
         class _Bar(BaseCallback):
             def _on_training_start(self):
-                self.bar = tqdm(total=total, unit="step", desc="train")
+                self.bar = tqdm(total=total, unit="step", desc="train", disable=not bar)
                 self.t0 = time.perf_counter()
 
             def _on_step(self):
@@ -82,62 +123,91 @@ class ProgressCallback:
         return _Bar()
 
 
-def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: int = 0,
-          eval_freq: int = 2000, eval_episodes: int = 10, tensorboard: bool = False,
+def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: int | None = None,
+          seed: int = 0, eval_freq: int = 2000, eval_episodes: int = 10, tensorboard: bool = False,
           force: bool = False, subproc: bool = True, overrides=(), n_steps: int | None = None,
           resume: Path | None = None, observe_hook: bool = False, observe_time: bool = False,
           residual: str | None = None, residual_scale: float | None = None,
-          max_minutes: float | None = None):
+          max_minutes: float | None = None, hyperparams=None, hp_overrides: dict | None = None,
+          checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ, verbose: int = 0,
+          baselines: dict | None = None):
     """Train and save; returns the trained model.
 
-    ``max_minutes`` stops training after that much wall time (the model is
-    saved as usual; ``config.json`` records the steps reached).
+    Hyperparameters come from ``hyperparams`` (a file in rl-zoo3's layout,
+    :mod:`agents.hyperparams`; default ``agents/hyperparams/<algo>.yml``);
+    ``steps`` (``n_timesteps``), ``n_envs``, ``n_steps`` (PPO's rollout length
+    per environment) and ``hp_overrides`` (``{key: value}``) override it when
+    not None. ``max_minutes`` stops training after that much wall time (the
+    model is saved as usual; ``config.json`` records the steps reached).
 
     ``overrides`` are ``section.key=value`` strings applied to the scene;
-    ``n_steps`` PPO's rollout length per environment (default 512 / n_envs);
-    ``resume`` a folder of an earlier run to continue (its model and
-    normalization; the environment options and residual must be the same);
+    ``resume`` a folder of an earlier run to continue (its newest state,
+    :func:`agents.checkpoints.resume_point`: model, normalization, step count;
+    the environment options and residual must be the same; ``steps`` more
+    steps are trained; ``out`` may be that folder);
     ``observe_hook`` / ``observe_time`` the environment's observation options;
     ``residual`` a schedule name of :mod:`agents.schedules` to train a
     residual policy on (:class:`agents.residual.ResidualWrapper`, scale
-    ``residual_scale``, default 0.3). Writes ``out/config.json`` at the start
-    (``"complete": false``) and again at the end (``wall_time_s`` of
-    ``learn`` and ``steps_per_s`` = timesteps reached / ``wall_time_s``, evaluations included).
-    """
-    from stable_baselines3 import PPO, SAC
-    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
-    from stable_baselines3.common.vec_env import VecNormalize
+    ``residual_scale``, default 0.3). ``checkpoint_freq`` steps between
+    checkpoints (0: none); ``verbose`` stable-baselines3's (0: a tqdm bar;
+    1: its log table on stdout); ``baselines`` ``{name: success rate}``
+    lines on ``curve.png``.
 
+    Writes ``out/config.json`` at the start (``"complete": false``), at each
+    checkpoint (``last_checkpoint``) and at the end (``wall_time_s`` of
+    ``learn`` and ``steps_per_s`` = timesteps trained / ``wall_time_s``,
+    evaluations included). A ``KeyboardInterrupt`` (Ctrl-C) during training
+    saves the model, normalization and config (``"interrupted": true``) and
+    the returned model has ``interrupted = True``.
+    """
+    from stable_baselines3.common.callbacks import CallbackList, EvalCallback
+
+    from .checkpoints import best_saver, checkpoint_callback, resume_point, save_model, save_vecnormalize
+    from .hyperparams import algo_class, jsonable, load_hyperparams
     from .residual import DEFAULT_SCALE, check_residual
 
     if algo not in ALGOS:
         raise ValueError(f"--algo {algo!r}: expected one of {ALGOS}")
+    if out is None:
+        raise ValueError("--out: a folder is required")
+    if n_steps is not None and algo != "ppo":
+        raise ValueError(f"--n-steps {n_steps}: PPO's rollout length; --algo {algo} has none")
+    if checkpoint_freq < 0:
+        raise ValueError(f"--checkpoint-freq {checkpoint_freq}: expected 0 (none) or a number of steps")
     check_residual(residual, residual_scale)
     if residual is not None and residual_scale is None:
         residual_scale = DEFAULT_SCALE
     if scene is None:
         from yarn_env.env import DEFAULT_SCENE
         scene = str(DEFAULT_SCENE)
+    hp = load_hyperparams(algo, ENV_ID, hyperparams,
+                          {**(hp_overrides or {}), "n_timesteps": steps, "n_envs": n_envs, "n_steps": n_steps})
+    steps, n_envs = hp.n_timesteps, hp.n_envs
     out = Path(out)
-    if (out / "model.zip").exists() and not force:
+    same = resume is not None and out.resolve() == Path(resume).resolve()
+    if (out / "model.zip").exists() and not force and not same:
         raise FileExistsError(f"--out {out}: a trained model is there already; pass --force to replace it")
     env_kwargs = {"observe_hook": bool(observe_hook), "observe_time": bool(observe_time)}
     res_cfg = None if residual is None else {"schedule": residual, "scale": float(residual_scale)}
+    point = old = None
     if resume is not None:
-        _check_resume(Path(resume), algo, res_cfg, env_kwargs)
-    if algo == "ppo":
-        policy_kwargs = {"net_arch": [64, 64]}
-        if residual is not None:
-            policy_kwargs["log_std_init"] = RESIDUAL_LOG_STD_INIT
-        n_steps = n_steps or max(64, 512 // n_envs)
-    else:
-        policy_kwargs = {"net_arch": [64, 64]}
-        n_steps = None
+        resume = Path(resume)
+        _check_resume(resume, algo, res_cfg, env_kwargs)
+        old = read_config(resume) or {}
+        point = resume_point(resume, read_config(resume))
+        if point is None:
+            raise ValueError(f"--resume {resume}: no model.zip nor checkpoint there")
+    if algo == "ppo" and resume is None:
+        rollout = hp.kwargs.get("n_steps", 2048) * n_envs
+        hp.kwargs["batch_size"] = min(hp.kwargs.get("batch_size", 64), rollout)
+    if algo == "ppo" and residual is not None:
+        hp.policy_kwargs.setdefault("log_std_init", RESIDUAL_LOG_STD_INIT)
+    record = hp.record()
     config = {
         "format": 1,
         "algo": algo,
         "residual": res_cfg,
-        "env_id": "yarn_env/YarnPiecing-v0",
+        "env_id": ENV_ID,
         "env_kwargs": {**env_kwargs, "overrides": list(overrides)},
         "scene": str(scene),
         "scene_path": str(Path(scene).resolve()),
@@ -146,57 +216,188 @@ def train(scene: str, algo: str, steps: int, out: Path, n_envs: int = 2, seed: i
         "total_timesteps": None,
         "n_envs": int(n_envs),
         "seed": int(seed),
-        "n_steps": n_steps,
+        "n_steps": old.get("n_steps") if old is not None else hp.kwargs.get("n_steps"),
         "eval_freq": int(eval_freq),
         "eval_episodes": int(eval_episodes),
-        "policy_kwargs": ((read_config(resume) or {}).get("policy_kwargs") if resume is not None
-                          else policy_kwargs),
-        "resumed_from": None if resume is None else str(Path(resume).resolve()),
+        "checkpoint_freq": int(checkpoint_freq),
+        "policy_kwargs": old.get("policy_kwargs") if old is not None else jsonable(hp.policy_kwargs),
+        "hyperparams": ({**(old.get("hyperparams") or {}), "n_timesteps": int(steps), "n_envs": int(n_envs)}
+                        if old is not None else {**record, "kwargs": {**record["kwargs"]}}),
+        "baselines": dict(baselines or {}),
+        "resumed_from": None if point is None else str(point.model.resolve()),
+        "resumed_at": None,
+        "last_checkpoint": None,
         "wall_time_s": None,
         "steps_per_s": None,
         "complete": False,
+        "interrupted": False,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "versions": _versions(),
     }
+    evals = _earlier_evaluations(resume, point.steps) if point is not None else None
+    rows = _earlier_progress(resume, point.steps) if point is not None else None
     out.mkdir(parents=True, exist_ok=True)
     write_config(out, config)
     vec = dict(overrides=overrides, env_kwargs=env_kwargs, residual=residual, residual_scale=residual_scale)
-    raw = _vec_env(scene, n_envs, seed, subproc, **vec)
-    if resume is not None:
-        venv = VecNormalize.load(str(Path(resume) / "vecnormalize.pkl"), raw)
-        venv.training = True
+    with _sigint_ignored():  # Ctrl-C reaches the workers too: let the main process handle it
+        raw = _vec_env(scene, n_envs, seed, subproc, **vec)
+    eval_raw = _vec_env(scene, 1, seed + 10_000, False, **vec)
+    venv, eval_env = _normalized(raw, eval_raw, hp, point)
+    cls = algo_class(algo)
+    if point is not None:
+        model = cls.load(point.model, env=venv, device="cpu")
+        config["resumed_at"] = int(model.num_timesteps)
     else:
-        venv = VecNormalize(raw, norm_obs=True, norm_reward=True, clip_obs=10.0)
-    eval_env = VecNormalize(_vec_env(scene, 1, seed + 10_000, False, **vec), norm_obs=True,
-                            norm_reward=False, training=False)
-    tb = str(out / "tb") if tensorboard else None
-    if resume is not None:
-        model = (PPO if algo == "ppo" else SAC).load(Path(resume) / "model.zip", env=venv, device="cpu",
-                                                     tensorboard_log=tb)
-    elif algo == "ppo":
-        model = PPO("MlpPolicy", venv, n_steps=n_steps, batch_size=min(64, n_steps * n_envs), gamma=0.98,
-                    learning_rate=3e-4, ent_coef=0.0, seed=seed, verbose=0, tensorboard_log=tb,
-                    policy_kwargs=policy_kwargs)
-    else:
-        model = SAC("MlpPolicy", venv, learning_starts=500, batch_size=128, gamma=0.98, seed=seed,
-                    verbose=0, tensorboard_log=tb, policy_kwargs=policy_kwargs)
+        model = cls(hp.policy, venv, seed=seed, verbose=verbose, **hp.algo_kwargs())
+    model.verbose = verbose
+    model.set_logger(_logger(out, verbose, tensorboard, rows))
+
+    def saved(step, path):
+        config["last_checkpoint"] = {"timesteps": step, "model": str(path.relative_to(out))}
+        write_config(out, config)
+
     evaluator = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=max(1, eval_freq // n_envs),
-                             log_path=str(out), best_model_save_path=None, deterministic=True, verbose=0)
+                             log_path=str(out), best_model_save_path=str(out / "best"),
+                             callback_on_new_best=best_saver(out, config), deterministic=True,
+                             verbose=min(verbose, 1))
+    if evals is not None:
+        _prefill(evaluator, evals)
+    callbacks = [evaluator]
+    if verbose == 0:
+        callbacks.insert(0, ProgressCallback(steps, None if max_minutes is None else 60.0 * max_minutes))
+    elif max_minutes is not None:
+        callbacks.insert(0, ProgressCallback(steps, 60.0 * max_minutes, bar=False))
+    if checkpoint_freq:
+        callbacks.append(checkpoint_callback(out, max(1, checkpoint_freq // n_envs), saved))
     start = time.perf_counter()
-    budget = None if max_minutes is None else 60.0 * max_minutes
-    model.learn(total_timesteps=steps, callback=CallbackList([ProgressCallback(steps, budget), evaluator]),
-                reset_num_timesteps=resume is None)
+    interrupted = False
+    try:
+        model.learn(total_timesteps=steps, callback=CallbackList(callbacks), reset_num_timesteps=point is None)
+    except KeyboardInterrupt:
+        interrupted = True
+        log.warning("interrupted at %d steps: saving the model, normalization and config.json",
+                    model.num_timesteps)
     wall = time.perf_counter() - start
-    model.save(out / "model.zip")
-    venv.save(str(out / "vecnormalize.pkl"))
-    config.update(total_timesteps=int(model.num_timesteps), wall_time_s=round(wall, 3),
-                  steps_per_s=round(model.num_timesteps / wall, 2) if wall > 0 else None, complete=True,
-                  max_minutes=max_minutes,
-                  finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
-    write_config(out, config)
-    write_curve(out, wall)
+    with _sigint_ignored():  # a second Ctrl-C does not cut the files short
+        for cb in callbacks[:1]:
+            if hasattr(cb, "bar"):
+                cb.bar.close()
+        save_model(model, out / "model.zip")
+        save_vecnormalize(model.get_vec_normalize_env(), out / "vecnormalize.pkl")
+        trained = model.num_timesteps - (config["resumed_at"] or 0)
+        config.update(total_timesteps=int(model.num_timesteps), wall_time_s=round(wall, 3),
+                      steps_per_s=round(trained / wall, 2) if wall > 0 else None, complete=not interrupted,
+                      interrupted=interrupted, max_minutes=max_minutes,
+                      finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
+        write_config(out, config)
+        write_curve(out, wall, baselines)
+        model.logger.close()
+    for env in (venv, eval_env):
+        try:
+            env.close()
+        except (EOFError, BrokenPipeError, ConnectionError):  # workers gone after a Ctrl-C
+            pass
+    model.interrupted = interrupted
     return model
 
+
+def _normalized(raw, eval_raw, hp, point):
+    """The training and evaluation environments, both in ``VecNormalize``
+    when the run normalizes (a resumed run: when it saved its statistics);
+    the reward's discount is the algorithm's ``gamma`` unless given (as rl-zoo3)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+    if point is not None:
+        if point.vecnormalize is None:
+            return raw, eval_raw
+        venv = VecNormalize.load(str(point.vecnormalize), raw)
+        venv.training = True
+        norm_obs = venv.norm_obs
+    elif hp.normalize is None:
+        return raw, eval_raw
+    else:
+        kwargs = {"gamma": hp.kwargs.get("gamma", 0.99), **hp.normalize}
+        venv = VecNormalize(raw, **kwargs)
+        norm_obs = venv.norm_obs
+    return venv, VecNormalize(eval_raw, norm_obs=norm_obs, norm_reward=False, training=False)
+
+
+def _logger(out: Path, verbose: int, tensorboard: bool, earlier_rows=None):
+    """stable-baselines3's logger: ``out/progress.csv`` (continuing the rows
+    of a resumed run), stdout with ``verbose >= 1``, ``out/tb`` with
+    TensorBoard."""
+    from stable_baselines3.common.logger import CSVOutputFormat, Logger, make_output_format
+    csv_out = CSVOutputFormat(str(out / "progress.csv"))
+    if earlier_rows:
+        header, body = earlier_rows
+        csv_out.keys = list(header)
+        csv_out.file.write(",".join(header) + "\n" + "".join(body))
+        csv_out.file.flush()
+    formats = [csv_out]
+    if verbose >= 1:
+        formats.append(make_output_format("stdout", str(out)))
+    if tensorboard:
+        formats.append(make_output_format("tensorboard", str(out / "tb")))
+    return Logger(folder=str(out), output_formats=formats)
+
+
+def _earlier_progress(folder: Path, upto: int):
+    """The header and the rows of ``folder/progress.csv`` with
+    ``time/total_timesteps <= upto`` (None without one)."""
+    path = Path(folder) / "progress.csv"
+    if not path.is_file():
+        return None
+    lines = path.read_text().splitlines(keepends=True)
+    if not lines:
+        return None
+    header = lines[0].rstrip("\n").split(",")
+    if "time/total_timesteps" not in header:
+        return None
+    col = header.index("time/total_timesteps")
+    keep = []
+    for row in csv.reader(lines[1:]):
+        try:
+            if float(row[col]) <= upto:
+                keep.append(row)
+        except (IndexError, ValueError):
+            continue
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(keep)
+    return header, buf.getvalue()
+
+
+def _earlier_evaluations(folder: Path, upto: int):
+    """``folder/evaluations.npz`` up to ``upto`` steps, or None."""
+    path = Path(folder) / "evaluations.npz"
+    if not path.is_file():
+        return None
+    with np.load(path) as data:
+        keep = data["timesteps"] <= upto
+        return {k: data[k][keep] for k in data.files}
+
+
+def _prefill(evaluator, evals: dict) -> None:
+    """Start ``evaluator`` from a resumed run's evaluations, so its
+    ``evaluations.npz`` and best model continue that run's."""
+    evaluator.evaluations_timesteps = [int(t) for t in evals["timesteps"]]
+    evaluator.evaluations_results = [list(r) for r in evals["results"]]
+    evaluator.evaluations_length = [list(r) for r in evals["ep_lengths"]]
+    if "successes" in evals and len(evals["successes"]) == len(evals["timesteps"]):
+        evaluator.evaluations_successes = [list(s) for s in evals["successes"]]
+    if len(evals["results"]):
+        evaluator.best_mean_reward = float(np.max(np.mean(evals["results"], axis=1)))
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """SIGINT ignored inside (only in the main thread; elsewhere a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 def _file_sha256(path) -> str | None:
     try:
@@ -277,35 +478,6 @@ def _check_resume(resume: Path, algo: str, residual: dict | None, env_kwargs: di
                          f"{env_kwargs}: pass the same --observe-hook / --observe-time")
 
 
-def write_curve(out: Path, wall_time_s: float) -> None:
-    """``curve.csv`` and ``curve.png`` from EvalCallback's ``evaluations.npz``."""
-    path = out / "evaluations.npz"
-    if not path.exists():
-        return
-    data = np.load(path)
-    steps = data["timesteps"]
-    ret = data["results"].mean(axis=1)
-    succ = data["successes"].mean(axis=1) if "successes" in data and data["successes"].size else np.full_like(ret, np.nan)
-    with (out / "curve.csv").open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["timesteps", "mean_return", "success_rate"])
-        for row in zip(steps, ret, succ):
-            w.writerow([int(row[0]), f"{row[1]:.4f}", f"{row[2]:.3f}"])
-    from matplotlib.figure import Figure
-    fig = Figure(figsize=(7, 3.2))
-    ax1, ax2 = fig.subplots(1, 2)
-    ax1.plot(steps, ret, marker="o")
-    ax1.set_xlabel("timesteps")
-    ax1.set_ylabel("mean evaluation return")
-    ax2.plot(steps, succ, marker="o", color="tab:green")
-    ax2.set_ylim(-0.05, 1.05)
-    ax2.set_xlabel("timesteps")
-    ax2.set_ylabel("success rate")
-    fig.suptitle(f"training curve ({wall_time_s / 60:.1f} min wall)")
-    fig.tight_layout()
-    fig.savefig(out / "curve.png", dpi=110)
-
-
 def load_trained(folder: Path):
     """A trained agent with ``predict`` (observation normalization applied;
     ``.config`` the folder's config.json or None). A residual policy's
@@ -322,15 +494,18 @@ def load_trained(folder: Path):
     algo = (config or {}).get("algo")
     order = [classes[algo]] if algo in classes else [PPO, SAC]
     model = None
+    path = folder / "model.zip"
+    if not path.is_file() and (folder / "best_model.zip").is_file():
+        path = folder / "best_model.zip"  # a run's best/ folder
     for cls in order:
         try:
-            model = cls.load(folder / "model.zip", device="cpu")
+            model = cls.load(path, device="cpu")
             break
         except Exception:  # noqa: BLE001 - try the other algorithm
             continue
     if model is None:
         names = "a " + algo.upper() if algo in classes else "a PPO or SAC"
-        raise SystemExit(f"cannot load {folder / 'model.zip'} as {names} model")
+        raise SystemExit(f"cannot load {path} as {names} model")
     vn = None
     if (folder / "vecnormalize.pkl").exists():
         with open(folder / "vecnormalize.pkl", "rb") as fh:
@@ -344,15 +519,28 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scene", default="scenes/piecing_random.toml")
     ap.add_argument("--algo", choices=ALGOS, default="ppo")
-    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--hyperparams", metavar="FILE", default=None,
+                    help="hyperparameter file in rl-zoo3's layout (.yml or .toml; default "
+                    "agents/hyperparams/<algo>.yml)")
+    ap.add_argument("--hp", dest="hp_overrides", action="append", default=[], metavar="KEY=VALUE",
+                    help="override one hyperparameter of the file (repeatable, YAML value), e.g. "
+                    "--hp batch_size=32 --hp learning_rate=lin_3e-4")
+    ap.add_argument("--steps", type=int, default=None, help="timesteps to train (default the file's "
+                    "n_timesteps; with --resume: steps more)")
     ap.add_argument("--out", required=True)
-    ap.add_argument("--n-envs", type=int, default=2)
+    ap.add_argument("--n-envs", type=int, default=None, help="parallel environments (default the file's)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--eval-freq", type=int, default=2000)
     ap.add_argument("--eval-episodes", type=int, default=10)
+    ap.add_argument("--checkpoint-freq", type=int, default=DEFAULT_CHECKPOINT_FREQ,
+                    help="steps between checkpoints in DIR/checkpoints (0: none); a killed run loses "
+                    "at most this many")
+    ap.add_argument("--verbose", type=int, choices=(0, 1, 2), default=0,
+                    help="stable-baselines3's verbosity: 0 a progress bar, 1 its log table, 2 more")
     ap.add_argument("--tensorboard", action="store_true")
     ap.add_argument("--force", action="store_true")
-    ap.add_argument("--resume", help="continue the run saved in this folder")
+    ap.add_argument("--resume", help="continue the run saved in this folder (its model.zip or last "
+                    "checkpoint) for --steps more steps")
     ap.add_argument("--observe-hook", action="store_true",
                     help="observe the hook's eye centre and normal (env observe_hook=True)")
     ap.add_argument("--observe-time", action="store_true",
@@ -364,44 +552,67 @@ def main(argv=None) -> int:
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="change a scene value (repeatable), e.g. --set gripper.ramp=0.01")
     ap.add_argument("--n-steps", type=int, default=None, help="PPO's rollout length per environment "
-                    "(default 512 / n_envs, at least 64)")
+                    "(default the file's n_steps)")
     ap.add_argument("--max-minutes", type=float, default=None,
                     help="stop training after this much wall time (the model is saved)")
+    ap.add_argument("--baseline", action="append", default=[], metavar="NAME=RATE",
+                    help="draw this success rate as a line on curve.png (repeatable), e.g. table3=0.07")
     args = ap.parse_args(argv)
     if args.max_minutes is not None and not (args.max_minutes > 0 and np.isfinite(args.max_minutes)):
         ap.error(f"--max-minutes {args.max_minutes}: expected a number of minutes > 0")
     for flag, value in (("--steps", args.steps), ("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
                         ("--eval-episodes", args.eval_episodes)):
-        if value < 1:
+        if value is not None and value < 1:
             ap.error(f"{flag} {value}: expected a positive integer")
+    if args.checkpoint_freq < 0:
+        ap.error(f"--checkpoint-freq {args.checkpoint_freq}: expected 0 (no checkpoints) or a number of steps")
     if args.n_steps is not None:
         if args.algo != "ppo":
             ap.error(f"--n-steps {args.n_steps}: PPO's rollout length; --algo {args.algo} has none")
         if args.n_steps < 2:
             ap.error(f"--n-steps {args.n_steps}: expected an integer >= 2")
+    from .hyperparams import parse_override
     try:
         from .residual import check_residual
         check_residual(args.residual, args.residual_scale)
+        baselines = dict(parse_baseline(b) for b in args.baseline)
+        hp_overrides = dict(parse_override(item) for item in args.hp_overrides)
     except ValueError as exc:
         ap.error(str(exc))
     for item in args.overrides:
         if "=" not in item or "." not in item.split("=", 1)[0]:
             ap.error(f"--set {item!r}: expected SECTION.KEY=VALUE, e.g. gripper.ramp=0.01")
-    if args.resume and not (Path(args.resume) / "model.zip").is_file():
-        ap.error(f"--resume {args.resume}: expected a folder written by agents.train (with model.zip)")
+    if args.resume:
+        from .checkpoints import resume_point
+        if not Path(args.resume).is_dir() or resume_point(args.resume, None) is None:
+            ap.error(f"--resume {args.resume}: expected a folder written by agents.train "
+                     "(with model.zip or checkpoints/)")
     from yarn_env.errors import YarnEnvError
+
+    def terminate(signum, frame):  # SIGTERM: save like Ctrl-C
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminate)
     try:
-        train(args.scene, args.algo, args.steps, Path(args.out), args.n_envs, args.seed,
-              args.eval_freq, args.eval_episodes, args.tensorboard, args.force,
-              overrides=tuple(args.overrides), n_steps=args.n_steps,
-              resume=Path(args.resume) if args.resume else None,
-              observe_hook=args.observe_hook, observe_time=args.observe_time,
-              residual=args.residual, residual_scale=args.residual_scale,
-              max_minutes=args.max_minutes)
+        model = train(args.scene, args.algo, args.steps, Path(args.out), args.n_envs, args.seed,
+                      args.eval_freq, args.eval_episodes, args.tensorboard, args.force,
+                      overrides=tuple(args.overrides), n_steps=args.n_steps,
+                      resume=Path(args.resume) if args.resume else None,
+                      observe_hook=args.observe_hook, observe_time=args.observe_time,
+                      residual=args.residual, residual_scale=args.residual_scale,
+                      max_minutes=args.max_minutes, hyperparams=args.hyperparams,
+                      hp_overrides=hp_overrides, checkpoint_freq=args.checkpoint_freq,
+                      verbose=args.verbose, baselines=baselines)
     except (FileExistsError, ValueError, YarnEnvError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     cfg = read_config(args.out) or {}
+    if getattr(model, "interrupted", False):
+        print(f"interrupted at {cfg.get('total_timesteps')} steps: model, normalization and config.json "
+              f"written to {args.out} (continue with --resume {args.out})", file=sys.stderr)
+        return INTERRUPTED_STATUS
     print(f"model written to {Path(args.out) / 'model.zip'} ({cfg.get('wall_time_s')} s, "
           f"{cfg.get('steps_per_s')} steps/s)")
     return 0

@@ -1,0 +1,139 @@
+"""Checkpoints of a training run and where ``--resume`` continues from.
+
+A run's folder ``DIR`` holds, besides the final ``model.zip`` and
+``vecnormalize.pkl``:
+
+- ``DIR/checkpoints/model_<N>_steps.zip`` and
+  ``model_vecnormalize_<N>_steps.pkl``, every ``--checkpoint-freq`` steps
+  (stable-baselines3's ``CheckpointCallback`` names). Each file is written to a
+  temporary name and renamed, the normalization before the model, so a
+  checkpoint whose ``.zip`` exists is whole even if the process was killed.
+- ``DIR/best/best_model.zip`` (``EvalCallback``'s best model by mean
+  evaluation return) with its ``vecnormalize.pkl`` and ``config.json``, so
+  ``agents.evaluate --agent DIR/best`` evaluates it.
+
+:func:`resume_point` picks the newest whole state of a folder: ``model.zip``
+(saved at the end or on Ctrl-C; its step count in ``config.json``) or the
+last checkpoint (after a kill).
+"""
+from __future__ import annotations
+
+import os
+import re
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+
+CHECKPOINT_DIR = "checkpoints"
+BEST_DIR = "best"
+PREFIX = "model"
+_NAME = re.compile(rf"^{PREFIX}_(\d+)_steps\.zip$")
+
+
+@dataclass(frozen=True)
+class ResumePoint:
+    """A saved state to continue from: ``steps`` timesteps, ``model`` (.zip)
+    and ``vecnormalize`` (.pkl, or None for a run without normalization)."""
+
+    steps: int
+    model: Path
+    vecnormalize: Path | None
+
+
+def save_model(model, path) -> Path:
+    """``model.save`` to a temporary name, then rename to ``path`` (.zip)."""
+    path = Path(path)
+    tmp = path.with_name(path.stem + ".tmp.zip")
+    model.save(tmp)
+    os.replace(tmp, path)
+    return path
+
+
+def save_vecnormalize(venv, path) -> Path | None:
+    """``VecNormalize.save`` to a temporary name, then rename; None (nothing
+    written) when ``venv`` is None."""
+    if venv is None:
+        return None
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    venv.save(str(tmp))
+    os.replace(tmp, path)
+    return path
+
+
+def checkpoint_callback(out: Path, save_freq: int, on_saved=None):
+    """A ``CheckpointCallback`` into ``out/checkpoints`` every ``save_freq``
+    calls (one call = ``n_envs`` steps) with atomic files;
+    ``on_saved(steps, model_path)`` after each."""
+    from stable_baselines3.common.callbacks import CheckpointCallback
+
+    class AtomicCheckpoint(CheckpointCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls % self.save_freq == 0:
+                vn = self.model.get_vec_normalize_env()
+                save_vecnormalize(vn, self._checkpoint_path("vecnormalize_", extension="pkl"))
+                path = save_model(self.model, self._checkpoint_path(extension="zip"))
+                if on_saved is not None:
+                    on_saved(int(self.num_timesteps), path)
+            return True
+
+    return AtomicCheckpoint(save_freq, str(Path(out) / CHECKPOINT_DIR), name_prefix=PREFIX,
+                            save_vecnormalize=True)
+
+
+def best_saver(out: Path, config: dict):
+    """``EvalCallback``'s ``callback_on_new_best``: writes the training
+    normalization and a ``config.json`` (``"best"``: timesteps and mean
+    return) next to ``best_model.zip`` in ``out/best``."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from .train import write_config
+
+    class SaveBest(BaseCallback):
+        def _on_step(self) -> bool:
+            folder = Path(out) / BEST_DIR
+            folder.mkdir(parents=True, exist_ok=True)
+            save_vecnormalize(self.model.get_vec_normalize_env(), folder / "vecnormalize.pkl")
+            write_config(folder, {**config, "complete": True, "total_timesteps": int(self.num_timesteps),
+                                  "best": {"timesteps": int(self.num_timesteps),
+                                           "mean_return": float(self.parent.best_mean_reward)}})
+            return True
+
+    return SaveBest()
+
+
+def checkpoints(folder) -> list[ResumePoint]:
+    """The whole checkpoints of ``folder`` (oldest first)."""
+    found = []
+    ck = Path(folder) / CHECKPOINT_DIR
+    if not ck.is_dir():
+        return found
+    for path in ck.iterdir():
+        m = _NAME.match(path.name)
+        if m is None or not zipfile.is_zipfile(path):
+            continue
+        steps = int(m.group(1))
+        vn = ck / f"{PREFIX}_vecnormalize_{steps}_steps.pkl"
+        found.append(ResumePoint(steps, path, vn if vn.is_file() else None))
+    return sorted(found, key=lambda p: p.steps)
+
+
+def resume_point(folder, config: dict | None) -> ResumePoint | None:
+    """The newest saved state of a training folder, or None.
+
+    ``model.zip`` counts with the ``total_timesteps`` of ``config`` (a folder
+    without config.json: an older run, its model.zip wins); a model.zip left
+    from an earlier run in a folder whose run is unfinished (``total_timesteps``
+    null) loses to that run's checkpoints.
+    """
+    folder = Path(folder)
+    points = checkpoints(folder)
+    main = folder / "model.zip"
+    if main.is_file():
+        steps = float("inf") if config is None else config.get("total_timesteps")
+        steps = -1 if steps is None else steps
+        vn = folder / "vecnormalize.pkl"
+        points.append(ResumePoint(steps, main, vn if vn.is_file() else None))
+    if not points:
+        return None
+    return max(points, key=lambda p: (p.steps, p.model.name == "model.zip"))

@@ -1,0 +1,100 @@
+"""The training curve of a run: ``curve.csv`` and ``curve.png``.
+
+    python -m agents.curve DIR [--baseline NAME=RATE ...]
+
+Reads ``DIR/evaluations.npz`` (stable-baselines3's ``EvalCallback``) and
+writes the mean evaluation return and the success rate over timesteps.
+``--baseline table3=0.07`` (repeatable; a rate in [0, 1] or a percentage
+``7%``) draws a horizontal line at that success rate, e.g. Table 3's and the
+planner's; :mod:`agents.train` draws the ones it was given (also recorded in
+``config.json``, which this command falls back to).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def parse_baseline(item: str) -> tuple[str, float]:
+    """``NAME=RATE`` with RATE in [0, 1] or ``P%``: ``("table3", 0.07)``."""
+    name, sep, value = item.partition("=")
+    name, value = name.strip(), value.strip()
+    try:
+        rate = float(value[:-1]) / 100.0 if value.endswith("%") else float(value)
+    except ValueError:
+        rate = float("nan")
+    if not sep or not name or not (0.0 <= rate <= 1.0):
+        raise ValueError(f"--baseline {item!r}: expected NAME=RATE with RATE a success rate in [0, 1] "
+                         "or a percentage, e.g. table3=0.07 or planner=60%")
+    return name, rate
+
+
+def write_curve(out: Path, wall_time_s: float | None = None, baselines: dict | None = None) -> Path | None:
+    """``out/curve.csv`` and ``out/curve.png`` from ``out/evaluations.npz``
+    (nothing without it); ``baselines`` ``{name: success rate}`` as horizontal
+    lines on the success-rate panel. Returns the picture's path."""
+    out = Path(out)
+    path = out / "evaluations.npz"
+    if not path.exists():
+        return None
+    data = np.load(path)
+    steps = data["timesteps"]
+    ret = data["results"].mean(axis=1)
+    succ = (data["successes"].mean(axis=1) if "successes" in data and data["successes"].size
+            else np.full_like(ret, np.nan))
+    with (out / "curve.csv").open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["timesteps", "mean_return", "success_rate"])
+        for row in zip(steps, ret, succ):
+            w.writerow([int(row[0]), f"{row[1]:.4f}", f"{row[2]:.3f}"])
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(7.5, 3.4))
+    ax1, ax2 = fig.subplots(1, 2)
+    ax1.plot(steps, ret, marker="o")
+    ax1.set_xlabel("timesteps")
+    ax1.set_ylabel("mean evaluation return")
+    ax2.plot(steps, succ, marker="o", color="tab:green", label="trained agent")
+    styles = ["--", ":", "-.", (0, (5, 1, 1, 1))]
+    for i, (name, rate) in enumerate((baselines or {}).items()):
+        ax2.axhline(rate, color=f"C{(i + 3) % 10}", linestyle=styles[i % len(styles)], linewidth=1.4,
+                    label=f"{name} ({rate:.0%})")
+    if baselines:
+        ax2.legend(fontsize=8, loc="best")
+    ax2.set_ylim(-0.05, 1.05)
+    ax2.set_xlabel("timesteps")
+    ax2.set_ylabel("success rate")
+    title = "training curve" if wall_time_s is None else f"training curve ({wall_time_s / 60:.1f} min wall)"
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(out / "curve.png", dpi=110)
+    return out / "curve.png"
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m agents.curve", description=__doc__.split("\n\n")[0])
+    ap.add_argument("folder", help="a folder written by agents.train (with evaluations.npz)")
+    ap.add_argument("--baseline", action="append", default=[], metavar="NAME=RATE",
+                    help="a success rate to draw as a horizontal line (repeatable), e.g. table3=0.07")
+    args = ap.parse_args(argv)
+    try:
+        baselines = dict(parse_baseline(b) for b in args.baseline)
+    except ValueError as exc:
+        ap.error(str(exc))
+    folder = Path(args.folder)
+    if not (folder / "evaluations.npz").is_file():
+        ap.error(f"{folder}: no evaluations.npz (expected a folder written by agents.train)")
+    cfg = {}
+    if (folder / "config.json").is_file():
+        cfg = json.loads((folder / "config.json").read_text())
+    png = write_curve(folder, cfg.get("wall_time_s"), baselines or cfg.get("baselines"))
+    print(f"wrote {folder / 'curve.csv'} and {png}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
