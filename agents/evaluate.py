@@ -3,7 +3,8 @@
     python -m agents.evaluate --agent table3|planner|DIR --scene SCENE --episodes N [--json]
 
 ``DIR`` is a folder written by :mod:`agents.train` (``model.zip`` and, when
-trained with it, ``vecnormalize.pkl``). Prints the success rate, the contact
+trained with it, ``vecnormalize.pkl``), or its ``DIR/best`` (the best model
+of its evaluations, ``best_model.zip``). Prints the success rate, the contact
 rate and the mean minimum clearance over seeded episodes.
 
 A folder with a ``config.json`` (written by :mod:`agents.train`) is evaluated
@@ -127,14 +128,14 @@ def load_agent(name: str, scene: str | None = None, env=None):
         from .planner import PlannerAgent
         return PlannerAgent()
     path = Path(name)
-    if path.is_dir() and (path / "model.zip").is_file():
+    if path.is_dir() and any((path / f).is_file() for f in ("model.zip", "best_model.zip")):
         from .train import load_trained
         agent = load_trained(path)
         if env is not None:
             check_env_matches(agent, env, path)
         return agent
     raise SystemExit(f"evaluate: error: --agent {name!r}: expected table3, table3_late, planner "
-                     "or a folder written by agents.train (with model.zip)")
+                     "or a folder written by agents.train (with model.zip, or best_model.zip: DIR/best)")
 
 
 def check_env_matches(agent, env, folder) -> None:
