@@ -18,11 +18,15 @@ last checkpoint (after a kill).
 """
 from __future__ import annotations
 
+import csv
+import io
 import os
 import re
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 CHECKPOINT_DIR = "checkpoints"
 BEST_DIR = "best"
@@ -137,3 +141,50 @@ def resume_point(folder, config: dict | None) -> ResumePoint | None:
     if not points:
         return None
     return max(points, key=lambda p: (p.steps, p.model.name == "model.zip"))
+
+
+def earlier_progress(folder: Path, upto: int):
+    """The header and the rows of ``folder/progress.csv`` with
+    ``time/total_timesteps <= upto`` (None without one)."""
+    path = Path(folder) / "progress.csv"
+    if not path.is_file():
+        return None
+    lines = path.read_text().splitlines(keepends=True)
+    if not lines:
+        return None
+    header = lines[0].rstrip("\n").split(",")
+    if "time/total_timesteps" not in header:
+        return None
+    col = header.index("time/total_timesteps")
+    keep = []
+    for row in csv.reader(lines[1:]):
+        try:
+            if float(row[col]) <= upto:
+                keep.append(row)
+        except (IndexError, ValueError):
+            continue
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerows(keep)
+    return header, buf.getvalue()
+
+
+def earlier_evaluations(folder: Path, upto: int):
+    """``folder/evaluations.npz`` up to ``upto`` steps, or None."""
+    path = Path(folder) / "evaluations.npz"
+    if not path.is_file():
+        return None
+    with np.load(path) as data:
+        keep = data["timesteps"] <= upto
+        return {k: data[k][keep] for k in data.files}
+
+
+def prefill_evaluator(evaluator, evals: dict) -> None:
+    """Start ``evaluator`` from a resumed run's evaluations, so its
+    ``evaluations.npz`` and best model continue that run's."""
+    evaluator.evaluations_timesteps = [int(t) for t in evals["timesteps"]]
+    evaluator.evaluations_results = [list(r) for r in evals["results"]]
+    evaluator.evaluations_length = [list(r) for r in evals["ep_lengths"]]
+    if "successes" in evals and len(evals["successes"]) == len(evals["timesteps"]):
+        evaluator.evaluations_successes = [list(s) for s in evals["successes"]]
+    if len(evals["results"]):
+        evaluator.best_mean_reward = float(np.max(np.mean(evals["results"], axis=1)))

@@ -13,7 +13,8 @@ per environment id; under it::
       policy_kwargs: "dict(net_arch=[64, 64])"
 
 ``normalize`` wraps the training environment in ``VecNormalize`` (a string or
-table gives its keywords; its ``gamma`` is the algorithm's, as in rl-zoo3).
+table gives its keywords; without a ``gamma`` there, its return discount is
+the algorithm's, as in rl-zoo3, which replaces a given one too).
 ``policy_kwargs`` is a string as in rl-zoo3, read here without ``eval``:
 literals, ``dict(...)`` and ``nn.<Module>`` (``torch.nn`` classes) only.
 ``learning_rate`` / ``clip_range`` may be ``"lin_<x>"``: decays linearly from

@@ -51,9 +51,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import csv
 import hashlib
-import io
 import json
 import logging
 import signal
@@ -162,7 +160,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     """
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 
-    from .checkpoints import best_saver, checkpoint_callback, resume_point, save_model, save_vecnormalize
+    from .checkpoints import (best_saver, checkpoint_callback, earlier_evaluations, earlier_progress,
+                              prefill_evaluator, resume_point, save_model, save_vecnormalize)
     from .hyperparams import algo_class, jsonable, load_hyperparams
     from .residual import DEFAULT_SCALE, check_residual
 
@@ -190,7 +189,12 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     env_kwargs = {"observe_hook": bool(observe_hook), "observe_time": bool(observe_time)}
     res_cfg = None if residual is None else {"schedule": residual, "scale": float(residual_scale)}
     point = old = None
+    changed = {}  # with --resume: the values given on the command line replace the model's
     if resume is not None:
+        changed = {k: v for k, v in hp.algo_kwargs().items()
+                   if k in (hp_overrides or {}) or (k == "n_steps" and n_steps is not None)}
+        if "policy_kwargs" in (hp_overrides or {}) or "policy" in (hp_overrides or {}):
+            raise ValueError("--hp policy / policy_kwargs: the network of a resumed model cannot change")
         resume = Path(resume)
         _check_resume(resume, algo, res_cfg, env_kwargs)
         old = read_config(resume) or {}
@@ -216,12 +220,13 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         "total_timesteps": None,
         "n_envs": int(n_envs),
         "seed": int(seed),
-        "n_steps": old.get("n_steps") if old is not None else hp.kwargs.get("n_steps"),
+        "n_steps": hp.kwargs.get("n_steps") if old is None or "n_steps" in changed else old.get("n_steps"),
         "eval_freq": int(eval_freq),
         "eval_episodes": int(eval_episodes),
         "checkpoint_freq": int(checkpoint_freq),
         "policy_kwargs": old.get("policy_kwargs") if old is not None else jsonable(hp.policy_kwargs),
-        "hyperparams": ({**(old.get("hyperparams") or {}), "n_timesteps": int(steps), "n_envs": int(n_envs)}
+        "hyperparams": ({**(old.get("hyperparams") or {}), "n_timesteps": int(steps), "n_envs": int(n_envs),
+                         "changed_on_resume": {k: record["kwargs"][k] for k in changed}}
                         if old is not None else {**record, "kwargs": {**record["kwargs"]}}),
         "baselines": dict(baselines or {}),
         "resumed_from": None if point is None else str(point.model.resolve()),
@@ -234,8 +239,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "versions": _versions(),
     }
-    evals = _earlier_evaluations(resume, point.steps) if point is not None else None
-    rows = _earlier_progress(resume, point.steps) if point is not None else None
+    evals = earlier_evaluations(resume, point.steps) if point is not None else None
+    rows = earlier_progress(resume, point.steps) if point is not None else None
     out.mkdir(parents=True, exist_ok=True)
     write_config(out, config)
     vec = dict(overrides=overrides, env_kwargs=env_kwargs, residual=residual, residual_scale=residual_scale)
@@ -245,7 +250,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     venv, eval_env = _normalized(raw, eval_raw, hp, point)
     cls = algo_class(algo)
     if point is not None:
-        model = cls.load(point.model, env=venv, device="cpu")
+        model = cls.load(point.model, env=venv, device="cpu", **changed)
         config["resumed_at"] = int(model.num_timesteps)
     else:
         model = cls(hp.policy, venv, seed=seed, verbose=verbose, **hp.algo_kwargs())
@@ -261,7 +266,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
                              callback_on_new_best=best_saver(out, config), deterministic=True,
                              verbose=min(verbose, 1))
     if evals is not None:
-        _prefill(evaluator, evals)
+        prefill_evaluator(evaluator, evals)
     callbacks = [evaluator]
     if verbose == 0:
         callbacks.insert(0, ProgressCallback(steps, None if max_minutes is None else 60.0 * max_minutes))
@@ -338,53 +343,6 @@ def _logger(out: Path, verbose: int, tensorboard: bool, earlier_rows=None):
     if tensorboard:
         formats.append(make_output_format("tensorboard", str(out / "tb")))
     return Logger(folder=str(out), output_formats=formats)
-
-
-def _earlier_progress(folder: Path, upto: int):
-    """The header and the rows of ``folder/progress.csv`` with
-    ``time/total_timesteps <= upto`` (None without one)."""
-    path = Path(folder) / "progress.csv"
-    if not path.is_file():
-        return None
-    lines = path.read_text().splitlines(keepends=True)
-    if not lines:
-        return None
-    header = lines[0].rstrip("\n").split(",")
-    if "time/total_timesteps" not in header:
-        return None
-    col = header.index("time/total_timesteps")
-    keep = []
-    for row in csv.reader(lines[1:]):
-        try:
-            if float(row[col]) <= upto:
-                keep.append(row)
-        except (IndexError, ValueError):
-            continue
-    buf = io.StringIO()
-    csv.writer(buf, lineterminator="\n").writerows(keep)
-    return header, buf.getvalue()
-
-
-def _earlier_evaluations(folder: Path, upto: int):
-    """``folder/evaluations.npz`` up to ``upto`` steps, or None."""
-    path = Path(folder) / "evaluations.npz"
-    if not path.is_file():
-        return None
-    with np.load(path) as data:
-        keep = data["timesteps"] <= upto
-        return {k: data[k][keep] for k in data.files}
-
-
-def _prefill(evaluator, evals: dict) -> None:
-    """Start ``evaluator`` from a resumed run's evaluations, so its
-    ``evaluations.npz`` and best model continue that run's."""
-    evaluator.evaluations_timesteps = [int(t) for t in evals["timesteps"]]
-    evaluator.evaluations_results = [list(r) for r in evals["results"]]
-    evaluator.evaluations_length = [list(r) for r in evals["ep_lengths"]]
-    if "successes" in evals and len(evals["successes"]) == len(evals["timesteps"]):
-        evaluator.evaluations_successes = [list(s) for s in evals["successes"]]
-    if len(evals["results"]):
-        evaluator.best_mean_reward = float(np.max(np.mean(evals["results"], axis=1)))
 
 
 @contextlib.contextmanager

@@ -40,7 +40,7 @@ def test_shipped_files_give_the_documented_hyperparameters():
     ppo = load_hyperparams("ppo", ENV_ID)
     assert ppo.source == str(default_file("ppo")) and default_file("ppo").parent.name == "hyperparams"
     assert (ppo.n_timesteps, ppo.n_envs, ppo.policy) == (20000, 2, "MlpPolicy")
-    assert ppo.normalize == {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0}
+    assert ppo.normalize == {"norm_obs": True, "norm_reward": True, "clip_obs": 10.0, "gamma": 0.99}
     assert ppo.kwargs == {"n_steps": 256, "batch_size": 64, "gamma": 0.98, "learning_rate": 3e-4,
                           "ent_coef": 0.0}
     assert ppo.policy_kwargs == {"net_arch": [64, 64]}
@@ -178,12 +178,14 @@ def test_ctrl_c_saves_and_resume_adds_the_steps(tmp_path):
     # continue elsewhere for 64 more steps: the step count goes on from where Ctrl-C stopped
     more = tmp_path / "more"
     assert train_cli.main(TINY + ["--steps", "64", "--eval-freq", "100000", "--resume", str(run),
-                                  "--out", str(more)]) == 0
+                                  "--out", str(more), "--hp", "n_epochs=3"]) == 0
     cfg2 = _config(more)
+    assert cfg2["hyperparams"]["changed_on_resume"] == {"n_epochs": 3, "batch_size": 32, "n_steps": 32}
     assert cfg2["resumed_at"] == stopped and cfg2["total_timesteps"] == stopped + 64 and cfg2["complete"]
     assert cfg2["resumed_from"] == str((run / "model.zip").resolve())
     from agents.train import load_trained
-    assert load_trained(more).model.num_timesteps == stopped + 64
+    model = load_trained(more).model
+    assert model.num_timesteps == stopped + 64 and model.n_epochs == 3  # the flag replaced the saved 2
     with (more / "progress.csv").open() as fh:
         steps = [int(r["time/total_timesteps"]) for r in csv.DictReader(fh) if r["time/iterations"]]
     assert steps[-2:] == [stopped + 32, stopped + 64] and steps == sorted(steps) and steps[0] == 32
@@ -221,4 +223,6 @@ def test_resume_refuses_another_runs_folder_with_a_model(tmp_path, capsys):
     assert not (a / "checkpoints").exists()  # --checkpoint-freq 0
     assert train_cli.main(base + ["--out", str(b), "--resume", str(a)]) == 2
     assert "pass --force" in capsys.readouterr().err
+    assert train_cli.main(base + ["--out", str(a), "--resume", str(a), "--hp", "policy_kwargs=dict()"]) == 2
+    assert "the network of a resumed model cannot change" in capsys.readouterr().err
     assert _config(b)["total_timesteps"] == 32

@@ -5,7 +5,8 @@ yarn_env/YarnPiecing-v0:
   n_timesteps: !!float 2e4    # --steps
   policy: MlpPolicy
   # observations are O(0.1 m) and rewards O(1): normalize both (VecNormalize, clip_obs 10)
-  normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0)"
+  # the return discount of the reward normalization: 0.99 in agents.train (rl-zoo3 replaces it by gamma)
+  normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.99)"
   n_envs: 2                   # --n-envs
   n_steps: 256                # rollout length per environment (--n-steps); 512 steps per update
   batch_size: 64              # at most the rollout size n_steps * n_envs

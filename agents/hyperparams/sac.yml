@@ -4,7 +4,8 @@
 yarn_env/YarnPiecing-v0:
   n_timesteps: !!float 2e4    # --steps
   policy: MlpPolicy
-  normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0)"
+  # the return discount of the reward normalization: 0.99 in agents.train (rl-zoo3 replaces it by gamma)
+  normalize: "dict(norm_obs=True, norm_reward=True, clip_obs=10.0, gamma=0.99)"
   n_envs: 2                   # --n-envs
   learning_starts: 500
   batch_size: 128
