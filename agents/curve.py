@@ -52,13 +52,22 @@ def write_curve(out: Path, wall_time_s: float | None = None, baselines: dict | N
         w.writerow(["timesteps", "mean_return", "success_rate"])
         for row in zip(steps, ret, succ):
             w.writerow([int(row[0]), f"{row[1]:.4f}", f"{row[2]:.3f}"])
+    curve_figure(steps, ret, succ, wall_time_s, baselines).savefig(out / "curve.png", dpi=110)
+    return out / "curve.png"
+
+
+def curve_figure(steps, mean_return, success_rate, wall_time_s: float | None = None,
+                 baselines: dict | None = None):
+    """The two-panel figure: mean evaluation return and success rate over
+    timesteps (arrays of one length), ``baselines`` as labelled horizontal
+    lines on the success panel."""
     from matplotlib.figure import Figure
     fig = Figure(figsize=(7.5, 3.4))
     ax1, ax2 = fig.subplots(1, 2)
-    ax1.plot(steps, ret, marker="o")
+    ax1.plot(steps, mean_return, marker="o")
     ax1.set_xlabel("timesteps")
     ax1.set_ylabel("mean evaluation return")
-    ax2.plot(steps, succ, marker="o", color="tab:green", label="trained agent")
+    ax2.plot(steps, success_rate, marker="o", color="tab:green", label="trained agent")
     styles = ["--", ":", "-.", (0, (5, 1, 1, 1))]
     for i, (name, rate) in enumerate((baselines or {}).items()):
         ax2.axhline(rate, color=f"C{(i + 3) % 10}", linestyle=styles[i % len(styles)], linewidth=1.4,
@@ -71,8 +80,7 @@ def write_curve(out: Path, wall_time_s: float | None = None, baselines: dict | N
     title = "training curve" if wall_time_s is None else f"training curve ({wall_time_s / 60:.1f} min wall)"
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(out / "curve.png", dpi=110)
-    return out / "curve.png"
+    return fig
 
 
 def main(argv=None) -> int:

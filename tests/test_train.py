@@ -139,6 +139,29 @@ def test_run_writes_sb3_outputs_and_records_hyperparameters(tmp_path):
     assert (run / "curve.png").is_file() and (run / "curve.csv").read_text().startswith("timesteps,")
 
 
+def test_curve_draws_the_baselines_as_horizontal_lines(tmp_path, capsys):
+    from agents.curve import curve_figure, main as curve_main
+    fig = curve_figure([100, 200], [1.0, 2.0], [0.0, 0.5], 60.0, {"table3": 0.07, "planner": 0.6})
+    succ = fig.axes[1]
+    lines = {ln.get_label(): ln for ln in succ.get_lines()}
+    assert set(lines) == {"trained agent", "table3 (7%)", "planner (60%)"}
+    assert list(lines["planner (60%)"].get_ydata()) == [0.6, 0.6]  # horizontal, at the rate
+    assert list(lines["table3 (7%)"].get_xdata()) == [0, 1]  # across the whole axis
+    assert [t.get_text() for t in succ.get_legend().get_texts()] == list(lines)
+    assert len(fig.axes[0].get_lines()) == 1  # the return panel has none
+    # the command redraws a run's curve; without --baseline it uses config.json's
+    run = tmp_path / "run"
+    run.mkdir()
+    np.savez(run / "evaluations.npz", timesteps=np.array([64, 128]), results=np.array([[1.0], [2.0]]),
+             ep_lengths=np.array([[40], [40]]), successes=np.array([[False], [True]]))
+    (run / "config.json").write_text(json.dumps({"wall_time_s": 6.0, "baselines": {"table3": 0.07}}))
+    assert curve_main([str(run)]) == 0 and (run / "curve.png").is_file()
+    assert (run / "curve.csv").read_text().splitlines()[1:] == ["64,1.0000,0.000", "128,2.0000,1.000"]
+    with pytest.raises(SystemExit) as exc:
+        curve_main([str(tmp_path)])
+    assert exc.value.code == 2 and "no evaluations.npz" in capsys.readouterr().err
+
+
 # --------------------------------------------------------------------------
 # interruption: Ctrl-C saves, a kill loses at most one checkpoint interval
 # --------------------------------------------------------------------------
