@@ -177,7 +177,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     if residual is not None and residual_scale is None:
         residual_scale = DEFAULT_SCALE
     if scene is None:
-        from yarn_env.env import DEFAULT_SCENE
+        from yarn_env.piecing.env import DEFAULT_SCENE
         scene = str(DEFAULT_SCENE)
     hp = load_hyperparams(algo, ENV_ID, hyperparams,
                           {**(hp_overrides or {}), "n_timesteps": steps, "n_envs": n_envs, "n_steps": n_steps})

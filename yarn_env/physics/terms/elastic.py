@@ -1,0 +1,82 @@
+"""Elastic generalized force of the ANCF element and its exact tangent."""
+from __future__ import annotations
+
+import numpy as np
+
+from .. import kernels
+from ..element import QuadratureSet
+from ..invariant_kernels import ElasticInvariants, invariant_assemble, invariant_tangents
+from .base import ForceTerm
+
+
+class ElasticTerm(ForceTerm):
+    """``Q_e = -dU/de`` with ``U = 1/2 int gamma^T D gamma dV`` (paper eqs. 12-14).
+
+    The energy is a sum over integration sets ``(points, D)``:
+
+    - ``"continuum"``: the full law ``D`` over the whole volume;
+    - ``"ecm"``: ``D0`` (no Poisson coupling) over the volume plus ``Dv`` (the
+      Poisson coupling) on the beam axis only, which removes Poisson locking.
+
+    The force and the energy are summed point by point; the tangent from the
+    element invariants of all sets together (:mod:`yarn_env.physics.invariant_kernels`:
+    the same integrals at a third of the work).
+
+    Parameters
+    ----------
+    n_el : int
+    sets : sequence of (QuadratureSet, D (6, 6) [Pa])
+    """
+
+    name = "elastic"
+    fused_slot = "elastic"
+
+    def __init__(self, n_el: int, sets):
+        self.n_el = int(n_el)
+        # a set whose law is identically zero (the ECM Poisson part at nu = 0) costs nothing
+        self.sets = tuple((qs, np.ascontiguousarray(D, dtype=float)) for qs, D in sets if np.any(D))
+        self._ke = np.zeros((self.n_el, 24, 24))
+        self.invariants = ElasticInvariants(self.sets)
+
+    @classmethod
+    def build(cls, n_el, l, radius, material, formulation, axial_points) -> "ElasticTerm":
+        disk = QuadratureSet.build(l, radius, axial_points, "disk")
+        if formulation == "continuum":
+            return cls(n_el, [(disk, material.stiffness())])
+        D0, Dv = material.ecm_split()
+        axis = QuadratureSet.build(l, radius, axial_points, "axis")
+        return cls(n_el, [(disk, D0), (axis, Dv)])
+
+    def fused_data(self):
+        inv = self.invariants
+        return (inv.sx, inv.sy, inv.sz, inv.w, inv.D, inv.C2)
+
+    def add_force(self, q, v, t, out):
+        inv = self.invariants
+        kernels.elastic_force(q, self.n_el, inv.sx, inv.sy, inv.sz, inv.w, inv.D, out)
+
+    def add_jacobian(self, q, v, t, cq, cv, band):
+        if cq == 0.0:
+            return
+        inv = self.invariants
+        invariant_assemble(q, self.n_el, inv.C2, inv.sx, inv.sy, inv.sz, inv.w, inv.D,
+                           band.free_index, cq, band.ab, band.off, self._ke)
+
+    def element_tangents(self, q) -> np.ndarray:
+        """Tangent stiffness of every element, ``(n_el, 24, 24)`` [N/m ...] (for tests)."""
+        inv = self.invariants
+        out = np.zeros((self.n_el, 24, 24))
+        invariant_tangents(q, self.n_el, inv.C2, inv.sx, inv.sy, inv.sz, inv.w, inv.D, out)
+        return out
+
+    def pointwise_tangents(self, q) -> np.ndarray:
+        """The tangents summed point by point (reference for tests), ``(n_el, 24, 24)``."""
+        total = np.zeros((self.n_el, 24, 24))
+        for qs, D in self.sets:
+            kernels.elastic_element_tangents(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D, self._ke)
+            total += self._ke
+        return total
+
+    def potential_energy(self, q):
+        return sum(kernels.elastic_energy(q, self.n_el, qs.sx, qs.sy, qs.sz, qs.w, D)
+                   for qs, D in self.sets)
