@@ -89,20 +89,16 @@ def read_file(path) -> dict:
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"--hyperparams {path}: no such file")
+    if path.suffix not in (".yml", ".yaml", ".toml"):
+        raise ValueError(f"--hyperparams {path}: expected a .yml, .yaml or .toml file")
     text = path.read_text()
+    import tomllib
+
+    import yaml
     try:
-        if path.suffix in (".yml", ".yaml"):
-            import yaml
-            data = yaml.safe_load(text)
-        elif path.suffix == ".toml":
-            import tomllib
-            data = tomllib.loads(text)
-        else:
-            raise ValueError(f"--hyperparams {path}: expected a .yml, .yaml or .toml file")
-    except ValueError:
-        raise
-    except Exception as exc:  # noqa: BLE001 - yaml's and toml's parse errors
-        raise ValueError(f"--hyperparams {path}: not readable ({exc})") from None
+        data = tomllib.loads(text) if path.suffix == ".toml" else yaml.safe_load(text)
+    except (tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
+        raise ValueError(f"--hyperparams {path}: not readable ({' '.join(str(exc).split())})") from None
     if not isinstance(data, dict):
         raise ValueError(f"--hyperparams {path}: expected a table with one key per environment id")
     return data
@@ -158,9 +154,12 @@ def load_hyperparams(algo: str, env_id: str, path=None, overrides: dict | None =
     else:
         policy_kwargs = parse_kwargs_text(text, where + "policy_kwargs") if text is not None else {}
     kwargs = {k: v for k, v in hp.items() if k not in META_KEYS and k != "policy_kwargs"}
-    for key in SCHEDULED:
-        if key in kwargs:
-            _schedule(kwargs[key], where + key)
+    params = inspect.signature(cls.__init__).parameters
+    for key, value in kwargs.items():
+        if key in SCHEDULED:
+            _schedule(value, where + key)
+        else:
+            kwargs[key] = _check_type(value, params[key].default, where + key)
     return Hyperparams(source=str(path), n_timesteps=n_timesteps, policy=policy,
                        normalize=_normalize(hp.get("normalize", False), where + "normalize"),
                        n_envs=n_envs, kwargs=kwargs, policy_kwargs=policy_kwargs, policy_kwargs_text=text)
@@ -237,6 +236,23 @@ def _positive_int(value, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 1 or value != int(value):
         raise ValueError(f"{where} = {value!r}: expected a positive whole number")
     return int(value)
+
+
+def _check_type(value, default, where: str):
+    """``value`` of a keyword whose default is a number or a bool: the same
+    kind (a whole float for an integer one, ``2e4``, made an int); other
+    keywords (and SAC's ``train_freq = [1, "episode"]``) as given."""
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ValueError(f"{where} = {value!r}: expected true or false")
+    elif isinstance(default, (int, float)) and not isinstance(value, (list, tuple)):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{where} = {value!r}: expected a number (default {default!r})")
+        if isinstance(default, int):
+            if value != int(value):
+                raise ValueError(f"{where} = {value!r}: expected a whole number (default {default!r})")
+            return int(value)
+    return value
 
 
 def _normalize(value, where: str) -> dict | None:

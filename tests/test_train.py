@@ -47,6 +47,9 @@ def test_shipped_files_give_the_documented_hyperparameters():
     sac = load_hyperparams("sac", ENV_ID, overrides={"n_timesteps": 500, "n_envs": None})
     assert sac.n_timesteps == 500 and sac.n_envs == 2  # None: not given on the command line
     assert sac.kwargs["learning_starts"] == 500 and sac.kwargs["buffer_size"] == 100000
+    # YAML's 2e4 is a float: integer keywords get ints
+    assert load_hyperparams("ppo", ENV_ID, overrides={"n_epochs": 3.0}).kwargs["n_epochs"] == 3
+    assert isinstance(load_hyperparams("ppo", ENV_ID, overrides={"n_epochs": 3.0}).kwargs["n_epochs"], int)
 
 
 def test_a_toml_file_and_policy_kwargs_strings(tmp_path):
@@ -77,6 +80,8 @@ def test_a_toml_file_and_policy_kwargs_strings(tmp_path):
     ("  n_timesteps: 100\n  seed: 3\n", "seed: set by agents.train itself"),
     ("  n_timesteps: 100\n  normalize: \"dict(norm_obz=True)\"\n", "'norm_obz' is not a VecNormalize keyword"),
     ("  n_timesteps: 100\n  learning_rate: fast\n", "learning_rate = 'fast': expected a number or 'lin_"),
+    ("  n_timesteps: 100\n  n_epochs: 2.5\n", r"n_epochs = 2.5: expected a whole number \(default 10\)"),
+    ("  n_timesteps: 100\n  normalize_advantage: 1\n", "normalize_advantage = 1: expected true or false"),
 ])
 def test_bad_hyperparameter_files_name_the_key(tmp_path, capsys, body, message):
     path = tmp_path / "hp.yml"
