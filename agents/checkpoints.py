@@ -65,6 +65,15 @@ def save_vecnormalize(venv, path) -> Path | None:
     return path
 
 
+def remove_partial(out: Path) -> None:
+    """Delete the temporary files a save cut short left in ``out`` and its
+    checkpoints (``*.tmp.zip``, ``*.pkl.tmp``)."""
+    for folder in (Path(out), Path(out) / CHECKPOINT_DIR, Path(out) / BEST_DIR):
+        for pattern in ("*.tmp.zip", "*.pkl.tmp"):
+            for path in folder.glob(pattern):
+                path.unlink(missing_ok=True)
+
+
 def checkpoint_callback(out: Path, save_freq: int, on_saved=None):
     """A ``CheckpointCallback`` into ``out/checkpoints`` every ``save_freq``
     calls (one call = ``n_envs`` steps) with atomic files;

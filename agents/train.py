@@ -161,7 +161,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 
     from .checkpoints import (best_saver, checkpoint_callback, earlier_evaluations, earlier_progress,
-                              prefill_evaluator, resume_point, save_model, save_vecnormalize)
+                              prefill_evaluator, remove_partial, resume_point, save_model,
+                              save_vecnormalize)
     from .hyperparams import algo_class, jsonable, load_hyperparams
     from .residual import DEFAULT_SCALE, check_residual
 
@@ -283,12 +284,13 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         log.warning("interrupted at %d steps: saving the model, normalization and config.json",
                     model.num_timesteps)
     wall = time.perf_counter() - start
-    with _sigint_ignored():  # a second Ctrl-C does not cut the files short
+    with _sigint_ignored(signal.SIGTERM):  # a second Ctrl-C does not cut the files short
         for cb in callbacks[:1]:
             if hasattr(cb, "bar"):
                 cb.bar.close()
         save_model(model, out / "model.zip")
         save_vecnormalize(model.get_vec_normalize_env(), out / "vecnormalize.pkl")
+        remove_partial(out)
         trained = model.num_timesteps - (config["resumed_at"] or 0)
         config.update(total_timesteps=int(model.num_timesteps), wall_time_s=round(wall, 3),
                       steps_per_s=round(trained / wall, 2) if wall > 0 else None, complete=not interrupted,
@@ -346,16 +348,18 @@ def _logger(out: Path, verbose: int, tensorboard: bool, earlier_rows=None):
 
 
 @contextlib.contextmanager
-def _sigint_ignored():
-    """SIGINT ignored inside (only in the main thread; elsewhere a no-op)."""
+def _sigint_ignored(*extra):
+    """SIGINT (and the signals ``extra``) ignored inside; only in the main
+    thread (elsewhere a no-op)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, *extra)}
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 def _file_sha256(path) -> str | None:
     try:

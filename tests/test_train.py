@@ -227,6 +227,10 @@ def test_kill_loses_at_most_one_checkpoint_interval_and_resume_continues_in_plac
     proc.communicate(timeout=60)
     assert proc.returncode == -signal.SIGKILL
     assert not (run / "model.zip").exists() and not _config(run)["complete"]
+    # what a kill in the middle of a save would leave: a cut-off file under the temporary name,
+    # and (not written by agents.train, which renames whole files) a zip cut short
+    (run / "checkpoints" / "model_99999_steps.tmp.zip").write_bytes(b"PK\x03\x04 cut")
+    (run / "checkpoints" / "model_99968_steps.zip").write_bytes(b"PK\x03\x04 cut")
     last = resume_point(run, _config(run))
     assert last.steps >= 64 and last.model.parent.name == "checkpoints" and last.vecnormalize.is_file()
     assert _config(run)["last_checkpoint"]["timesteps"] >= 32
@@ -240,6 +244,7 @@ def test_kill_loses_at_most_one_checkpoint_interval_and_resume_continues_in_plac
     # evaluations up to the checkpoint kept, those lost with the kill dropped, then the new ones
     assert t == list(range(32, last.steps + 65, 32))
     assert [p.steps for p in checkpoints(run)][-2:] == [last.steps + 32, last.steps + 64]
+    assert not (run / "checkpoints" / "model_99999_steps.tmp.zip").exists()  # cleaned up
 
 
 def test_resume_refuses_another_runs_folder_with_a_model(tmp_path, capsys):
