@@ -94,7 +94,8 @@ def read_file(path) -> dict:
     text = path.read_text()
     import tomllib
 
-    import yaml
+    from yarn_env.extras import require
+    yaml = require("yaml", "rl", "a hyperparameter file", package="pyyaml")
     try:
         data = tomllib.loads(text) if path.suffix == ".toml" else yaml.safe_load(text)
     except (tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
@@ -106,7 +107,8 @@ def read_file(path) -> dict:
 
 def parse_override(item: str) -> tuple[str, object]:
     """``KEY=VALUE`` (``--hp``) with the value in YAML syntax: ``batch_size=32``."""
-    import yaml
+    from yarn_env.extras import require
+    yaml = require("yaml", "rl", "--hp", package="pyyaml")
     if "=" not in item or not item.split("=", 1)[0].strip():
         raise ValueError(f"--hp {item!r}: expected KEY=VALUE, e.g. batch_size=32")
     key, value = (s.strip() for s in item.split("=", 1))

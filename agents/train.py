@@ -1,6 +1,6 @@
 """Train a stable-baselines3 agent on the piecing environment.
 
-    python -m agents.train --scene scenes/piecing_random.toml --algo ppo|sac --out DIR
+    python -m agents.train --scene piecing_random --algo ppo|sac --out DIR
                            [--hyperparams FILE] [--hp KEY=VALUE ...] [--steps N] [--n-envs N]
                            [--n-steps N] [--seed 0] [--eval-freq 2000] [--eval-episodes 10]
                            [--checkpoint-freq 2000] [--verbose 0|1|2] [--tensorboard]
@@ -158,6 +158,11 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     saves the model, normalization and config (``"interrupted": true``) and
     the returned model has ``interrupted = True``.
     """
+    from yarn_env.bundled import resolve_scene
+    from yarn_env.extras import require
+    if tensorboard:  # first: stable-baselines3 looks for it once, when it is imported
+        require("tensorboard", "rl", "--tensorboard")
+    require("stable_baselines3", "rl", "agents.train", package="stable-baselines3")
     from stable_baselines3.common.callbacks import CallbackList, EvalCallback
 
     from .checkpoints import (best_saver, checkpoint_callback, earlier_evaluations, earlier_progress,
@@ -180,6 +185,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     if scene is None:
         from yarn_env.piecing.env import DEFAULT_SCENE
         scene = str(DEFAULT_SCENE)
+    scene = str(resolve_scene(scene))  # a bundled name: its file (recorded in config.json)
     hp = load_hyperparams(algo, ENV_ID, hyperparams,
                           {**(hp_overrides or {}), "n_timesteps": steps, "n_envs": n_envs, "n_steps": n_steps})
     steps, n_envs = hp.n_timesteps, hp.n_envs
@@ -447,6 +453,8 @@ def load_trained(folder: Path):
     agent=folder)``, which adds the schedule."""
     import pickle
 
+    from yarn_env.extras import require
+    require("stable_baselines3", "rl", "a trained agent", package="stable-baselines3")
     from stable_baselines3 import PPO, SAC
 
     from .evaluate import NormalizedPolicy
@@ -479,8 +487,9 @@ def load_trained(folder: Path):
 def main(argv=None) -> int:
     from .schedules import SCHEDULES
     ap = argparse.ArgumentParser(prog="python -m agents.train", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--scene", default="scenes/piecing_random.toml")
-    ap.add_argument("--algo", choices=ALGOS, default="ppo")
+    ap.add_argument("--scene", default="piecing_random",
+                    help="scene file or bundled scene name (default piecing_random)")
+    ap.add_argument("--algo", choices=ALGOS, default="ppo", help="stable-baselines3 algorithm (default ppo)")
     ap.add_argument("--hyperparams", metavar="FILE", default=None,
                     help="hyperparameter file in rl-zoo3's layout (.yml or .toml; default "
                     "agents/hyperparams/<algo>.yml)")
@@ -489,18 +498,22 @@ def main(argv=None) -> int:
                     "--hp batch_size=32 --hp learning_rate=lin_3e-4")
     ap.add_argument("--steps", type=int, default=None, help="timesteps to train (default the file's "
                     "n_timesteps; with --resume: steps more)")
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--n-envs", type=int, default=None, help="parallel environments (default the file's)")
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--eval-freq", type=int, default=2000)
-    ap.add_argument("--eval-episodes", type=int, default=10)
+    ap.add_argument("--out", required=True, help="folder for the model, normalization, checkpoints, curve "
+                    "and config.json")
+    ap.add_argument("--n-envs", type=int, default=None,
+                    help="parallel environments (SubprocVecEnv when > 1; default the file's n_envs)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the training (default 0)")
+    ap.add_argument("--eval-freq", type=int, default=2000,
+                    help="evaluate every this many environment steps (default 2000)")
+    ap.add_argument("--eval-episodes", type=int, default=10, help="episodes per evaluation (default 10)")
     ap.add_argument("--checkpoint-freq", type=int, default=DEFAULT_CHECKPOINT_FREQ,
-                    help="steps between checkpoints in DIR/checkpoints (0: none); a killed run loses "
-                    "at most this many")
+                    help="steps between checkpoints in OUT/checkpoints (0: none; default 2000); a killed "
+                    "run loses at most this many")
     ap.add_argument("--verbose", type=int, choices=(0, 1, 2), default=0,
                     help="stable-baselines3's verbosity: 0 a progress bar, 1 its log table, 2 more")
-    ap.add_argument("--tensorboard", action="store_true")
-    ap.add_argument("--force", action="store_true")
+    ap.add_argument("--tensorboard", action="store_true",
+                    help="write TensorBoard logs to OUT/tb (needs tensorboard: the rl extra)")
+    ap.add_argument("--force", action="store_true", help="replace a model already in --out")
     ap.add_argument("--resume", help="continue the run saved in this folder (its model.zip or last "
                     "checkpoint) for --steps more steps")
     ap.add_argument("--observe-hook", action="store_true",
@@ -541,6 +554,9 @@ def main(argv=None) -> int:
         hp_overrides = dict(parse_override(item) for item in args.hp_overrides)
     except ValueError as exc:
         ap.error(str(exc))
+    except ImportError as exc:  # MissingDependencyError: names the extra
+        print(f"train: error: {exc}", file=sys.stderr)
+        return 2
     for item in args.overrides:
         if "=" not in item or "." not in item.split("=", 1)[0]:
             ap.error(f"--set {item!r}: expected SECTION.KEY=VALUE, e.g. gripper.ramp=0.01")
