@@ -1,0 +1,509 @@
+"""Reliability: output paths checked before any work, user mistakes as one line on
+stderr (exit 2), seeds, and values checked at load time rather than when used."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from yarn_env.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+DROP = str(ROOT / "scenes" / "paper_drop.toml")
+PIECING = str(ROOT / "scenes" / "paper_piecing.toml")
+#: a run of a few milliseconds: 2 elements, 5 ms
+CHEAP = ["--set", "model.elements=2", "--set", "run.t_end=0.005", "--set", "run.report_times=[0.005]"]
+
+
+def one_error_line(capsys, prefix="yarn-env: error: ") -> str:
+    """The single error line on stderr (and nothing else, no traceback)."""
+    err = capsys.readouterr().err
+    assert "Traceback" not in err
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert lines[0].startswith(prefix), err
+    return lines[0][len(prefix):]
+
+
+def no_simulation(monkeypatch):
+    """Make any simulation fail the test: the command must refuse before it."""
+    from yarn_env import plots
+
+    def boom(*args, **kwargs):
+        raise AssertionError("the command simulated before checking its output")
+
+    monkeypatch.setattr(plots, "run_shapes", boom)
+
+
+# ----------------------------------------------------------------------------
+# plot --out
+# ----------------------------------------------------------------------------
+
+def test_plot_out_without_suffix_checks_the_png_it_writes(capsys, tmp_path, monkeypatch):
+    """``--out keep`` writes ``keep.png``: an existing ``keep.png`` is refused, by name."""
+    no_simulation(monkeypatch)
+    keep = tmp_path / "keep.png"
+    keep.write_text("precious\n")
+    assert main(["plot", DROP, "--out", str(tmp_path / "keep")] + CHEAP) == 2
+    line = one_error_line(capsys)
+    assert str(keep) in line and "--force" in line
+    assert keep.read_text() == "precious\n"
+
+
+def test_plot_out_without_suffix_reports_the_png(capsys, tmp_path):
+    assert main(["plot", DROP, "--out", str(tmp_path / "fig")] + CHEAP) == 0
+    assert f"figure written to {tmp_path / 'fig.png'}" in capsys.readouterr().out
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fig.png"]
+
+
+def test_plot_out_with_an_unknown_format_is_refused_first(capsys, tmp_path, monkeypatch):
+    no_simulation(monkeypatch)
+    assert main(["plot", DROP, "--out", str(tmp_path / "fig.xyz")] + CHEAP) == 2
+    line = one_error_line(capsys)
+    assert "fig.xyz" in line and "'xyz'" in line and "png" in line
+    assert not any(tmp_path.iterdir())
+
+
+# ----------------------------------------------------------------------------
+# simulate --out
+# ----------------------------------------------------------------------------
+
+def test_simulate_out_refuses_a_folder_without_suffix(capsys, tmp_path):
+    folder = tmp_path / "results"
+    folder.mkdir()
+    assert main(["simulate", DROP, "--out", str(folder)] + CHEAP) == 2
+    assert "is a folder" in one_error_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]
+
+
+def test_simulate_out_refuses_a_device(capsys):
+    before = os.path.exists("/dev/null.npz")
+    assert main(["simulate", DROP, "--out", "/dev/null"] + CHEAP) == 2
+    assert "/dev/null: is not a regular file" in one_error_line(capsys)
+    assert os.path.exists("/dev/null.npz") == before
+
+
+def test_simulate_out_refuses_a_fifo(capsys, tmp_path):
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    assert main(["simulate", DROP, "--out", str(fifo), "--force"] + CHEAP) == 2
+    assert "is not a regular file" in one_error_line(capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pipe"]
+
+
+# ----------------------------------------------------------------------------
+# replay: agent and schedule mistakes
+# ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("args, message", [
+    (["--agent", "nosuch"], "unknown agent 'nosuch': expected one of ['table3', 'table3_late']"),
+    (["--agent", "table3", "--set", "gripper.v_max=2"], "exceeds v_max = 2 m/s"),
+    (["--agent", "table3", "--set", "env.control_dt=0.03"],
+     "is not a whole number of control steps of 0.03 s"),
+])
+def test_replay_agent_errors_are_one_line(capsys, args, message):
+    assert main(["replay", PIECING] + args) == 2
+    line = one_error_line(capsys)
+    assert line.startswith("--agent ") and message in line
+
+
+# ----------------------------------------------------------------------------
+# bench --out: checked before the sweep
+# ----------------------------------------------------------------------------
+
+def _no_bench(monkeypatch):
+    from yarn_env import bench
+
+    def boom(*args, **kwargs):
+        raise AssertionError("the benchmark ran before its output was checked")
+
+    for name in ("bench_accuracy", "bench_speed", "bench_effects"):
+        monkeypatch.setattr(bench, name, boom)
+
+
+@pytest.mark.parametrize("what", ["accuracy", "speed", "effects"])
+def test_bench_out_that_is_a_file_is_refused_first(capsys, tmp_path, monkeypatch, what):
+    _no_bench(monkeypatch)
+    out = tmp_path / "bench_out"
+    out.write_text("precious")
+    assert main(["bench", what, "--quick", "--out", str(out)]) == 2
+    line = one_error_line(capsys)
+    assert str(out) in line and "not a folder" in line
+    assert out.read_text() == "precious"
+
+
+def test_bench_output_file_that_is_a_folder_is_refused_first(capsys, tmp_path, monkeypatch):
+    _no_bench(monkeypatch)
+    (tmp_path / "speed.csv").mkdir()
+    assert main(["bench", "speed", "--quick", "--out", str(tmp_path)]) == 2
+    assert f"{tmp_path / 'speed.csv'}: is a folder" in one_error_line(capsys)
+
+
+def test_bench_out_folder_cannot_be_created(capsys, tmp_path, monkeypatch):
+    _no_bench(monkeypatch)
+    (tmp_path / "file").write_text("x")
+    assert main(["bench", "effects", "--out", str(tmp_path / "file" / "sub")]) == 2
+    assert "cannot create the folder" in one_error_line(capsys)
+
+
+# ----------------------------------------------------------------------------
+# --seed
+# ----------------------------------------------------------------------------
+
+def test_evaluate_negative_seed_is_one_line(capsys):
+    from agents import evaluate as evaluate_cli
+    with pytest.raises(SystemExit) as info:
+        evaluate_cli.main(["--agent", "table3", "--episodes", "1", "--seed", "-1"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "--seed -1: expected an integer in [0, " in err
+
+
+def test_evaluate_function_refuses_a_negative_seed():
+    from agents.evaluate import evaluate
+    with pytest.raises(ValueError, match="seed = -1"):
+        evaluate(None, None, 1, seed=-1, progress=False)
+
+
+def test_train_negative_seed_is_refused_before_writing(capsys, tmp_path):
+    pytest.importorskip("stable_baselines3")
+    from agents import train as train_cli
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as info:
+        train_cli.main(["--out", str(out), "--steps", "64", "--seed", "-1"])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "--seed -1: expected an integer in [0, " in err
+    assert not out.exists()
+
+
+# ----------------------------------------------------------------------------
+# the gripper ramp rule, also for the first phase
+# ----------------------------------------------------------------------------
+
+def _gripper_displacement(overrides):
+    import numpy as np
+
+    from yarn_env.physics.model import build_model
+    from yarn_env.scene import load_scene
+    from yarn_env.simulate import simulate
+    scene = load_scene(PIECING, overrides)
+    model = build_model(scene)
+    traj = simulate(scene, model=model, record=True)
+    return scene, traj.q[-1][model.drive] - model.q0[model.drive]
+
+
+@pytest.mark.parametrize("schedule, ramp, expected", [
+    # README rule: the end of each phase is where the sharp schedule is, less the first
+    # phase's lag v1 ramp / 2. Sharp: 1 m/s for 10 ms = 10 mm; lag 1 * 0.01 / 2 = 5 mm.
+    ("[{velocity=[1,0,0],duration=0.01},{velocity=[0,0,0],duration=0.04}]", 0.01, [0.005, 0, 0]),
+    # phases longer than 1.5 ramps (no overlap): 10 mm + 20 mm - 2.5 mm
+    ("[{velocity=[1,0,0],duration=0.01},{velocity=[2,0,0],duration=0.01},"
+     "{velocity=[0,0,0],duration=0.01}]", 0.005, [0.0275, 0, 0]),
+])
+def test_ramped_gripper_ends_where_the_rule_says(schedule, ramp, expected):
+    import numpy as np
+    total = 0.05 if "0.04" in schedule else 0.03
+    _, d = _gripper_displacement([f"gripper.ramp={ramp}", f"gripper.schedule={schedule}",
+                                  f"run.t_end={total}", f"run.report_times=[{total}]"])
+    assert np.allclose(d, expected, rtol=0.0, atol=1e-12)
+
+
+def test_ramped_velocity_is_the_sharp_one_averaged_over_the_ramp():
+    """Overlapping ramps add: the velocity is the sharp schedule's, averaged over a
+    window of ``ramp`` seconds (shifted by ``ramp / 2`` for the first change)."""
+    import numpy as np
+
+    from yarn_env.scene import load_scene
+    scene = load_scene(PIECING, ["gripper.ramp=0.01", "gripper.schedule=[{velocity=[1,0,0],"
+                                 "duration=0.01},{velocity=[0,0,0],duration=0.04}]"])
+    cmds = scene.gripper.commands()
+    # piecewise constant accelerations: 100 m/s^2 on [0, 5 ms], 0 on [5, 10 ms], -100 on [10, 15 ms]
+    assert [round(t, 12) for t, _, _ in cmds][:3] == [0.0, 0.005, 0.01]
+    assert [float(v[0]) for _, v, _ in cmds][:3] == pytest.approx([0.5, 0.5, 0.0], abs=1e-12)
+
+
+# ----------------------------------------------------------------------------
+# [random] ranges checked at load, hook pose bounded, rewards finite
+# ----------------------------------------------------------------------------
+
+def _scene_with_random(tmp_path, table: str) -> Path:
+    path = tmp_path / "random.toml"
+    path.write_text(Path(PIECING).read_text() + "\n[random]\n" + table + "\n")
+    return path
+
+
+@pytest.mark.parametrize("table, field", [
+    ('"yarn.diameter" = { low = 0.0006, high = 0.05 }', "random.yarn.diameter"),
+    ('"yarn.E_L" = { low = 1e2, high = 2e8 }', "random.yarn.E_L"),
+    ('"hook.position" = { low = [0.16, -0.05, 0.12], high = [0.16, -0.05, 1e3] }',
+     "random.hook.position"),
+    ('"hook.gap" = { low = 0.003, high = 0.009 }', "random.hook.gap"),
+])
+def test_random_range_ends_are_checked_at_load(tmp_path, table, field):
+    from yarn_env.piecing.env import YarnPiecingEnv
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError) as info:
+        YarnPiecingEnv(scene=_scene_with_random(tmp_path, table))
+    assert info.value.field == field
+
+
+def test_valid_random_ranges_still_load(tmp_path):
+    from yarn_env.piecing.env import YarnPiecingEnv
+    env = YarnPiecingEnv(scene=_scene_with_random(
+        tmp_path, '"yarn.diameter" = { low = 0.0006, high = 0.0007 }\n'
+                  '"hook.position" = { low = [0.155, -0.06, 0.12], high = [0.165, -0.05, 0.13] }'))
+    env.reset(seed=0)
+    assert 0.0006 <= env.scene.yarn.diameter <= 0.0007
+
+
+def test_hook_position_is_bounded_like_the_yarn_start():
+    import gymnasium as gym
+
+    import yarn_env  # noqa: F401  (registers the env)
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError, match=r"hook\.position.*100"):
+        gym.make("yarn_env/YarnPiecing-v0", overrides=["hook.position=[1e160,0,0]"])
+
+
+def test_a_non_finite_reward_ends_the_episode_instead_of_being_returned(monkeypatch):
+    import math
+
+    import numpy as np
+
+    from yarn_env.piecing.env import YarnPiecingEnv
+    env = YarnPiecingEnv()
+    env.reset(seed=0)
+    real = env.task.reward_terms
+
+    def nan_terms(status, action):
+        terms = real(status, action)
+        terms["progress"] = float("nan")
+        return terms
+
+    monkeypatch.setattr(env.task, "reward_terms", nan_terms)
+    obs, reward, terminated, truncated, info = env.step(np.zeros(3))
+    assert math.isfinite(reward) and np.all(np.isfinite(obs))
+    assert truncated and not terminated
+    assert info["reason"].startswith("non_finite: ") and "progress" in info["reason"]
+    assert all(math.isfinite(v) for v in info["reward_terms"].values())
+
+
+# ----------------------------------------------------------------------------
+# smaller scene checks
+# ----------------------------------------------------------------------------
+
+def test_millimetre_hint_only_for_values_that_could_be_millimetres():
+    from yarn_env.errors import SceneError
+    from yarn_env.scene import load_scene
+    with pytest.raises(SceneError) as info:
+        load_scene(DROP, ["yarn.length=1e21"])
+    assert "millimetres" not in str(info.value) and "(0, 20] m" in str(info.value)
+    with pytest.raises(SceneError, match="millimetres"):
+        load_scene(DROP, ["yarn.length=320"])
+
+
+@pytest.mark.parametrize("override, field", [
+    ("name.x=1", "name"), ("description.a.b=2", "description"),
+    ("yarn.length.mm=320", "yarn.length"),
+])
+def test_set_into_a_value_that_is_not_a_table(override, field):
+    from yarn_env.errors import SceneError
+    from yarn_env.scene import load_scene
+    with pytest.raises(SceneError) as info:
+        load_scene(DROP, [override])
+    assert info.value.field == field and "not a table" in str(info.value)
+
+
+def test_name_must_be_a_string():
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError, match="name = 3: expected a string"):
+        _load_with_top(DROP, "name", 3)
+
+
+def _load_with_top(path, key, value):
+    import tomllib
+
+    from yarn_env.scene import parse_scene
+    data = tomllib.loads(Path(path).read_text())
+    data[key] = value
+    return parse_scene(data)
+
+
+@pytest.mark.parametrize("overrides, field", [
+    (["env.success_min_time=0.5"], "env.success_min_time"),
+    (["env.max_episode_time=true"], "env.max_episode_time"),
+])
+def test_env_times_are_checked(overrides, field):
+    from yarn_env.piecing.env import YarnPiecingEnv
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError) as info:
+        YarnPiecingEnv(overrides=overrides)
+    assert info.value.field == field
+
+
+def test_env_max_episode_time_argument_is_a_number():
+    from yarn_env.piecing.env import YarnPiecingEnv
+    with pytest.raises(ValueError, match="max_episode_time = True"):
+        YarnPiecingEnv(max_episode_time=True)
+    with pytest.raises(ValueError, match="success_min_time"):
+        YarnPiecingEnv(max_episode_time=0.05, overrides=["env.success_min_time=0.1"])
+
+
+@pytest.mark.parametrize("ends, message", [
+    (("free", "free"), "no support"),
+    (("pinned", "free"), "clamped"),
+])
+def test_static_failures_name_the_missing_support(capsys, ends, message):
+    cantilever = str(ROOT / "scenes" / "cantilever.toml")
+    assert main(["static", cantilever, "--set", f'ends.start="{ends[0]}"',
+                 "--set", f'ends.end="{ends[1]}"', "--set", "static.max_cuts=2"]) == 2
+    assert message in one_error_line(capsys)
+
+
+def test_scene_comments_cite_only_files_that_exist():
+    import re
+    for scene in (ROOT / "scenes").glob("*.toml"):
+        for name in re.findall(r"\b([A-Za-z_]+\.md)\b", scene.read_text()):
+            assert (ROOT / name).exists(), f"{scene.name} cites {name}"
+
+
+# ----------------------------------------------------------------------------
+# where the model stops being valid (yarn_env.validity)
+# ----------------------------------------------------------------------------
+
+PULL = ["--set", 'ends.start="pinned"', "--set", "gripper.schedule=[{velocity=[50,0,0],duration=0.01}]"]
+BEAM = ["--set", 'model.element="beam"']   # the paper's element (the cable's Newton fails on the whip)
+WHIP = BEAM + ["--set", "gripper.schedule=[{velocity=[0,50,0],duration=0.01},{velocity=[0,-50,0],duration=0.01}]",
+        "--set", "run.t_end=0.05", "--set", "run.report_times=[0.05]"]
+
+
+def test_a_pull_to_twice_the_length_is_a_typed_error(capsys):
+    """A pinned far end pulled at 50 m/s for 10 ms: 0.5 m on a 0.32 m yarn."""
+    from yarn_env.validity import STRAIN_LIMIT
+    assert main(["simulate", PIECING] + PULL) == 2
+    line = one_error_line(capsys)
+    assert line.startswith("outside the yarn model's validity: axial strain")
+    assert f"(limit {STRAIN_LIMIT:g})" in line
+
+
+def test_an_unresolved_whip_is_reported_in_the_json(capsys):
+    import json
+    assert main(["simulate", PIECING, "--json"] + WHIP) == 0
+    captured = capsys.readouterr()
+    result = json.loads(captured.out)
+    assert any("does not resolve" in w for w in result["warnings"])
+    assert result["validity"]["max_step_turn"] > 0.5       # measured 1.49 at dt 1e-3
+    assert captured.err.count("yarn-env: warning: ") == len(result["warnings"])
+
+
+@pytest.mark.parametrize("element", ["cable", "beam"])
+def test_the_paper_scene_is_within_the_bounds(capsys, element):
+    import json
+
+    from yarn_env.validity import STRAIN_WARN, TURN_WARN
+    assert main(["simulate", PIECING, "--json", "--set", f'model.element="{element}"']) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["warnings"] == []
+    # Case 2: the chords stretch by 1e-4 (cable) / 1.8e-4 (beam), the nodes' slopes turn by
+    # 0.033 / 0.043 rad per 1 ms step at most
+    assert result["validity"]["max_strain"] < 0.1 * STRAIN_WARN
+    assert result["validity"]["max_step_turn"] < 0.2 * TURN_WARN
+
+
+def test_the_env_reports_validity_in_info_and_stops_beyond_the_limit():
+    import numpy as np
+
+    from yarn_env.piecing.env import YarnPiecingEnv
+    env = YarnPiecingEnv(overrides=["gripper.v_max=50", 'model.element="beam"'])
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.0, 1.0, 0.0]))
+    _, _, _, _, info = env.step(np.array([0.0, -1.0, 0.0]))
+    assert any("does not resolve" in w for w in info["warnings"])
+
+    env = YarnPiecingEnv(overrides=["gripper.v_max=50", 'ends.start="pinned"'])
+    env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(np.array([1.0, 0.0, 0.0]))
+    assert truncated and not terminated and reward == 0.0
+    assert info["reason"].startswith("model_invalid: outside the yarn model's validity")
+
+    env = YarnPiecingEnv()
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(np.array([0.0, 0.3, 0.3]))
+    assert info["warnings"] == []
+
+
+# ----------------------------------------------------------------------------
+# RK45: the explicit step estimated before the run, memory flat
+# ----------------------------------------------------------------------------
+
+def _rk45_case1(extra=()):
+    from yarn_env.solvers import make_integrator
+    from yarn_env.physics.model import build_model
+    from yarn_env.scene import load_scene
+    scene = load_scene(DROP, ['solver.integrator="rk45"', "model.elements=2", 'model.element="beam"']
+                       + list(extra))
+    model = build_model(scene)
+    state = model.initial_state()
+    integ = make_integrator(scene.solver)
+    integ.prepare(model, state)
+    return model, state, integ
+
+
+@pytest.mark.parametrize("extra, horizon", [
+    (["effects.viscosity.eta=0"], 5e-4),   # elastic section modes: about 1e-6 s
+    (["model.elements=8"], 2e-8),         # Case 1's continuum viscosity: about 1e-10 s
+])
+def test_rk45_step_estimate_bounds_the_step_it_takes(extra, horizon):
+    """The step controller of a stiff explicit run hovers near the stability limit
+    ``3.3 / |lambda|_max``: the mean step is within a factor 2.5 below to 1.5 above
+    (measured: 0.41 without viscosity, where the tolerance also limits; 1.23 with it)."""
+    from yarn_env.solvers.rk45 import explicit_step_estimate
+    model, state, integ = _rk45_case1(extra)
+    h_est, lam = explicit_step_estimate(model, state)
+    integ.advance(model, state, horizon)
+    mean = horizon / integ.steps
+    assert h_est / 2.5 < mean <= 1.5 * h_est, (mean, h_est)
+
+
+def test_rk45_refuses_a_run_that_would_take_absurdly_long(capsys):
+    """The issue's command: Case 1 (continuum viscosity) for 1 ms."""
+    import time
+    start = time.perf_counter()
+    assert main(["simulate", DROP, "--set", 'solver.integrator="rk45"', "--set", "run.t_end=0.001",
+                 "--set", "run.report_times=[0.001]"]) == 2
+    assert time.perf_counter() - start < 30
+    line = one_error_line(capsys)
+    assert line.startswith("rk45: the stiffest mode of this model")
+    assert "generalized-alpha" in line and "steps" in line
+
+
+def test_rk45_keeps_only_the_state_it_reports():
+    import tracemalloc
+    model, state, integ = _rk45_case1(["effects.viscosity.eta=0"])
+    integ.advance(model, state, 1e-5)          # warm-up: imports and first-call caches
+    steps0 = integ.steps
+    tracemalloc.start()
+    integ.advance(model, state, 1e-3)
+    _, peak = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    steps = integ.steps - steps0
+    kept_by_solve_ivp = steps * (2 * model.free.size + 1) * 8   # every step's y and t
+    assert steps > 500 and peak < 0.25 * kept_by_solve_ivp, (peak, kept_by_solve_ivp)
+
+
+def test_the_out_of_plane_case_is_stopped_as_outside_the_model():
+    """The issue's planar case (E_L = 1e4 Pa, g = 1000 m/s^2, no viscosity): the
+    weight is 30 EA, the element at the gripper stretches by more than 100 % by
+    13 ms (beam; cable 12 ms), and the out-of-plane section mode of the beam that grows
+    from there (at a rate that does not depend on dt: README, Robustness) is past the
+    model's validity."""
+    from yarn_env.errors import ValidityError
+    from yarn_env.scene import load_scene
+    from yarn_env.simulate import simulate
+    scene = load_scene(DROP, ['model.element="beam"', "yarn.E_L=1e4", "effects.gravity.g=[0,0,-1000]",
+                              "effects.viscosity.eta=0", "run.t_end=0.05", "run.report_times=[0.05]"])
+    with pytest.raises(ValidityError) as info:
+        simulate(scene, record=False)
+    assert 0.01 < info.value.t < 0.02 and info.value.value > 1.0
