@@ -133,10 +133,11 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
                                                   band.off, m.fused._ke_all, m.fused._ke)
     tr = simulate(sc, model=m)
     assert tr.steps >= 10
-    # the term-by-term path calls no kernel of an absent effect either
+    # the term-by-term path (statics, RK45's loads) calls no kernel of an absent effect either
     object.__setattr__(m, "fused", None)
-    tr = simulate(sc, model=m)
-    assert tr.steps >= 10
+    m.force(tr_q := m.q0 + 1e-3, v, 0.0, out=out, load_factor=0.5)
+    m.newton_matrix(band, tr_q, v, 0.0, 1.0, 1e-6, 1e-3)
+    assert np.all(np.isfinite(out))
 
 
 @pytest.mark.parametrize("drag", ["paper", "crossflow"])
