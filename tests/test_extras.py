@@ -27,7 +27,7 @@ def extras() -> dict[str, list[str]]:
 
 
 @pytest.mark.parametrize("extra, package", [
-    ("rl", "stable-baselines3"), ("rl", "torch"), ("rl", "tensorboard"),
+    ("rl", "stable-baselines3"), ("rl", "torch"), ("rl", "tensorboard"), ("rl", "pyyaml"),
     ("viz", "moviepy"),
 ])
 def test_each_feature_package_is_in_its_extra(extra, package):
