@@ -327,13 +327,15 @@ def test_elastic_force_and_tangent_against_finite_differences(axial_points, EA, 
     np.testing.assert_allclose(K, K.T, atol=1e-12 * np.max(np.abs(K)))
 
 
-_NOISE = cb.CURVATURE_SMOOTHING / 6     # noise / l of the nearly straight state
+def _noise(n_el, l):
+    """Amplitude [m] of the nearly straight state's noise, ``delta l^2 / 6``."""
+    return cb.curvature_scale(n_el * l) * l * l / 6
 
 
 def _nearly_straight(n_el, l, rng):
     """A straight line plus noise of ``delta l^2 / 6``: ``|k|`` of the order of the
-    curvature scale ``delta = CURVATURE_SMOOTHING / l`` at the bending points."""
-    return _line(n_el, l, (0.6, 0.0, 0.8)) + _NOISE * l * rng.standard_normal(6 * n_el + 6)
+    curvature scale ``delta = CURVATURE_SMOOTHING / (n_el l)`` at the bending points."""
+    return _line(n_el, l, (0.6, 0.0, 0.8)) + _noise(n_el, l) * rng.standard_normal(6 * n_el + 6)
 
 
 @pytest.mark.parametrize("state", ["deformed", "nearly_straight"])
@@ -345,11 +347,11 @@ def test_kelvin_voigt_jacobians_against_finite_differences(etaA, etaI, state, rn
     n_el, l = 3, L_EL
     qd = cb.CableQuadrature(l, 2)
     q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
-    h = 1e-6 if state == "deformed" else 1e-3 * _NOISE * l
+    h = 1e-6 if state == "deformed" else 1e-3 * _noise(n_el, l)
     if state == "nearly_straight":
         k = _strains_at(q, n_el, l, 0.5 * l * (np.polynomial.legendre.leggauss(3)[0] + 1))[1]
         km = np.linalg.norm(k, axis=-1)
-        delta = cb.CURVATURE_SMOOTHING / l
+        delta = cb.curvature_scale(n_el * l)
         assert 0.05 * delta < np.median(km) < 20 * delta
     v = rng.standard_normal(q.size)
     ke = np.zeros((n_el, 12, 12))
@@ -386,11 +388,11 @@ def _gauss_points(l, p):
     return 0.5 * l * (x + 1), 0.5 * l * w
 
 
-def _damped_rate_squared(k, k_dot, l):
+def _damped_rate_squared(k, k_dot, length):
     """``k_dot . W k_dot`` with ``W = (delta^2 I + k k^T) / (|k|^2 + delta^2)``, delta =
-    CURVATURE_SMOOTHING / l: the squared rate of ``|k|`` plus the rotation of ``k``
+    CURVATURE_SMOOTHING / length: the squared rate of ``|k|`` plus the rotation of ``k``
     weighted by ``delta^2 / (|k|^2 + delta^2)``."""
-    d2 = (cb.CURVATURE_SMOOTHING / l) ** 2
+    d2 = cb.curvature_scale(length) ** 2
     s = np.sum(k * k, axis=-1) + d2
     return (np.sum(k * k_dot, axis=-1) ** 2 + d2 * np.sum(k_dot * k_dot, axis=-1)) / s
 
@@ -404,19 +406,19 @@ def test_kelvin_voigt_power_is_the_strain_rate_dissipation(state, rng):
     etaA, etaI = 2.0, 3e-3
     q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
     v = rng.standard_normal(q.size)
-    h = 1e-6 if state == "deformed" else 1e-3 * _NOISE * l
+    h = 1e-6 if state == "deformed" else 1e-3 * _noise(n_el, l)
     (xa, wa), (xb, wb) = _gauss_points(l, 2), _gauss_points(l, 3)
     eps_dot = (_strains_at(q + h * v, n_el, l, xa)[0] - _strains_at(q - h * v, n_el, l, xa)[0]) / (2 * h)
     k = _strains_at(q, n_el, l, xb)[1]
     k_dot = (_strains_at(q + h * v, n_el, l, xb)[1] - _strains_at(q - h * v, n_el, l, xb)[1]) / (2 * h)
-    rate2 = _damped_rate_squared(k, k_dot, l)
+    rate2 = _damped_rate_squared(k, k_dot, n_el * l)
     for eA, eI in ((etaA, etaI), (0.0, etaI)):
         power = -(eA * np.sum(wa * eps_dot**2) + eI * np.sum(wb * rate2))
         assert power < 0
         assert np.isclose(v @ _kv(q, v, n_el, qd, eA, eI), power, rtol=1e-6)
     if state == "deformed":
         kappa_dot = np.sum(k * k_dot, axis=-1) / np.linalg.norm(k, axis=-1)
-        rel = (cb.CURVATURE_SMOOTHING / l / np.min(np.linalg.norm(k, axis=-1))) ** 2
+        rel = (cb.curvature_scale(n_el * l) / np.min(np.linalg.norm(k, axis=-1))) ** 2
         np.testing.assert_allclose(rate2, kappa_dot**2, rtol=0,
                                    atol=2 * rel * np.max(np.sum(k_dot**2, axis=-1)))
 
@@ -431,20 +433,21 @@ def _arc_xz(n_el, l, rad):
 def test_kelvin_voigt_is_objective(rng):
     """A bent cable moving rigidly (spin about any axis, plus a translation): damping the
     vector rate k_dot = w x k would dissipate etaI int |w x k|^2 dx; here -v . Q is
-    etaI int delta^2 |w x k|^2 / (|k|^2 + delta^2) dx, at most (delta / |k|)^2 = 6e-4 of
-    that (delta = 0.025 / m, |k| > 1 / m), and exactly zero for a spin about k.
+    etaI int delta^2 |w x k|^2 / (|k|^2 + delta^2) dx, at most (delta / |k|)^2 of
+    that (delta = 0.5 / m for the 0.16 m test cable: 2.5e-3 on the arc of radius 0.1 m),
+    and exactly zero for a spin about k.
     Planar arc and a 3D curve."""
     n_el, l = 4, L_EL
     qd = cb.CableQuadrature(l, 2, 3)
     xb, wb = _gauss_points(l, 3)
     etaA, etaI = 5.0, 1.0
-    d2 = (cb.CURVATURE_SMOOTHING / l) ** 2
+    d2 = cb.curvature_scale(n_el * l) ** 2
     for q in (_arc_xz(n_el, l, 0.1), _deformed(n_el, l, rng)):
         k = _strains_at(q, n_el, l, xb)[1]
         k2 = np.sum(k * k, axis=-1)
         assert np.all(k2 > 1.0)
         rel = d2 / np.min(k2)
-        assert rel < 1e-3
+        assert rel < 0.3
         for w in ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.3, -0.8, 0.5]):
             for c in ([0.0, 0.0, 0.0], [0.2, -1.0, 0.4]):
                 v = (np.cross(w, q.reshape(-1, 3)).reshape(-1)

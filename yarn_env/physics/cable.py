@@ -83,14 +83,15 @@ spin rotates it by no more than ``|w| delta``. Out of straight it is the full
 a planar motion is damped as by the vector form, whatever ``delta`` (Case 1 at 8 and 32
 elements: every node within 3e-16 m of the vector form). A rigid spin dissipates ``etaI
 delta^2 |w x k|^2 / (|k|^2 + delta^2)``, a fraction ``(delta / |k|)^2`` of the vector
-form's. ``delta = CURVATURE_SMOOTHING / l = 1e-3 / l`` (the tangent turning by 1 mrad
-over an element; 0.025 1/m at 8 elements of a 0.32 m yarn, so the fraction is below
-6e-4 where ``|k| > 1`` 1/m; the spinning cantilever above loses its energy at
-0.024 1/s instead of 867 1/s). A smaller ``delta`` makes ``W`` turn faster near ``k =
-0`` and Newton slower where a 3D motion passes there: Case 2 (``scenes/
-paper_piecing.toml``) at 8 / 32 elements cuts 6 / 37 steps with ``1e-6 / l``, 0 / 19
-with ``1e-4 / l``, 0 / 1 with ``1e-3 / l``, its free end at 0.18 s moving by 1-6 mm
-between values 10x apart (the whipping Case 2 is that sensitive to its step sizes). The force and its exact tangents are smooth in ``q`` and ``v``
+form's. ``delta = CURVATURE_SMOOTHING / L`` with ``L`` the yarn's length (0.25 1/m, a
+4 m radius, for the 0.32 m paper yarns): a property of the yarn, the same on every
+mesh, so that refining the mesh does not change the law. A smaller ``delta`` makes
+``W`` turn faster near ``k = 0`` and Newton slower where a 3D motion passes there
+(Case 2 at 32 / 64 / 128 elements: 16 / 42 / 157 rejected steps with 0.025 1/m,
+0 / 0 / 4 with 0.25 1/m). The spinning cantilever above loses its energy at about
+2 1/s instead of 867 1/s. Case 1 is planar and does not depend on ``delta``; Case 2
+(``scenes/paper_piecing.toml``) whips, and the objective law changes it by 25 cm
+against the vector form, which had damped the rotation of the bent yarn. The force and its exact tangents are smooth in ``q`` and ``v``
 (``tests/test_cable.py``: objectivity, the power, the vector form in a plane, bending
 out of straight, finite differences bent and nearly straight).
 """
@@ -98,12 +99,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cable_kernels import (CURVATURE_SMOOTHING, cable_axial_strain, cable_elastic_energy,
+from .cable_kernels import (CURVATURE_SMOOTHING, curvature_scale, cable_axial_strain, cable_elastic_energy,
                             cable_elastic_force, cable_elastic_tangents, cable_kv_force,
                             cable_kv_tangents)
 
 __all__ = ["NODE_DOF", "ELEMENT_DOF", "DEFAULT_AXIAL_POINTS", "DEFAULT_BENDING_POINTS",
-           "CURVATURE_SMOOTHING",
+           "CURVATURE_SMOOTHING", "curvature_scale",
            "shape_functions", "shape_derivatives", "mass_matrix_4", "gravity_force",
            "CableQuadrature", "cable_elastic_force", "cable_elastic_tangents",
            "cable_elastic_energy", "cable_kv_force", "cable_kv_tangents", "cable_axial_strain"]

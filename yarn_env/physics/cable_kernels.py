@@ -295,21 +295,27 @@ def _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd):
             dJ[i, m] += cd[i] * g[m] + c[i] * pm
 
 
-#: Curvature scale of the Kelvin-Voigt bending term, relative to the element:
-#: ``delta = CURVATURE_SMOOTHING / l`` [1/m] (``l`` the element length, the sum of the
-#: bending weights), the tangent turning by 1 mrad over an element. The rotation of
-#: ``k`` is damped only where ``|k|`` is below about ``delta``: see
-#: :func:`cable_kv_force` and :mod:`yarn_env.physics.cable`.
-CURVATURE_SMOOTHING = 1e-3
+#: Curvature scale of the Kelvin-Voigt bending term, relative to the yarn:
+#: ``delta = CURVATURE_SMOOTHING / L`` [1/m] (``L = n_el l`` the yarn's length), a
+#: property of the yarn, not of the mesh (0.25 1/m, a 4 m radius, for the 0.32 m paper
+#: yarns). The rotation of ``k`` is damped only where ``|k|`` is below about
+#: ``delta``: see :func:`cable_kv_force` and :mod:`yarn_env.physics.cable`.
+CURVATURE_SMOOTHING = 0.08
+
+
+def curvature_scale(length: float) -> float:
+    """``delta`` [1/m] of the Kelvin-Voigt bending term for a yarn of ``length`` [m]."""
+    return CURVATURE_SMOOTHING / length
 
 
 @njit(**INNER)
-def _smoothing(wb):
-    """``delta^2`` [1/m^2] of an element with bending weights ``wb`` (``sum wb = l``)."""
+def _smoothing(wb, n_el):
+    """``delta^2`` [1/m^2] of a yarn of ``n_el`` elements with bending weights ``wb``
+    (``sum wb = l``, the yarn's length ``n_el l``)."""
     l = 0.0
     for p in range(wb.shape[0]):
         l += wb[p]
-    d = CURVATURE_SMOOTHING / l
+    d = CURVATURE_SMOOTHING / (n_el * l)
     return d * d
 
 
@@ -334,7 +340,7 @@ def _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk):
 def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     sxa, wa = ax
     sxb, sxxb, wb = bd
-    d2 = _smoothing(wb)
+    d2 = _smoothing(wb, n_el)
     a = np.empty(3)
     b = np.empty(3)
     a_dot = np.empty(3)
@@ -381,7 +387,7 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
 def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
     sxa, wa = ax
     sxb, sxxb, wb = bd
-    d2 = _smoothing(wb)
+    d2 = _smoothing(wb, n_el)
     a = np.empty(3)
     b = np.empty(3)
     a_dot = np.empty(3)
