@@ -88,8 +88,7 @@ form's. ``delta = CURVATURE_SMOOTHING / L`` with ``L`` the yarn's length (0.25 1
 mesh, so that refining the mesh does not change the law. A smaller ``delta`` makes
 ``W`` turn faster near ``k = 0`` and Newton slower where a 3D motion passes there
 (Case 2 at 32 / 64 / 128 elements: 16 / 42 / 157 rejected steps with 0.025 1/m,
-0 / 0 / 4 with 0.25 1/m). The spinning cantilever above loses its energy at about
-2 1/s instead of 867 1/s. Case 1 is planar and does not depend on ``delta``; Case 2
+0 / 0 / 4 with 0.25 1/m). Case 1 is planar and does not depend on ``delta``; Case 2
 (``scenes/paper_piecing.toml``) whips, and the objective law changes it by 25 cm
 against the vector form, which had damped the rotation of the bent yarn. The force and its exact tangents are smooth in ``q`` and ``v``
 (``tests/test_cable.py``: objectivity, the power, the vector form in a plane, bending
