@@ -83,6 +83,21 @@ def gauss_legendre_01(n: int):
     return 0.5 * (p + 1.0), 0.5 * w
 
 
+def gauss_lobatto_01(n: int):
+    """Gauss-Lobatto rule on ``[0, 1]`` (both ends among the points, ``n >= 2``):
+    points (n,), weights (n,) summing to 1; exact for polynomials of degree ``2 n - 3``.
+
+    The interior points are the roots of ``P'_{n-1}``, the weights
+    ``2 / (n (n - 1) P_{n-1}(x)^2)`` on ``[-1, 1]`` (``n = 3``: Simpson's rule).
+    """
+    if n < 2:  # pragma: no cover - internal misuse
+        raise ValueError(f"a Gauss-Lobatto rule needs n >= 2 points, got {n}")
+    leg = np.polynomial.legendre.Legendre.basis(n - 1)
+    p = np.concatenate([[-1.0], np.sort(leg.deriv().roots().real), [1.0]])
+    w = 2.0 / (n * (n - 1) * leg(p) ** 2)
+    return 0.5 * (p + 1.0), 0.5 * w
+
+
 def disk_rule(radius: float):
     """Radon's 7-point rule on a disk, exact for polynomials of degree <= 5.
 
@@ -129,14 +144,22 @@ class QuadratureSet:
     sz: np.ndarray
 
     @classmethod
-    def build(cls, l: float, radius: float, n_axial: int, section: str) -> "QuadratureSet":
-        """Tensor rule: ``n_axial`` Gauss points along ``x`` times a section rule.
+    def build(cls, l: float, radius: float, n_axial: int, section: str,
+              axial: str = "gauss") -> "QuadratureSet":
+        """Tensor rule: ``n_axial`` points along ``x`` times a section rule.
 
+        ``axial="gauss"`` puts Gauss-Legendre points along the element,
+        ``axial="lobatto"`` Gauss-Lobatto points (the two nodes among them).
         ``section="disk"`` uses :func:`disk_rule` (volume integrals);
         ``section="axis"`` uses the single point ``y = z = 0`` with the whole
         section area as weight (integrals on the beam axis).
         """
-        xa, wa = gauss_legendre_01(n_axial)
+        if axial == "gauss":
+            xa, wa = gauss_legendre_01(n_axial)
+        elif axial == "lobatto":
+            xa, wa = gauss_lobatto_01(n_axial)
+        else:  # pragma: no cover - internal misuse
+            raise ValueError(f"axial must be 'gauss' or 'lobatto', got {axial!r}")
         if section == "disk":
             ys, zs, ws = disk_rule(radius)
         elif section == "axis":

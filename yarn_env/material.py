@@ -78,3 +78,18 @@ class TransverselyIsotropic:
         Dv = np.zeros((6, 6))
         Dv[:3, :3] = D[:3, :3] - np.diag(d0[:3])
         return np.diag(d0), Dv
+
+    def section_split(self) -> tuple[np.ndarray, np.ndarray]:
+        """Split ``D = Dx + Ds`` for the ``"lobatto"`` formulation (nodal section strains).
+
+        ``Dx = diag(E_L, 0, 0, G_LT, G_LT, 0)`` acts on the strains along the
+        yarn (``e11``, ``2 e12``, ``2 e13``: stretch, bending, transverse shear,
+        torsion) and is integrated over the volume; ``Ds`` holds the section's
+        own strains (``e22``, ``e33``, ``2 e23``: ``diag(0, E_T, E_T, 0, 0, G_TT)``)
+        plus the Poisson coupling ``Dv`` of :meth:`ecm_split`, and is integrated
+        on the beam axis at the nodes, where the section vectors are the
+        element's own coordinates.
+        """
+        D0, Dv = self.ecm_split()
+        along = np.array([1.0, 0.0, 0.0, 1.0, 1.0, 0.0])
+        return D0 * along, Dv + D0 * (1.0 - along)
