@@ -29,7 +29,7 @@ class ElasticTerm(ForceTerm):
       deflection (see the README, "Locking").
 
     The force and the energy are summed point by point; the tangent from the
-    element invariants of all sets together (:mod:`yarn_env.invariant_kernels`:
+    element invariants of all sets together (:mod:`yarn_env.physics.invariant_kernels`:
     the same integrals at a third of the work).
 
     Parameters
