@@ -24,7 +24,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 
 from yarn_env.scene import load_scene
-from yarn_env.static import solve_static
+from yarn_env.solvers.static import solve_static
 
 SCENE = Path(__file__).resolve().parent.parent / "scenes" / "cantilever.toml"
 

@@ -9,12 +9,14 @@ from yarn_env.solvers.static import solve_static
 
 from .conftest import make_scene
 
+FORMULATIONS = ["lobatto", "ecm", "continuum"]
+
 
 def _elastic(model):
     return next(t for t in model.terms if t.name == "elastic")
 
 
-@pytest.mark.parametrize("formulation", ["ecm", "continuum"])
+@pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_rigid_motion_gives_zero_force(formulation):
     scene = make_scene(model={"elements": 3, "formulation": formulation},
                        yarn={"nu_LT": 0.3, "nu_TT": 0.3})
@@ -31,7 +33,7 @@ def test_rigid_motion_gives_zero_force(formulation):
         assert abs(el.potential_energy(q)) < 1e-15
 
 
-@pytest.mark.parametrize("formulation", ["ecm", "continuum"])
+@pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_force_and_tangent_against_finite_differences(formulation, rng):
     scene = make_scene(model={"elements": 2, "formulation": formulation},
                        yarn={"nu_LT": 0.3, "nu_TT": 0.25, "E_T": 5e7})
@@ -60,7 +62,7 @@ def test_force_and_tangent_against_finite_differences(formulation, rng):
 
 
 
-@pytest.mark.parametrize("formulation", ["ecm", "continuum"])
+@pytest.mark.parametrize("formulation", FORMULATIONS)
 def test_invariant_kernels_match_the_point_by_point_sums(formulation, rng):
     """The element-invariant tangent is the same integral as the sum over points, also
     for a yarn 10 m from the origin (positions are taken relative to each element)."""
@@ -77,7 +79,18 @@ def test_invariant_kernels_match_the_point_by_point_sums(formulation, rng):
     assert np.max(np.abs(K - Kp)[:, g][:, :, g]) < 1e-11 * np.max(np.abs(Kp[:, g][:, :, g]))
 
 
-def _cantilever(elements, formulation="ecm", E=1e11, nu=0.0, **extra):
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+def test_free_element_has_only_rigid_zero_energy_modes(formulation):
+    """A free element has exactly 6 zero-stiffness modes (3 translations, 3 rotations):
+    sampling strains at fewer or other points must not open an hourglass mode."""
+    m = build_model(make_scene(model={"elements": 1, "formulation": formulation},
+                               yarn={"nu_LT": 0.3, "nu_TT": 0.3}))
+    ev = np.linalg.eigvalsh(_elastic(m).element_tangents(m.q0)[0])
+    # the softest deformation mode (section shear) is ~2e-8 of the stiffest (axial)
+    assert np.sum(np.abs(ev) < 1e-12 * ev.max()) == 6
+
+
+def _cantilever(elements, formulation="lobatto", E=1e11, nu=0.0, **extra):
     return make_scene(yarn={"E_L": E, "nu_LT": nu, "nu_TT": nu, **extra.get("yarn", {})},
                       model={"elements": elements, "formulation": formulation},
                       effects={"gravity": {"g": [0, 0, -9.81]}},
@@ -90,11 +103,12 @@ def _beam_tip(scene):
     return y.linear_density * 9.81 * y.length**4 / (8 * EI)   # Euler-Bernoulli, uniform load
 
 
-def test_cantilever_tip_deflection_converges_to_beam_theory():
+@pytest.mark.parametrize("formulation", ["lobatto", "ecm"])
+def test_cantilever_tip_deflection_converges_to_beam_theory(formulation):
     """Small deflection (E = 1e11 Pa: w/L = 1.4e-2) under self-weight: w = q L^4 / (8 E I)."""
     errors = []
     for n in (2, 4, 8, 16):
-        sc = _cantilever(n)
+        sc = _cantilever(n, formulation)
         w = -solve_static(sc).positions[-1, 2]
         errors.append(abs(w / _beam_tip(sc) - 1))
     # monotone convergence, and within 0.5 % at 16 elements
@@ -103,18 +117,22 @@ def test_cantilever_tip_deflection_converges_to_beam_theory():
 
 
 def test_poisson_locking_of_continuum_and_ecm_cure():
-    """nu = 0.3: the continuum law bends stiffer by (1-nu)/((1+nu)(1-2nu)) = 1.346; ECM does not."""
+    """nu = 0.3: the continuum law bends stiffer by (1-nu)/((1+nu)(1-2nu)) = 1.346; ECM
+    and its nodal-section form ("lobatto") do not."""
     nu = 0.3
     factor = (1 - nu) / ((1 + nu) * (1 - 2 * nu))
     w_cont = -solve_static(_cantilever(16, "continuum", nu=nu)).positions[-1, 2]
     w_ecm = -solve_static(_cantilever(16, "ecm", nu=nu)).positions[-1, 2]
+    w_lob = -solve_static(_cantilever(16, "lobatto", nu=nu)).positions[-1, 2]
     w_beam = _beam_tip(_cantilever(16, nu=nu))
     assert abs(w_ecm / w_beam - 1) < 5e-3
+    assert abs(w_lob / w_beam - 1) < 5e-3
     # 16-element discretization error (see above) is < 0.5 %: the locking factor stands out
     assert abs(w_beam / w_cont - factor) < 0.01
 
 
-def test_first_clamped_free_frequency():
+@pytest.mark.parametrize("formulation", ["lobatto", "ecm"])
+def test_first_clamped_free_frequency(formulation):
     """omega_1 = 1.8751^2 sqrt(E I / (lambda L^4)) (Euler-Bernoulli), with mesh convergence.
 
     The bending strain of this element comes from the derivative of the
@@ -124,7 +142,7 @@ def test_first_clamped_free_frequency():
     """
     errs = []
     for n in (2, 4, 8):
-        sc = _cantilever(n, E=1.03e8)
+        sc = _cantilever(n, formulation, E=1.03e8)
         m = build_model(sc)
         band = m.new_band()
         m.newton_matrix(band, m.q0, 0 * m.q0, 0.0, 0.0, 1.0, 0.0)
@@ -140,20 +158,34 @@ def test_first_clamped_free_frequency():
     assert errs[-1] < 5e-3
 
 
-def test_large_deflection_approaches_elastica():
-    """Floppy yarn (E = 1.03e8 Pa, q L^3 / EI = 54.5): the tip sags like the elastica.
+#: tip (x, z) [m] of the heavy elastica, q L^3 / EI = 54.5: scipy's solve_bvp on
+#: EI theta'' = -q (L - s) cos(theta), theta(0) = 0, theta'(L) = 0 (benchmarks/locking.py)
+ELASTICA_TIP = np.array([0.074152, -0.291981])
 
-    Reference tip (0.0742, -0.2920) m from scipy's solve_bvp on
-    EI theta'' = -q (L - s) cos(theta), theta(0) = 0, theta'(L) = 0.
-    The element converges slowly in large deflection (membrane locking of the
-    cubic axial field): the error halves roughly with each mesh doubling.
-    """
-    tips = []
-    for n in (8, 16):
-        sc = _cantilever(n, E=1.03e8)
-        sc = type(sc)(**{**sc.__dict__, "static": type(sc.static)(20, 1e-10, 30, 12)})
-        tips.append(solve_static(sc).positions[-1])
-    ref = np.array([0.0742, -0.2920])
-    err = [np.linalg.norm(t[[0, 2]] - ref) for t in tips]
+
+def _elastica_error(n, formulation, nu=0.0):
+    sc = _cantilever(n, formulation, E=1.03e8, nu=nu)
+    sc = type(sc)(**{**sc.__dict__, "static": type(sc.static)(20, 1e-10, 30, 12)})
+    return np.linalg.norm(solve_static(sc).positions[-1, [0, 2]] - ELASTICA_TIP)
+
+
+def test_large_deflection_ecm_locks():
+    """Floppy yarn (E = 1.03e8 Pa, q L^3 / EI = 54.5): the plain ECM element converges
+    slowly in large deflection (the section strains lock between the nodes): 168 mm
+    off at 8 elements, 53 mm at 16, the error falling 3-5x per mesh doubling."""
+    err = [_elastica_error(n, "ecm") for n in (8, 16)]
     assert err[1] < 0.6 * err[0]
-    assert err[1] < 0.07
+    assert err[1] > 0.04      # locked: far from the 16-element discretization error below
+
+
+@pytest.mark.parametrize("nu", [0.0, 0.3])
+def test_heavy_elastica_with_nodal_section_strains(nu):
+    """The default "lobatto" form: at least 10x closer to the elastica than ECM at 8 and
+    16 elements (ECM at nu = 0.3: 173 and 56 mm; measured here 8.2 and 2.1 mm, at nu = 0
+    7.4 and 1.9 mm), converging with the mesh."""
+    err = {n: _elastica_error(n, "lobatto", nu) for n in (8, 16)}
+    ecm8 = _elastica_error(8, "ecm", nu)
+    assert 10 * err[8] < ecm8
+    assert err[8] < 0.0173 and err[16] < 0.0056
+    assert err[16] < 0.4 * err[8]
+

@@ -212,6 +212,16 @@ def test_override_values_are_validated_like_file_values(override, field):
     assert info.value.field == field
 
 
+def test_lobatto_needs_three_axial_points():
+    """The nodal-section form samples the shear between the nodes: 2 points are refused."""
+    data = with_value(("model", "formulation"), "lobatto")
+    data["model"]["axial_points"] = 2
+    err = scene_error(data)
+    assert err.field == "model.axial_points" and "'ecm' for 2" in str(err)
+    del data["model"]["formulation"], data["model"]["axial_points"]
+    assert parse_scene(data).model.formulation == "lobatto"    # the default
+
+
 def test_valid_override_is_applied():
     keys, value = parse_override(" model.elements = 16 ")
     assert keys == ["model", "elements"] and value == 16
@@ -233,7 +243,7 @@ FIELDS = [
     ("solver", "newton_max_iter"), ("solver", "preset"), ("run", "t_end"),
     ("run", "report_times"), ("static", "tol"), ("yarn",), ("effects",), ("hook",), ("bogus",),
 ]
-WORDS = ["free", "pinned", "clamped", "gripper", "ecm", "continuum", "axial", "relaxation",
+WORDS = ["free", "pinned", "clamped", "gripper", "lobatto", "ecm", "continuum", "axial", "relaxation",
          "paper", "crossflow", "rk45", "generalized-alpha", "fast", "balanced", "accurate"]
 
 scalars = st.one_of(
