@@ -64,13 +64,31 @@ def test_energy_conserved_without_damping(modal_cantilever):
 
 
 def test_numerical_damping_never_adds_energy(modal_cantilever):
+    """rho_inf = 0.3 damps what the step resolves poorly and adds nothing.
+
+    The first mode (omega dt = 0.011) alone keeps its energy to 1e-4 over 4 s
+    (the algorithmic damping vanishes as omega dt -> 0), so the ninth mode
+    (omega = 1170 rad/s, omega dt = 4.7) is added to the start with the same
+    energy: its energy must go.
+    """
     m, v0 = modal_cantilever
+    band = m.new_band()
+    m.newton_matrix(band, m.q0, 0 * m.q0, 0.0, 0.0, 1.0, 0.0)
+    w2, V = eigh(band.to_dense(), m.mass.to_dense(), subset_by_index=[8, 8])
+    assert np.sqrt(w2[0]) * 4e-3 > 1.0
+    high = np.zeros(m.n_dof)
+    high[m.free] = V[:, 0]
+    high *= np.sqrt((v0 @ (m.M @ v0)) / (high @ (m.M @ high)))
+    v = v0 + high
     energies = []
-    _run(m, v0, GeneralizedAlpha(dt=4e-3, rho_inf=0.3, newton_tol=1e-12), 4.0,
+    _run(m, v, GeneralizedAlpha(dt=4e-3, rho_inf=0.3, newton_tol=1e-12), 4.0,
          lambda s: energies.append(m.energy(s)))
-    E0 = 0.5 * v0 @ (m.M @ v0)
+    E0 = 0.5 * v @ (m.M @ v)
+    E_high = 0.5 * high @ (m.M @ high)
     assert max(energies) <= E0 * (1 + 1e-6)
-    assert energies[-1] < energies[0]
+    # the high mode's energy is gone (to 10 %), the first mode's kept (to 1 %)
+    assert energies[-1] < E0 - 0.9 * E_high
+    assert energies[-1] > (E0 - E_high) * (1 - 1e-2)
 
 
 def test_rk45_agrees_with_generalized_alpha(modal_cantilever):
