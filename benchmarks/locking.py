@@ -3,7 +3,7 @@
 Usage::
 
     python benchmarks/locking.py [--elements 4,8,16,32,64] [--formulations lobatto,ecm,continuum]
-                                 [--nu 0.3] [--repeats 3]
+                                 [--nu 0.3] [--repeats 3] [--case1]
 
 The Case 1 yarn (``scenes/cantilever.toml`` with ``E_L = 1.03e8`` Pa, ``E_T = E_L``),
 clamped horizontally and sagging under its own weight (``q L^3 / EI = 54.5``), solved
@@ -13,6 +13,10 @@ inextensible elastica ``EI theta'' = -q (L - s) cos(theta)``, ``theta(0) = 0``,
 Prints one row per formulation and mesh: the tip, its distance to the elastica
 [mm], the Newton iterations and the best wall time of the static solve [s] over
 ``--repeats`` runs (after one untimed run that compiles the kernels).
+
+``--case1`` adds the dynamic check: Case 1 (``scenes/paper_drop.toml``, 0.6 s) with
+each formulation at 8 and 16 elements, the distance of the free end at 0.6 s to
+a 64-element ``"lobatto"`` run [mm] and the best wall time of ``simulate``.
 """
 from __future__ import annotations
 
@@ -24,9 +28,11 @@ import numpy as np
 from scipy.integrate import solve_bvp
 
 from yarn_env.scene import load_scene
+from yarn_env.simulate import simulate
 from yarn_env.solvers.static import solve_static
 
-SCENE = Path(__file__).resolve().parent.parent / "scenes" / "cantilever.toml"
+SCENES = Path(__file__).resolve().parent.parent / "scenes"
+SCENE = SCENES / "cantilever.toml"
 
 
 def elastica_tip(length: float, q: float, EI: float) -> np.ndarray:
@@ -52,6 +58,7 @@ def main(argv=None) -> int:
     p.add_argument("--formulations", default="lobatto,ecm,continuum")
     p.add_argument("--nu", type=float, default=0.3, help="nu_LT = nu_TT (the issue's case: 0.3)")
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--case1", action="store_true", help="also Case 1 (dynamic) at 8 and 16 elements")
     a = p.parse_args(argv)
     base = [f"yarn.E_L=1.03e8", f"yarn.nu_LT={a.nu}", f"yarn.nu_TT={a.nu}", "static.load_steps=20",
             "static.tol=1e-10"]
@@ -75,7 +82,25 @@ def main(argv=None) -> int:
             err = float(np.linalg.norm(tip - ref))
             print(f"{form:<12}{n:>9}{tip[0]:>11.4f}{tip[1]:>11.4f}{err * 1e3:>12.2f}"
                   f"{res.iterations:>11}{best:>10.3f}", flush=True)
+    if a.case1:
+        case1(a.formulations.split(","), a.repeats)
     return 0
+
+
+def case1(formulations, repeats: int) -> None:
+    """Print Case 1's free-end distance at 0.6 s to a 64-element "lobatto" run, and wall times."""
+    path = SCENES / "paper_drop.toml"
+    run = lambda n, form: simulate(load_scene(path, [f"model.elements={n}",
+                                                     f'model.formulation="{form}"']))
+    ref = run(64, "lobatto").snapshots[-1, 0]
+    print(f"\nCase 1, free end at 0.6 s against 64 elements 'lobatto' ({ref[0]:.4f}, {ref[2]:.4f}) m")
+    print(f"{'formulation':<12}{'elements':>9}{'error [mm]':>12}{'steps':>7}{'wall [s]':>10}")
+    for form in formulations:
+        for n in (8, 16):
+            tr = run(n, form)                              # compiles on the first call
+            best = min(run(n, form).wall_time_s for _ in range(repeats))
+            err = float(np.linalg.norm(tr.snapshots[-1, 0] - ref))
+            print(f"{form:<12}{n:>9}{err * 1e3:>12.2f}{tr.steps:>7}{best:>10.3f}", flush=True)
 
 
 if __name__ == "__main__":

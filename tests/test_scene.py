@@ -217,9 +217,9 @@ def test_lobatto_needs_three_axial_points():
     data = with_value(("model", "formulation"), "lobatto")
     data["model"]["axial_points"] = 2
     err = scene_error(data)
-    assert err.field == "model.axial_points" and "'ecm' for 2" in str(err)
+    assert err.field == "model.axial_points" and "'nodal' for 2" in str(err)
     del data["model"]["formulation"], data["model"]["axial_points"]
-    assert parse_scene(data).model.formulation == "lobatto"    # the default
+    assert parse_scene(data).model.formulation == "nodal"    # the default
 
 
 def test_valid_override_is_applied():
@@ -243,7 +243,7 @@ FIELDS = [
     ("solver", "newton_max_iter"), ("solver", "preset"), ("run", "t_end"),
     ("run", "report_times"), ("static", "tol"), ("yarn",), ("effects",), ("hook",), ("bogus",),
 ]
-WORDS = ["free", "pinned", "clamped", "gripper", "lobatto", "ecm", "continuum", "axial", "relaxation",
+WORDS = ["free", "pinned", "clamped", "gripper", "nodal", "lobatto", "ecm", "continuum", "axial", "relaxation",
          "paper", "crossflow", "rk45", "generalized-alpha", "fast", "balanced", "accurate"]
 
 scalars = st.one_of(

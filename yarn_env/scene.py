@@ -23,7 +23,7 @@ import numpy as np
 from .errors import SceneError, unknown_key_error
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
-FORMULATIONS = ("lobatto", "ecm", "continuum")
+FORMULATIONS = ("nodal", "lobatto", "ecm", "continuum")
 INTEGRATORS = ("generalized-alpha", "rk45")
 VISCOSITY_MODELS = ("continuum", "axial", "relaxation")
 DRAG_MODELS = ("paper", "crossflow")
@@ -219,14 +219,15 @@ class YarnSpec:
 class ModelSpec:
     """Discretization: ``elements`` equal elements, elastic ``formulation``.
 
-    ``formulation``: ``"lobatto"`` (default: the ECM law with the section
-    strains at the nodes, free of the element's locking in large deflection),
-    ``"ecm"`` or ``"continuum"`` (see :class:`yarn_env.terms.elastic.ElasticTerm`).
-    ``axial_points`` points per element along the axis: Gauss points for
-    ``"ecm"`` and ``"continuum"`` (3 is the reduced rule of Chrono's ANCF 3243
-    beam; 5 integrates the axial strain energy exactly), Gauss-Lobatto points
-    of the volume integral for ``"lobatto"`` (at least 3: the nodes alone
-    would leave the transverse shear unsampled between them).
+    ``formulation``: ``"nodal"`` (default: the ECM law with the section
+    strains at the nodes, which removes the element's curvature-thickness
+    locking in large deflection), ``"lobatto"`` (the shear at the nodes too),
+    ``"ecm"`` or ``"continuum"`` (see
+    :class:`yarn_env.physics.terms.elastic.ElasticTerm`).
+    ``axial_points`` points per element along the axis: Gauss points (3 is the
+    reduced rule of Chrono's ANCF 3243 beam; 5 integrates the axial strain
+    energy exactly), Gauss-Lobatto points for ``"lobatto"`` (at least 3: the
+    nodes alone would leave the transverse shear unsampled between them).
     """
 
     elements: int
@@ -238,11 +239,11 @@ class ModelSpec:
     @classmethod
     def parse(cls, t):
         _check_keys("model", t, cls.KEYS)
-        formulation = _choice("model", t, "formulation", FORMULATIONS, default="lobatto")
+        formulation = _choice("model", t, "formulation", FORMULATIONS, default="nodal")
         points = _int("model", t, "axial_points", default=3, lo=2, hi=6)
         if formulation == "lobatto" and points < 3:
             raise SceneError("model.axial_points", points, "an integer in [3, 6]",
-                             "formulation 'lobatto' needs the midpoint: use 3, or 'ecm' for 2")
+                             "formulation 'lobatto' needs the midpoint: use 3, or 'nodal' for 2")
         return cls(_int("model", t, "elements", default=8, lo=1, hi=512), formulation, points)
 
 

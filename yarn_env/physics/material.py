@@ -80,7 +80,7 @@ class TransverselyIsotropic:
         return np.diag(d0), Dv
 
     def section_split(self) -> tuple[np.ndarray, np.ndarray]:
-        """Split ``D = Dx + Ds`` for the ``"lobatto"`` formulation (nodal section strains).
+        """Split ``D = Dx + Ds`` for the ``"nodal"`` and ``"lobatto"`` formulations.
 
         ``Dx = diag(E_L, 0, 0, G_LT, G_LT, 0)`` acts on the strains along the
         yarn (``e11``, ``2 e12``, ``2 e13``: stretch, bending, transverse shear,

@@ -17,16 +17,20 @@ class ElasticTerm(ForceTerm):
     - ``"continuum"``: the full law ``D`` over the whole volume;
     - ``"ecm"``: ``D0`` (no Poisson coupling) over the volume plus ``Dv`` (the
       Poisson coupling) on the beam axis only, which removes Poisson locking;
-    - ``"lobatto"``: the ECM law with the section's own strains (``e22``,
-      ``e33``, ``2 e23``) and the Poisson coupling on the axis at the two
-      nodes, the strains along the yarn (``e11``, ``2 e12``, ``2 e13``) over
-      the volume at ``axial_points`` Gauss-Lobatto points (nodes and midpoint
-      for 3). The linearly interpolated section vectors ``r_y, r_z`` keep their
-      length and angle only at the nodes, so a section strain sampled between
-      them grows with the rotation inside the element and stiffens the bending
-      (curvature-thickness locking); sampled at the nodes it does not. This
-      removes the locking of the fully parameterized element in large
-      deflection (see the README, "Locking").
+    - ``"nodal"`` (the default): the ECM law with the section's own strains
+      (``e22``, ``e33``, ``2 e23``) and the Poisson coupling on the axis at the
+      two nodes; the strains along the yarn (``e11``, ``2 e12``, ``2 e13``)
+      over the volume at ``axial_points`` Gauss points as in ``"ecm"``. The
+      linearly interpolated section vectors ``r_y, r_z`` keep their length and
+      angle only at the nodes: inside an element that rotates by ``phi`` they
+      shorten by about ``phi^2 / 8``, so a section strain sampled between the
+      nodes resists the bending (curvature-thickness locking); sampled at the
+      nodes it does not;
+    - ``"lobatto"``: as ``"nodal"``, with the strains along the yarn at
+      ``axial_points`` Gauss-Lobatto points (nodes and midpoint for 3): the
+      transverse shear sampled at the nodes as well, which also frees the
+      element of its shear locking, at the price of a looser centre line
+      (README, "Locking").
 
     The force and the energy are summed point by point; the tangent from the
     element invariants of all sets together (:mod:`yarn_env.physics.invariant_kernels`:
@@ -49,9 +53,10 @@ class ElasticTerm(ForceTerm):
 
     @classmethod
     def build(cls, n_el, l, radius, material, formulation, axial_points) -> "ElasticTerm":
-        if formulation == "lobatto":
+        if formulation in ("nodal", "lobatto"):
             Dx, Ds = material.section_split()
-            line = QuadratureSet.build(l, radius, axial_points, "disk", axial="lobatto")
+            rule = "lobatto" if formulation == "lobatto" else "gauss"
+            line = QuadratureSet.build(l, radius, axial_points, "disk", axial=rule)
             nodes = QuadratureSet.build(l, radius, 2, "axis", axial="lobatto")
             return cls(n_el, [(line, Dx), (nodes, Ds)])
         disk = QuadratureSet.build(l, radius, axial_points, "disk")
