@@ -5,7 +5,8 @@ Usage::
     python benchmarks/locking.py [--elements 4,8,16,32,64] [--formulations lobatto,ecm,continuum]
                                  [--nu 0.3] [--repeats 3] [--case1]
 
-The Case 1 yarn (``scenes/cantilever.toml`` with ``E_L = 1.03e8`` Pa, ``E_T = E_L``),
+The paper's 24-coordinate element (``model.element = "beam"``) with the Case 1 yarn
+(``scenes/cantilever.toml`` with ``E_L = 1.03e8`` Pa, ``E_T = E_L``),
 clamped horizontally and sagging under its own weight (``q L^3 / EI = 54.5``), solved
 by ``yarn_env.static.solve_static`` (20 load steps). The reference is the
 inextensible elastica ``EI theta'' = -q (L - s) cos(theta)``, ``theta(0) = 0``,
@@ -60,8 +61,8 @@ def main(argv=None) -> int:
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--case1", action="store_true", help="also Case 1 (dynamic) at 8 and 16 elements")
     a = p.parse_args(argv)
-    base = [f"yarn.E_L=1.03e8", f"yarn.nu_LT={a.nu}", f"yarn.nu_TT={a.nu}", "static.load_steps=20",
-            "static.tol=1e-10"]
+    base = ['model.element="beam"', "yarn.E_L=1.03e8", f"yarn.nu_LT={a.nu}", f"yarn.nu_TT={a.nu}",
+            "static.load_steps=20", "static.tol=1e-10"]
     y = load_scene(SCENE, base).yarn
     EI = y.E_L * np.pi * y.diameter**4 / 64
     ref = elastica_tip(y.length, y.linear_density * 9.81, EI)
@@ -90,7 +91,7 @@ def main(argv=None) -> int:
 def case1(formulations, repeats: int) -> None:
     """Print Case 1's free-end distance at 0.6 s to a 64-element "lobatto" run, and wall times."""
     path = SCENES / "paper_drop.toml"
-    run = lambda n, form: simulate(load_scene(path, [f"model.elements={n}",
+    run = lambda n, form: simulate(load_scene(path, ['model.element="beam"', f"model.elements={n}",
                                                      f'model.formulation="{form}"']))
     ref = run(64, "lobatto").snapshots[-1, 0]
     print(f"\nCase 1, free end at 0.6 s against 64 elements 'lobatto' ({ref[0]:.4f}, {ref[2]:.4f}) m")
