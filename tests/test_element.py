@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from yarn_env.physics.element import (QuadratureSet, disk_rule, gravity_shape_integral, mass_matrix_8,
-                              shape_derivatives, shape_functions)
+from yarn_env.physics.element import (QuadratureSet, disk_rule, gauss_lobatto_01,
+                                      gravity_shape_integral, mass_matrix_8, shape_derivatives,
+                                      shape_functions)
 
 L_EL, D = 0.04, 0.00092
 
@@ -90,3 +91,13 @@ def test_gravity_integral():
     rho = lam / (np.pi * D**2 / 4)
     np.testing.assert_allclose(s, rho * qs.w @ qs.S, rtol=1e-12, atol=1e-20)
     assert np.isclose(s[0] + s[4], lam * L_EL)
+
+
+@pytest.mark.parametrize("n", [2, 3, 4, 5, 6])
+def test_gauss_lobatto_rule(n):
+    """Both ends among the points; exact for x^k up to degree 2 n - 3, not beyond."""
+    x, w = gauss_lobatto_01(n)
+    assert x[0] == 0.0 and x[-1] == 1.0 and np.all(np.diff(x) > 0) and np.all(w > 0)
+    for k in range(2 * n - 2):
+        assert w @ x**k == pytest.approx(1.0 / (k + 1), abs=1e-14)
+    assert abs(w @ x ** (2 * n - 2) - 1.0 / (2 * n - 1)) > 1e-6
