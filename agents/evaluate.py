@@ -3,7 +3,8 @@
     python -m agents.evaluate --agent table3|planner|DIR --scene SCENE --episodes N [--json]
 
 ``DIR`` is a folder written by :mod:`agents.train` (``model.zip`` and, when
-trained with it, ``vecnormalize.pkl``). Prints the success rate, the contact
+trained with it, ``vecnormalize.pkl``), or its ``DIR/best`` (the best model
+of its evaluations, ``best_model.zip``). Prints the success rate, the contact
 rate and the mean minimum clearance over seeded episodes.
 
 A folder with a ``config.json`` (written by :mod:`agents.train`) is evaluated
@@ -127,14 +128,14 @@ def load_agent(name: str, scene: str | None = None, env=None):
         from .planner import PlannerAgent
         return PlannerAgent()
     path = Path(name)
-    if path.is_dir() and (path / "model.zip").is_file():
+    if path.is_dir() and any((path / f).is_file() for f in ("model.zip", "best_model.zip")):
         from .train import load_trained
         agent = load_trained(path)
         if env is not None:
             check_env_matches(agent, env, path)
         return agent
     raise SystemExit(f"evaluate: error: --agent {name!r}: expected table3, table3_late, planner "
-                     "or a folder written by agents.train (with model.zip)")
+                     "or a folder written by agents.train (with model.zip, or best_model.zip: DIR/best)")
 
 
 def check_env_matches(agent, env, folder) -> None:
@@ -163,10 +164,25 @@ def check_env_matches(agent, env, folder) -> None:
                          f"gives {tuple(got)} (trained with env options {opts or 'the defaults'}); {fix}")
 
 
+#: the largest seed accepted (gymnasium wants seeds >= 0; numpy's legacy seeding, used
+#: by stable-baselines3, < 2**32 with room for the offsets of the evaluation environments)
+SEED_MAX = 2**31 - 1
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """``seed`` as an int in ``[0, SEED_MAX]``, else ``ValueError`` naming it."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= SEED_MAX:
+        raise ValueError(f"{name} = {seed!r}: expected an integer in [0, {SEED_MAX}]")
+    return int(seed)
+
+
 def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
              name: str = "agent") -> EvalResult:
-    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``)."""
+    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``, in
+    ``[0, SEED_MAX]``)."""
     from tqdm import tqdm
+    check_seed(seed)
+    check_seed(seed + max(int(episodes), 1) - 1, "seed + episodes - 1")
     rows = []
     start = time.perf_counter()
     for i in tqdm(range(episodes), desc=f"evaluate {name}", disable=not progress, leave=False):
@@ -212,6 +228,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error(f"--episodes {args.episodes}: expected a positive integer")
+    if not 0 <= args.seed <= SEED_MAX - args.episodes + 1:
+        ap.error(f"--seed {args.seed}: expected an integer in [0, {SEED_MAX - args.episodes + 1}]")
     from yarn_env.errors import YarnEnvError
     try:
         env = make_env(args.scene, agent=args.agent)  # a training folder's config.json: its env

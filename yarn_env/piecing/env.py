@@ -22,11 +22,12 @@ from gymnasium import spaces
 from ..bundled import scenes_dir
 from ..envs_registration import (DEFAULT_CONTROL_DT, DEFAULT_MAX_EPISODE_TIME, DEFAULT_SCENE_NAME, ENV_ID,
                                  episode_steps)
-from ..errors import SceneError, SimulationError, unknown_key_error
+from ..errors import SceneError, SimulationError, ValidityError, unknown_key_error
 from .hook import HookSpec, HookSpecError, build_hook
 from ..solvers import make_integrator
 from ..physics.model import State, build_model
 from ..scene import Scene, load_scene, with_changes
+from ..validity import ValidityMonitor
 from .task import TERM_NAMES, CentrelineSampler, PiecingTask, RewardWeights, StepStatus
 
 log = logging.getLogger(__name__)
@@ -86,7 +87,12 @@ class EnvSettings:
                                      "a finite number " + ("> 0" if lo_open else ">= 0") + " [s]")
                 kw[key] = float(value)
         kw["reward"] = RewardWeights.from_table(table.get("reward"))
-        return cls(**kw)
+        settings = cls(**kw)
+        if settings.success_min_time > settings.max_episode_time:
+            raise SceneError("env.success_min_time", settings.success_min_time,
+                             f"a time <= env.max_episode_time = {settings.max_episode_time:g} s "
+                             "(no episode could succeed)")
+        return settings
 
 
 def load_hook(scene: Scene):
@@ -206,9 +212,13 @@ class YarnPiecingEnv(gym.Env):
     swept test; the physics stops at that sub-step, ``info["reason"] =
     "contact: <part>"``). *Truncated* at ``max_episode_time``
     (``"time_limit"``: after ``max_episode_steps = ceil(max_episode_time /
-    control_dt)`` control steps, 40 in the bundled scene) or when the simulation fails (a
+    control_dt)`` control steps, 40 in the bundled scene), when the yarn leaves the
+    model's validity (a strain beyond :data:`~yarn_env.validity.STRAIN_LIMIT`:
+    ``"model_invalid: <message>"``) or when the simulation fails (a
     :class:`~yarn_env.errors.SimulationError`: ``"blow_up: <message>"``; the
-    last good observation is returned). Stepping an ended episode raises
+    last good observation is returned), and so when a reward term or the
+    observation is not finite (``"non_finite: <what>"``, reward 0): the env
+    never returns NaN or inf. Stepping an ended episode raises
     ``RuntimeError``: call ``reset()``.
 
     ## Info
@@ -216,7 +226,9 @@ class YarnPiecingEnv(gym.Env):
     ``eye_radial_distance`` [m] (of the crossing; None when not in the eye),
     ``contact`` (None or ``{"part", "t", "point"}``: the first contact, its time [s] and
     the nearest point of the touched part's surface [m]), ``min_clearance`` (per part, over
-    the episode) [m], ``reason`` (at the end).
+    the episode) [m], ``reason`` (at the end), ``warnings`` (list of str: where
+    the episode left the model's validity, :mod:`yarn_env.validity`; empty when
+    it did not).
 
     ## Arguments
     ```python
@@ -286,9 +298,13 @@ class YarnPiecingEnv(gym.Env):
         self.settings = EnvSettings.from_table(scene.raw.get("env"))
         if max_episode_time is None:
             max_episode_time = self.settings.max_episode_time
-        if not (isinstance(max_episode_time, (int, float)) and math.isfinite(max_episode_time)
-                and max_episode_time > 0):
+        if not (isinstance(max_episode_time, (int, float)) and not isinstance(max_episode_time, bool)
+                and math.isfinite(max_episode_time) and max_episode_time > 0):
             raise ValueError(f"max_episode_time = {max_episode_time!r}: expected a number > 0 [s]")
+        if self.settings.success_min_time > max_episode_time:
+            raise ValueError(f"max_episode_time = {max_episode_time!r}: expected a time >= "
+                             f"env.success_min_time = {self.settings.success_min_time:g} s "
+                             "(no episode could succeed)")
         self.max_episode_time = float(max_episode_time)
         self.control_dt = self.settings.control_dt
         #: control steps after which an episode is truncated
@@ -304,10 +320,12 @@ class YarnPiecingEnv(gym.Env):
         self.observe_time = bool(observe_time)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
 
-        from .randomize import parse_ranges
+        from .randomize import check_ranges, parse_ranges
         self.base_scene = scene
         self.ranges = parse_ranges(scene.raw.get("random"))
+        check_ranges(scene, self.ranges, check=load_hook)
         self._build(scene)
+        self.integrator.check_horizon(self.model, self.model.initial_state(), self.max_episode_time)
 
         n = self.model.n_nodes
         grip0 = self.model.q0[self.model.drive]
@@ -353,6 +371,7 @@ class YarnPiecingEnv(gym.Env):
         self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
                                 self.settings.success_min_time)
         self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
+        self.validity = ValidityMonitor(self.model.n_nodes, self.model.l, self.integrator.reports_every_step)
         self._points = np.empty((self.sampler.n_samples, 3))
 
     # ------------------------------------------------------------------
@@ -370,6 +389,7 @@ class YarnPiecingEnv(gym.Env):
         self.state = self._initial_state()
         self.integrator.reset()
         self.integrator.prepare(self.model, self.state)
+        self.validity.reset(self.state.q)
         self._steps = 0
         self._done = False
         self.task.reset_episode(self.sampler(self.state.q, out=self._points))
@@ -384,6 +404,7 @@ class YarnPiecingEnv(gym.Env):
         return obs.copy(), info
 
     def _on_substep(self, state: State) -> None:
+        self.validity.observe(state, self.integrator.steps)
         if self.task.observe_substep(self.sampler(state.q, out=self._points), state.t):
             raise _ContactStop
 
@@ -413,6 +434,8 @@ class YarnPiecingEnv(gym.Env):
             state.t = t_target
         except _ContactStop:
             pass
+        except ValidityError as exc:
+            reason = f"model_invalid: {exc}"
         except SimulationError as exc:
             reason = f"blow_up: {exc}"
         self._steps += 1
@@ -427,6 +450,15 @@ class YarnPiecingEnv(gym.Env):
         status = self.task.evaluate(self._points, state.t)
         terms = self.task.reward_terms(status, a)
         reward = sum(terms.values())
+        obs = self._observation()
+        bad = [k for k, v in terms.items() if not math.isfinite(v)]
+        if bad or not np.all(np.isfinite(obs)):  # never hand a NaN or inf to the agent
+            self._done = True
+            info = self._info(None, {name: 0.0 for name in TERM_NAMES})
+            what = ", ".join(f"reward term {k} = {terms[k]!r}" for k in bad) or "observation"
+            info["reason"] = f"non_finite: {what} at t = {state.t:.6g} s"
+            log.warning("episode truncated: %s", info["reason"])
+            return self._last_obs.copy(), 0.0, False, True, info
         terminated = status.success or self.task.contact is not None
         truncated = not terminated and self._steps >= self.max_episode_steps
         info = self._info(status, terms)
@@ -435,7 +467,6 @@ class YarnPiecingEnv(gym.Env):
         elif truncated:
             info["reason"] = "time_limit"
         self._done = terminated or truncated
-        obs = self._observation()
         self._last_obs = obs
         if self.render_mode == "human":
             self.render()
@@ -474,6 +505,7 @@ class YarnPiecingEnv(gym.Env):
                                     if status is not None and status.crossing is not None else None),
             "contact": None if task.contact is None else dict(task.contact),
             "min_clearance": dict(task.min_clearance),
+            "warnings": self.validity.warnings(),
         }
         return info
 
