@@ -182,9 +182,9 @@ def test_large_deflection_ecm_locks():
 @pytest.mark.parametrize("nu", [0.0, 0.3])
 def test_heavy_elastica_with_nodal_section_strains(nu):
     """The default "nodal" form (section strains at the nodes): 16 elements at least 10x
-    closer to the elastica than ECM (ECM at nu = 0.3: 56 mm; measured here 1.8-2.0 mm),
-    8 elements at least 5x (173 mm; here 29-30 mm); converging at second order from
-    16 elements on (0.4 mm at 32, benchmarks/locking.py)."""
+    closer to the elastica than ECM (ECM at nu = 0.3 / 0: 56 / 53 mm; measured here 1.0 /
+    1.75 mm), 8 elements at least 5x (173 / 168 mm; here 25.7 / 29 mm); then 2-4.5x per
+    mesh doubling (0.4 mm at 32, benchmarks/locking.py)."""
     err = {n: _elastica_error(n, "nodal", nu) for n in (8, 16)}
     ecm = {n: _elastica_error(n, "ecm", nu) for n in (8, 16)}
     assert 10 * err[16] < ecm[16] and 5 * err[8] < ecm[8]
