@@ -25,7 +25,7 @@ from .physics.elements import ELEMENTS
 from .scene_fields import _check_keys, _float, _finite_float, _int, _bool, _choice, _vec3, _unit
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
-FORMULATIONS = ("ecm", "continuum")
+FORMULATIONS = ("nodal", "lobatto", "ecm", "continuum")
 #: the element of a scene that does not name one
 DEFAULT_ELEMENT = "cable"
 INTEGRATORS = ("generalized-alpha", "rk45")
@@ -110,10 +110,15 @@ class ModelSpec:
 
     ``element`` is one of :data:`yarn_env.physics.elements.ELEMENTS` (``"beam"``:
     the paper's 24-coordinate element, ``"cable"``: the ANCF cable element);
-    ``formulation`` the beam element's elastic form; ``axial_points`` Gauss points per
-    element along the axis (None: the element's default; for the beam 3, the
-    reduced rule of Chrono's ANCF 3243 beam, 5 integrates the axial strain energy
-    exactly).
+    ``formulation`` the beam element's elastic form: ``"nodal"`` (default: the ECM
+    law with the section strains at the nodes, which removes the element's
+    curvature-thickness locking in large deflection), ``"lobatto"`` (the shear at
+    the nodes too), ``"ecm"`` or ``"continuum"`` (see
+    :class:`yarn_env.physics.terms.elastic.ElasticTerm`); ``axial_points`` points
+    per element along the axis (None: the element's default; for the beam 3 Gauss
+    points, the reduced rule of Chrono's ANCF 3243 beam, 5 integrates the axial
+    strain energy exactly; Gauss-Lobatto points for ``"lobatto"``, at least 3: the
+    nodes alone would leave the transverse shear unsampled between them).
     """
 
     elements: int
@@ -126,10 +131,12 @@ class ModelSpec:
     @classmethod
     def parse(cls, t):
         _check_keys("model", t, cls.KEYS)
-        return cls(_int("model", t, "elements", default=8, lo=1, hi=512),
-                   _choice("model", t, "formulation", FORMULATIONS, default="ecm"),
-                   (_int("model", t, "axial_points", lo=2, hi=6) if "axial_points" in t
-                    else None),
+        formulation = _choice("model", t, "formulation", FORMULATIONS, default="nodal")
+        points = _int("model", t, "axial_points", lo=2, hi=6) if "axial_points" in t else None
+        if formulation == "lobatto" and points is not None and points < 3:
+            raise SceneError("model.axial_points", points, "an integer in [3, 6]",
+                             "formulation 'lobatto' needs the midpoint: use 3, or 'nodal' for 2")
+        return cls(_int("model", t, "elements", default=8, lo=1, hi=512), formulation, points,
                    _choice("model", t, "element", tuple(ELEMENTS), default=DEFAULT_ELEMENT))
 
 
