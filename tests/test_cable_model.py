@@ -83,3 +83,19 @@ def test_table3_hooks_at_every_mesh():
         late = replay("scenes/paper_piecing.toml", "table3_late", [f"model.elements={n}"])
         assert late["contact"] is not None and late["contact"]["part"] == "arm", (n, late)
     assert max(clear) - min(clear) < 0.3e-3, clear
+
+
+def test_bending_rate_reading():
+    """``effects.viscosity.bending``: the objective rate of |k| and the vector rate agree in
+    a planar motion (Case 1, to round-off) and part in 3D (Case 2 whips: its free end moves
+    by more than 10 cm between them)."""
+    from yarn_env.physics.cable_kernels import VECTOR_FORM
+    m = build_model(load_scene("scenes/paper_drop.toml"))
+    assert next(t for t in m.terms if t.name == "viscosity").delta2 == VECTOR_FORM
+    obj = ['effects.viscosity.bending="objective"']
+    a = _end("scenes/paper_drop.toml", "run.t_end=0.2", "run.report_times=[0.2]")
+    b = _end("scenes/paper_drop.toml", "run.t_end=0.2", "run.report_times=[0.2]", *obj)
+    assert np.max(np.abs(a - b)) < 1e-9
+    c = _end("scenes/paper_piecing.toml")
+    d = _end("scenes/paper_piecing.toml", *obj)
+    assert np.linalg.norm(c[0] - d[0]) > 0.1

@@ -30,6 +30,7 @@ FORMULATIONS = ("nodal", "lobatto", "ecm", "continuum")
 DEFAULT_ELEMENT = "cable"
 INTEGRATORS = ("generalized-alpha", "rk45")
 VISCOSITY_MODELS = ("continuum", "axial", "relaxation")
+BENDING_RATES = ("vector", "objective")
 DRAG_MODELS = ("paper", "crossflow")
 SECTIONS = ("name", "description", "yarn", "model", "effects", "ends", "gripper",
             "solver", "run", "static", "hook", "env", "random")
@@ -155,17 +156,22 @@ class GravitySpec:
 
 @dataclass(frozen=True)
 class ViscositySpec:
-    """Longitudinal viscosity ``eta`` [Pa s] with one of :data:`VISCOSITY_MODELS`."""
+    """Longitudinal viscosity ``eta`` [Pa s] with one of :data:`VISCOSITY_MODELS`;
+    ``bending`` (one of :data:`BENDING_RATES`): the rate of curvature the cable
+    element's ``"continuum"`` reading damps (``"vector"``: of the curvature vector;
+    ``"objective"``: of its length, dissipating nothing in a rigid motion)."""
 
     eta: float
     model: str
+    bending: str = "vector"
 
     @classmethod
     def parse(cls, t):
         s = "effects.viscosity"
-        _check_keys(s, t, ("eta", "model"))
+        _check_keys(s, t, ("eta", "model", "bending"))
         return cls(_float(s, t, "eta", lo=0, hi=1e12, unit="Pa s"),
-                   _choice(s, t, "model", VISCOSITY_MODELS, default="axial"))
+                   _choice(s, t, "model", VISCOSITY_MODELS, default="axial"),
+                   _choice(s, t, "bending", BENDING_RATES, default="vector"))
 
 
 @dataclass(frozen=True)

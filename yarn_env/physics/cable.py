@@ -98,12 +98,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .cable_kernels import (CURVATURE_SMOOTHING, curvature_scale, cable_axial_strain, cable_elastic_energy,
+from .cable_kernels import (CURVATURE_SMOOTHING, VECTOR_FORM, curvature_scale, cable_axial_strain, cable_elastic_energy,
                             cable_elastic_force, cable_elastic_tangents, cable_kv_force,
                             cable_kv_tangents)
 
 __all__ = ["NODE_DOF", "ELEMENT_DOF", "DEFAULT_AXIAL_POINTS", "DEFAULT_BENDING_POINTS",
-           "CURVATURE_SMOOTHING", "curvature_scale",
+           "CURVATURE_SMOOTHING", "VECTOR_FORM", "curvature_scale",
            "shape_functions", "shape_derivatives", "mass_matrix_4", "gravity_force",
            "CableQuadrature", "cable_elastic_force", "cable_elastic_tangents",
            "cable_elastic_energy", "cable_kv_force", "cable_kv_tangents", "cable_axial_strain"]

@@ -308,6 +308,12 @@ def curvature_scale(length: float) -> float:
     return CURVATURE_SMOOTHING / length
 
 
+#: ``delta^2`` [1/m^2] that makes ``W`` the identity to round-off: the Kelvin-Voigt
+#: bending term then damps the vector rate ``k_dot`` (the ``"vector"`` reading, see
+#: :class:`~yarn_env.physics.terms.cable.CableKelvinVoigtTerm`)
+VECTOR_FORM = 1e200
+
+
 @njit(**INNER)
 def _smoothing(wb, n_el):
     """``delta^2`` [1/m^2] of a yarn of ``n_el`` elements with bending weights ``wb``
@@ -337,10 +343,11 @@ def _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk):
 
 
 @njit(**INNER)
-def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
+def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, d2, out):
     sxa, wa = ax
     sxb, sxxb, wb = bd
-    d2 = _smoothing(wb, n_el)
+    if d2 < 0.0:
+        d2 = _smoothing(wb, n_el)
     a = np.empty(3)
     b = np.empty(3)
     a_dot = np.empty(3)
@@ -384,10 +391,11 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
 
 
 @njit(**INNER)
-def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
+def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all):
     sxa, wa = ax
     sxb, sxxb, wb = bd
-    d2 = _smoothing(wb, n_el)
+    if d2 < 0.0:
+        d2 = _smoothing(wb, n_el)
     a = np.empty(3)
     b = np.empty(3)
     a_dot = np.empty(3)
@@ -483,13 +491,14 @@ def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
 
 
 @njit(cache=CACHE)
-def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
+def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out, d2=-1.0):
     """Kelvin-Voigt damping of the strains, added into ``out (n_dof,)`` [N, N m]::
 
         Q = -int [etaA eps_dot deps/dq + etaI (dk/dq)^T W k_dot] dx,
         W = (delta^2 I + k k^T) / (|k|^2 + delta^2)
 
-    with ``delta`` from :data:`CURVATURE_SMOOTHING`. Power ``-v . Q = int (etaA eps_dot^2
+    with ``delta^2 = d2`` [1/m^2] (negative: ``curvature_scale(L)^2``, the objective
+    default; :data:`VECTOR_FORM`: ``W = I``). Power ``-v . Q = int (etaA eps_dot^2
     + etaI k_dot . W k_dot) dx``, where ``k_dot . W k_dot = kappa_dot^2 + delta^2
     |k_dot_perp|^2 / (|k|^2 + delta^2)``: the rate of the scalar curvature ``kappa = |k|``
     in full, and the rotation of ``k`` (``k_dot_perp``, the part normal to ``k``) only
@@ -499,15 +508,15 @@ def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     anywhere. ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; a zero
     coefficient skips its loop.
     """
-    _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out)
+    _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, d2, out)
 
 
 @njit(cache=CACHE)
-def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
+def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2=-1.0):
     """``ke_all (n_el, 12, 12) = cq (-dQ_e/dq_e) + cv (-dQ_e/dv_e)`` of
     :func:`cable_kv_force`, exact (the ``dq`` part holds the second derivatives
     of ``eps`` and ``k`` contracted with the rates; it is not symmetric)."""
-    _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all)
+    _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all)
 
 
 @njit(cache=CACHE)

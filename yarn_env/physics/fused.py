@@ -55,7 +55,7 @@ def terms_force(q, v, n_el, el, cel, fg, kv, ckv, fb, d, out):
     if kv is not None:
         kn._kv_force(q, v, n_el, kv[0], kv[1], kv[2], out)
     if ckv is not None:
-        cb._cable_kv_force(q, v, n_el, ckv[0], ckv[1], ckv[2], ckv[3], out)
+        cb._cable_kv_force(q, v, n_el, ckv[0], ckv[1], ckv[2], ckv[3], ckv[4], out)
     if fb is not None:
         kn._fibre_force(q, n_el, fb[0], fb[1], fb[2], fb[3], out)
     if d is not None:
@@ -81,7 +81,8 @@ def terms_newton_matrix(q, v, n_el, el, cel, kv, ckv, fb, d, mass_ab, cm, cq, cv
     if kv is not None:
         kn._kv_jacobian(q, v, n_el, kv[0], kv[1], kv[2], cq, cv, free_index, ab, off, ke)
     if ckv is not None:
-        cb._cable_kv_tangents(q, v, n_el, ckv[0], ckv[1], ckv[2], ckv[3], cq, cv, ke_all)
+        cb._cable_kv_tangents(q, v, n_el, ckv[0], ckv[1], ckv[2], ckv[3], ckv[4], cq, cv,
+                              ke_all)
         kn._scatter_elements(ke_all, free_index, stride, 1.0, ab, off)
     if fb is not None:
         if cq != 0.0:

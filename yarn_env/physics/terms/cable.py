@@ -5,11 +5,14 @@
   ``EI`` from the yarn's longitudinal modulus ``E_L`` (a fibre bundle bends and
   stretches through its fibres).
 - :class:`CableKelvinVoigtTerm`: Kelvin-Voigt damping of both strains, ``eta A eps_dot``
-  and ``eta I kappa_dot`` (the rate of the scalar curvature ``|k|``, continued through
-  ``k = 0``: objective, see :mod:`yarn_env.physics.cable`). The paper's eq. 28 read on
-  the continuum (``"continuum"``) damps the fibre strain ``e11 = eps - y kappa`` over the section, which is exactly
-  ``eta A`` on stretching plus ``eta I`` on bending for a thin rod; ``"axial"``
-  keeps only the first.
+  and ``eta I`` times a rate of curvature. The paper's eq. 28 read on the continuum
+  (``"continuum"``) damps the fibre strain ``e11 = eps - y kappa`` over the section,
+  which is ``eta A`` on stretching plus ``eta I`` on bending for a thin rod; ``"axial"``
+  keeps only the first. The bending rate (``effects.viscosity.bending``): ``"vector"``
+  (default) the rate ``k_dot`` of the curvature vector, which also damps a rigid
+  rotation of a bent yarn; ``"objective"`` the rate of ``|k|`` (continued through
+  ``k = 0``, see :mod:`yarn_env.physics.cable`), which dissipates nothing in a rigid
+  motion. Both are the same in a plane.
 - The ``"relaxation"`` reading is the element-independent
   :class:`~yarn_env.physics.terms.viscosity.RelaxationTerm` on the cable's centre line.
 """
@@ -82,30 +85,33 @@ class CableKelvinVoigtTerm(ForceTerm):
     ----------
     n_el : int; quad : CableQuadrature; etaA : float [N s]; etaI : float [N m^2 s]
     model : str, the scene's viscosity reading
+    delta2 : float [1/m^2], the bending term's curvature scale squared
+        (:data:`~yarn_env.physics.cable_kernels.VECTOR_FORM` for the vector rate)
     """
 
     name = "viscosity"
     uses_velocity = True
     fused_slot = "cable_kv"
 
-    def __init__(self, n_el: int, quad, etaA: float, etaI: float, model: str):
+    def __init__(self, n_el: int, quad, etaA: float, etaI: float, model: str, delta2: float):
         self.n_el = int(n_el)
         self.quad = quad
         self.etaA = float(etaA)
         self.etaI = float(etaI)
         self.model = model
+        self.delta2 = float(delta2)
         self._ke = np.zeros((self.n_el, 12, 12))
 
     def fused_data(self):
-        return (self.quad.ax, self.quad.bd, self.etaA, self.etaI)
+        return (self.quad.ax, self.quad.bd, self.etaA, self.etaI, self.delta2)
 
     def add_force(self, q, v, t, out):
         cable.cable_kv_force(q, v, self.n_el, self.quad.ax, self.quad.bd, self.etaA, self.etaI,
-                             out)
+                             out, self.delta2)
 
     def add_jacobian(self, q, v, t, cq, cv, band):
         cable.cable_kv_tangents(q, v, self.n_el, self.quad.ax, self.quad.bd, self.etaA,
-                                self.etaI, cq, cv, self._ke)
+                                self.etaI, cq, cv, self._ke, self.delta2)
         scatter_elements(self._ke, band.free_index, 6, 1.0, band.ab, band.off)
 
     def dissipation(self, q, v, t):
@@ -123,4 +129,6 @@ def build_cable_viscosity(spec, scene, n_el: int, l: float, element, axial_point
                               scene.yarn.E_L)
     quad = cable.CableQuadrature(l, axial_points)
     etaI = spec.eta * I if spec.model == "continuum" else 0.0
-    return CableKelvinVoigtTerm(n_el, quad, spec.eta * A, etaI, spec.model)
+    delta2 = (cable.VECTOR_FORM if spec.bending == "vector"
+              else cable.curvature_scale(scene.yarn.length) ** 2)
+    return CableKelvinVoigtTerm(n_el, quad, spec.eta * A, etaI, spec.model, delta2)
