@@ -1,6 +1,7 @@
 """One evaluation loop for every agent (anything with ``predict``).
 
     python -m agents.evaluate --agent table3|planner|DIR --scene SCENE --episodes N [--json]
+        [--workers W [--ray-address ADDR]]
 
 ``DIR`` is a folder written by :mod:`agents.train` (``model.zip`` and, when
 trained with it, ``vecnormalize.pkl``). Prints the success rate, the contact
@@ -14,6 +15,10 @@ policy's actions are corrections to the schedule; the wrapper adds the
 schedule, exactly as in training). Without ``--scene`` the training scene is
 used. Folders without ``config.json`` (older runs) are plain policies on the
 default environment.
+
+``--workers W`` (> 1) spreads the episodes over ``W`` Ray workers
+(:mod:`agents.parallel`; a local Ray instance, or the cluster at
+``--ray-address``); the per-episode records are those of the serial run.
 """
 from __future__ import annotations
 
@@ -163,38 +168,73 @@ def check_env_matches(agent, env, folder) -> None:
                          f"gives {tuple(got)} (trained with env options {opts or 'the defaults'}); {fix}")
 
 
-def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
-             name: str = "agent") -> EvalResult:
-    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``)."""
-    from tqdm import tqdm
-    rows = []
-    start = time.perf_counter()
-    for i in tqdm(range(episodes), desc=f"evaluate {name}", disable=not progress, leave=False):
-        obs, info = env.reset(seed=seed + i)
-        if hasattr(agent, "reset"):
-            agent.reset()
-        if hasattr(agent, "plan"):
-            agent.plan(env)
-        done, steps = False, 0
-        while not done:
-            action, _ = agent.predict(obs, deterministic=True)
-            obs, _, terminated, truncated, info = env.step(action)
-            steps += 1
-            done = terminated or truncated
-        clear = info.get("min_clearance") or {}
-        rows.append({"seed": seed + i, "success": bool(info.get("is_success")),
-                     "contact": (info.get("contact") or {}).get("part"),
-                     "min_clearance_m": float(min(clear.values())) if clear else float("nan"),
-                     "steps": steps, "reason": info.get("reason")})
-    wall = time.perf_counter() - start
+def run_episode(agent, env, seed: int, record: bool = False) -> tuple[dict, dict | None]:
+    """One episode of ``agent`` in ``env`` from ``env.reset(seed=seed)``.
+
+    A planner (an agent with ``plan``) plans for the drawn scene first.
+
+    Returns
+    -------
+    row : dict
+        ``seed``, ``success``, ``contact`` (the touched part or None),
+        ``min_clearance_m`` [m], ``steps``, ``reason``.
+    trajectory : dict or None
+        With ``record``: ``observations`` (steps, obs_dim) float32, the
+        observation each action was chosen from, and ``actions`` (steps, 3)
+        float32 in [-1, 1] (the normalized gripper velocity sent).
+    """
+    obs, info = env.reset(seed=seed)
+    if hasattr(agent, "reset"):
+        agent.reset()
+    if hasattr(agent, "plan"):
+        agent.plan(env)
+    done, steps = False, 0
+    observations, actions = [], []
+    while not done:
+        action, _ = agent.predict(obs, deterministic=True)
+        if record:
+            observations.append(np.array(obs, dtype=np.float32))
+            actions.append(np.array(action, dtype=np.float32))
+        obs, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        done = terminated or truncated
+    clear = info.get("min_clearance") or {}
+    row = {"seed": seed, "success": bool(info.get("is_success")),
+           "contact": (info.get("contact") or {}).get("part"),
+           "min_clearance_m": float(min(clear.values())) if clear else float("nan"),
+           "steps": steps, "reason": info.get("reason")}
+    traj = None
+    if record:
+        traj = {"observations": np.array(observations, dtype=np.float32),
+                "actions": np.array(actions, dtype=np.float32)}
+    return row, traj
+
+
+def summarize(rows: list, name: str, scene: str, wall: float) -> EvalResult:
+    """The :class:`EvalResult` of per-episode ``rows`` (from :func:`run_episode`)."""
     n = max(len(rows), 1)
     return EvalResult(
-        agent=name, scene=str(getattr(env.unwrapped, "scene", None).name if hasattr(env.unwrapped, "scene") else ""),
-        episodes=len(rows),
+        agent=name, scene=scene, episodes=len(rows),
         success_rate=sum(r["success"] for r in rows) / n,
         contact_rate=sum(r["contact"] is not None for r in rows) / n,
         mean_min_clearance_m=float(np.nanmean([r["min_clearance_m"] for r in rows])) if rows else float("nan"),
         wall_time_s=wall, per_episode=rows)
+
+
+def scene_name(env) -> str:
+    """The name of ``env``'s scene ("" if it has none)."""
+    base = env.unwrapped
+    return str(base.scene.name) if getattr(base, "scene", None) is not None else ""
+
+
+def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
+             name: str = "agent") -> EvalResult:
+    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``)."""
+    from tqdm import tqdm
+    start = time.perf_counter()
+    rows = [run_episode(agent, env, seed + i)[0]
+            for i in tqdm(range(episodes), desc=f"evaluate {name}", disable=not progress, leave=False)]
+    return summarize(rows, name, scene_name(env), time.perf_counter() - start)
 
 
 def main(argv=None) -> int:
@@ -205,15 +245,27 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="Ray workers for the episodes (default 1: serial, no Ray)")
+    ap.add_argument("--ray-address", default=None,
+                    help="a running Ray cluster ('auto', HOST:6379, ray://HOST:10001); default: "
+                    "a local Ray instance when --workers > 1")
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error(f"--episodes {args.episodes}: expected a positive integer")
+    if args.workers < 1:
+        ap.error(f"--workers {args.workers}: expected a positive integer")
     from yarn_env.errors import YarnEnvError
     try:
-        env = make_env(args.scene, agent=args.agent)  # a training folder's config.json: its env
-        agent = load_agent(args.agent, args.scene, env)
-        res = evaluate(agent, env, args.episodes, args.seed, progress=not args.json, name=args.agent)
-    except (YarnEnvError, ValueError) as exc:
+        if args.workers > 1 or args.ray_address is not None:
+            from .parallel import AgentSpec, evaluate_parallel
+            res = evaluate_parallel(AgentSpec(args.agent, args.scene), args.episodes, args.seed,
+                                    args.workers, args.ray_address, progress=not args.json)
+        else:
+            env = make_env(args.scene, agent=args.agent)  # a training folder's config.json: its env
+            agent = load_agent(args.agent, args.scene, env)
+            res = evaluate(agent, env, args.episodes, args.seed, progress=not args.json, name=args.agent)
+    except (YarnEnvError, ValueError, ImportError) as exc:
         print(f"evaluate: error: {exc}", file=sys.stderr)
         return 2
     if args.json:

@@ -1,0 +1,111 @@
+"""Planner demonstrations for behaviour cloning: (observation, action) pairs.
+
+    python -m agents.demos --scene SCENE --episodes N [--seed S] [--workers W [--ray-address ADDR]]
+        --out demos.npz [--force] [--population P --elites E --iterations I]
+
+Episode ``i`` is reset with seed ``S + i``; the CEM planner
+(:mod:`agents.planner`) plans a schedule for the drawn scene and plays it,
+and every control step's observation and action are recorded. Episodes run
+serially, or spread over Ray workers with ``--workers`` (the same arrays
+either way).
+
+The ``.npz`` file holds (``T`` control steps over all episodes, ``N``
+episodes)::
+
+    observations    (T, obs_dim) float32   what the planner's action was chosen from
+    actions         (T, 3) float32         the normalized gripper velocity in [-1, 1]
+    episode         (T,) int64             the episode index (0 .. N-1) of each step
+    episode_starts  (T,) bool              True at each episode's first step
+    seeds           (N,) int64             the reset seed of each episode
+    success         (N,) bool              the played schedule hooked the yarn
+    min_clearance_m (N,) float64           least clearance to the hook [m] (0 on a touch)
+    steps           (N,) int64             control steps of each episode
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .parallel import AgentSpec, build, run_episodes
+from .planner import PlannerSettings
+
+
+DEMO_KEYS = ("observations", "actions", "episode", "episode_starts", "seeds", "success",
+             "min_clearance_m", "steps")
+
+
+def collect_demos(scene: str | None, episodes: int, seed: int = 0,
+                  settings: PlannerSettings = PlannerSettings(), workers: int = 1,
+                  address: str | None = None) -> dict[str, np.ndarray]:
+    """Plan and play ``episodes`` seeded episodes; the arrays of the module docstring."""
+    spec = AgentSpec("planner", scene, settings)
+    build(spec)                      # a bad scene fails here, before any worker starts
+    out = run_episodes(spec, range(seed, seed + episodes), workers, address, record=True)
+    rows = [row for row, _ in out]
+    trajs = [traj for _, traj in out]
+    lengths = [len(t["actions"]) for t in trajs]
+    starts = np.zeros(sum(lengths), dtype=bool)
+    starts[np.cumsum([0] + lengths[:-1])] = True
+    return {
+        "observations": np.concatenate([t["observations"] for t in trajs]),
+        "actions": np.concatenate([t["actions"] for t in trajs]),
+        "episode": np.repeat(np.arange(episodes, dtype=np.int64), lengths),
+        "episode_starts": starts,
+        "seeds": np.array([r["seed"] for r in rows], dtype=np.int64),
+        "success": np.array([r["success"] for r in rows], dtype=bool),
+        "min_clearance_m": np.array([r["min_clearance_m"] for r in rows], dtype=float),
+        "steps": np.array([r["steps"] for r in rows], dtype=np.int64),
+    }
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m agents.demos", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scene", default=None, help="scene file (default: the bundled piecing scene)")
+    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the first episode")
+    ap.add_argument("--out", required=True, help="the .npz file to write (refused if it exists)")
+    ap.add_argument("--force", action="store_true", help="overwrite --out")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="Ray workers for the episodes (default 1: serial, no Ray)")
+    ap.add_argument("--ray-address", default=None,
+                    help="a running Ray cluster ('auto', HOST:6379, ray://HOST:10001)")
+    d = PlannerSettings()
+    ap.add_argument("--population", type=int, default=d.population, help="CEM candidates per iteration")
+    ap.add_argument("--elites", type=int, default=d.elites, help="CEM candidates kept")
+    ap.add_argument("--iterations", type=int, default=d.iterations, help="CEM iterations (at most)")
+    args = ap.parse_args(argv)
+    for name in ("episodes", "workers", "population", "elites"):
+        if getattr(args, name) < 1:
+            ap.error(f"--{name} {getattr(args, name)}: expected a positive integer")
+    if args.iterations < 0:
+        ap.error(f"--iterations {args.iterations}: expected an integer >= 0")
+    if args.elites > args.population:
+        ap.error(f"--elites {args.elites}: expected at most --population ({args.population})")
+    out = Path(args.out)
+    if out.suffix != ".npz":
+        ap.error(f"--out {args.out!r}: expected a file name ending in .npz")
+    if out.exists() and not args.force:
+        ap.error(f"--out {args.out!r} exists: pass --force to overwrite it")
+    settings = PlannerSettings(population=args.population, elites=args.elites,
+                               iterations=args.iterations)
+    from yarn_env.errors import YarnEnvError
+    start = time.perf_counter()
+    try:
+        demos = collect_demos(args.scene, args.episodes, args.seed, settings, args.workers,
+                              args.ray_address)
+    except (YarnEnvError, ValueError, ImportError) as exc:
+        print(f"demos: error: {exc}", file=sys.stderr)
+        return 2
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out, **demos)
+    print(f"wrote {out}: {args.episodes} episodes, {len(demos['actions'])} (observation, action) "
+          f"pairs, {demos['success'].mean():.0%} hooked, {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,126 @@
+"""Fan-out over Ray workers gives the serial results (yarn_env.parallel, agents.parallel).
+
+The Ray tests share one local 2-CPU Ray instance (started once, about 5-10 s,
+shut down after the module); every parallel result is compared with the same
+jobs run serially, record for record.
+"""
+from __future__ import annotations
+
+import logging
+import sys
+import tempfile
+
+import numpy as np
+import pytest
+
+from yarn_env.parallel import check_workers, parallel_map
+
+RANDOM = "scenes/piecing_random.toml"
+TINY = dict(population=2, elites=1, iterations=1)     # a planner budget of 3 simulated schedules
+
+
+def _square(x):
+    return x * x
+
+
+@pytest.fixture(scope="module")
+def ray_local():
+    import ray                    # the [ray] extra, part of [test]
+    ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING,
+             _temp_dir=tempfile.mkdtemp(prefix="yarn_env_ray_test_"), log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_serial_map_keeps_the_order_and_reports_each_result():
+    seen = []
+    assert parallel_map(_square, [3, 1, 2], on_result=lambda i, r: seen.append((i, r))) == [9, 1, 4]
+    assert seen == [(0, 9), (1, 1), (2, 4)]
+
+
+@pytest.mark.parametrize("bad", [0, -1, 1.5, True, "2"])
+def test_bad_worker_counts_name_the_value(bad):
+    with pytest.raises(ValueError, match=f"workers = {bad!r}: expected an integer >= 1"):
+        check_workers(bad)
+
+
+def test_serial_runs_do_not_import_ray(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)     # any `import ray` now raises ImportError
+    assert parallel_map(_square, [2]) == [4]
+    with pytest.raises(ImportError, match=r"pip install 'yarn_env\[ray\]'"):
+        parallel_map(_square, [2], workers=2)
+
+
+@pytest.mark.ray
+def test_ray_map_keeps_the_order(ray_local):
+    seen = []
+    out = parallel_map(_square, range(7), workers=2, on_result=lambda i, r: seen.append(i))
+    assert out == [i * i for i in range(7)]
+    assert sorted(seen) == list(range(7))
+    assert ray_local.is_initialized()        # an instance the caller started is left running
+
+
+@pytest.mark.ray
+def test_evaluation_on_two_workers_equals_the_serial_run(ray_local):
+    from agents.evaluate import evaluate, load_agent, make_env
+    from agents.parallel import AgentSpec, evaluate_parallel
+    env = make_env(RANDOM)
+    serial = evaluate(load_agent("table3", env=env), env, episodes=4, seed=3, progress=False)
+    par = evaluate_parallel(AgentSpec("table3", RANDOM), 4, seed=3, workers=2, progress=False)
+    assert [r["seed"] for r in par.per_episode] == [3, 4, 5, 6]
+    assert par.per_episode == serial.per_episode             # every field, bit for bit
+    assert (par.success_rate, par.contact_rate, par.scene) == \
+        (serial.success_rate, serial.contact_rate, serial.scene)
+    # the randomized scenes differ between seeds: not the same episode four times
+    assert len({r["min_clearance_m"] for r in serial.per_episode}) > 1 or \
+        len({r["contact"] for r in serial.per_episode}) > 1
+
+
+@pytest.mark.ray
+def test_planner_demos_on_two_workers_equal_the_serial_ones_and_replay(ray_local):
+    from agents.demos import DEMO_KEYS, collect_demos
+    from agents.evaluate import make_env
+    from agents.planner import PlannerSettings
+    settings = PlannerSettings(**TINY)
+    serial = collect_demos(RANDOM, 2, seed=0, settings=settings)
+    par = collect_demos(RANDOM, 2, seed=0, settings=settings, workers=2)
+    assert set(serial) == set(DEMO_KEYS)
+    for key in DEMO_KEYS:
+        assert serial[key].dtype == par[key].dtype and np.array_equal(serial[key], par[key]), key
+    T = len(serial["actions"])
+    assert serial["observations"].shape[0] == T and serial["actions"].shape == (T, 3)
+    assert serial["steps"].sum() == T and serial["episode_starts"].sum() == 2
+    assert np.all(np.abs(serial["actions"]) <= 1.0)
+    # the recorded pairs are the rollout: replaying the actions from the seeded reset gives
+    # the recorded observations, step for step
+    env = make_env(RANDOM)
+    for ep, seed in enumerate(serial["seeds"]):
+        rows = serial["episode"] == ep
+        obs, _ = env.reset(seed=int(seed))
+        for o, a in zip(serial["observations"][rows], serial["actions"][rows]):
+            assert np.array_equal(np.asarray(obs, np.float32), o)
+            obs, *_ = env.step(a)
+
+
+def test_demos_cli_refuses_to_overwrite_and_bad_flags(tmp_path, capsys):
+    from agents import demos
+    out = tmp_path / "demos.npz"
+    out.write_bytes(b"keep")
+    with pytest.raises(SystemExit) as exc:
+        demos.main(["--scene", RANDOM, "--episodes", "1", "--out", str(out)])
+    assert exc.value.code == 2 and "exists: pass --force" in capsys.readouterr().err
+    assert out.read_bytes() == b"keep"
+    for flags, message in ((["--workers", "0"], "--workers 0: expected a positive integer"),
+                           (["--elites", "5", "--population", "2"], "--elites 5: expected at most"),
+                           (["--episodes", "0"], "--episodes 0: expected a positive integer")):
+        with pytest.raises(SystemExit) as exc:
+            demos.main(["--out", str(tmp_path / "x.npz")] + flags)
+        assert exc.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_evaluate_cli_rejects_zero_workers(capsys):
+    from agents import evaluate
+    with pytest.raises(SystemExit) as exc:
+        evaluate.main(["--agent", "table3", "--workers", "0"])
+    assert exc.value.code == 2
+    assert "--workers 0: expected a positive integer" in capsys.readouterr().err

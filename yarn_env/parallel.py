@@ -1,0 +1,125 @@
+"""Fan-out of independent jobs: serially, or over Ray workers (local or a cluster).
+
+:func:`parallel_map` applies a function to a list of items and returns the
+results in the order of the items, whichever way it runs them:
+
+- ``workers = 1`` (the default everywhere): a plain loop in this process; Ray
+  is not imported.
+- ``workers > 1`` and no address: a local Ray instance with ``workers`` CPUs
+  (no dashboard, logs in a temporary folder), shut down afterwards.
+- ``address`` given (``"auto"``, ``"ray://host:10001"`` or ``"host:6379"``):
+  the jobs go to that Ray cluster (``ray start --head`` on one machine,
+  ``ray start --address=HOST:6379`` on the others), at most ``workers`` at a
+  time. Every node needs this package installed (``pip install
+  'yarn_env[ray]'``) at the same version as the caller.
+
+A job must depend only on its item (e.g. an episode on its seed): then the
+results are the same however the jobs are spread. ``fn`` and the items are
+sent to the workers with Ray's pickling, so ``fn`` must be a module-level
+function of an importable module.
+"""
+from __future__ import annotations
+
+import logging
+import tempfile
+from typing import Callable, Iterable, Sequence, TypeVar
+
+__all__ = ["parallel_map", "check_workers", "RAY_INSTALL_HINT"]
+
+log = logging.getLogger(__name__)
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+RAY_INSTALL_HINT = "pip install 'yarn_env[ray]'"
+
+
+def check_workers(workers, address: str | None = None) -> int:
+    """``workers`` as an int >= 1; ``ValueError`` naming the value otherwise."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers = {workers!r}: expected an integer >= 1")
+    if address is not None and (not isinstance(address, str) or not address.strip()):
+        raise ValueError(f"ray address = {address!r}: expected 'auto', 'HOST:PORT' or "
+                         "'ray://HOST:PORT'")
+    return workers
+
+
+def _import_ray():
+    try:
+        import ray
+    except ImportError as exc:
+        raise ImportError(f"running on more than one worker needs Ray: {RAY_INSTALL_HINT}") from exc
+    return ray
+
+
+def parallel_map(fn: Callable[[T], R], items: Iterable[T], workers: int = 1,
+                 address: str | None = None,
+                 on_result: Callable[[int, R], None] | None = None) -> list[R]:
+    """``[fn(item) for item in items]``, spread over ``workers`` Ray workers.
+
+    Parameters
+    ----------
+    fn : callable
+        A module-level function of one argument.
+    items : iterable
+        The jobs' arguments (picklable).
+    workers : int
+        ``1``: run serially here, without Ray. More: at most that many jobs
+        run at once (a local Ray instance of that many CPUs, or a cluster).
+    address : str, optional
+        A running Ray cluster (``"auto"``, ``"HOST:6379"``,
+        ``"ray://HOST:10001"``); default a local instance. With an address,
+        ``workers = 1`` also runs on the cluster.
+    on_result : callable(index, result), optional
+        Called as each job finishes (in completion order), e.g. for a
+        progress bar.
+
+    Returns
+    -------
+    list
+        The results in the order of ``items``. An exception raised by a job
+        is raised here (Ray re-raises it as an instance of the same class).
+    """
+    items = list(items)
+    check_workers(workers, address)
+    if workers == 1 and address is None:
+        out = []
+        for i, item in enumerate(items):
+            out.append(fn(item))
+            if on_result is not None:
+                on_result(i, out[-1])
+        return out
+    ray = _import_ray()
+    started = False
+    if not ray.is_initialized():
+        if address is None:
+            ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.WARNING,
+                     _temp_dir=tempfile.mkdtemp(prefix="yarn_env_ray_"), log_to_driver=False)
+        else:
+            ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
+        started = True
+    try:
+        return _ray_map(ray, fn, items, workers, on_result)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _ray_map(ray, fn, items: Sequence, workers: int, on_result) -> list:
+    """Submit ``items`` with at most ``workers`` in flight; results in item order."""
+    remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+    results: list = [None] * len(items)
+    pending: dict = {}
+    nxt = 0
+    while nxt < len(items) or pending:
+        while nxt < len(items) and len(pending) < workers:
+            pending[remote.remote(items[nxt])] = nxt
+            nxt += 1
+        done, _ = ray.wait(list(pending), num_returns=1)
+        for ref in done:
+            i = pending.pop(ref)
+            results[i] = ray.get(ref)
+            if on_result is not None:
+                on_result(i, results[i])
+    log.info("ran %d jobs on %d Ray workers", len(items), workers)
+    return results
