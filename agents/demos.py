@@ -30,6 +30,8 @@ from pathlib import Path
 
 import numpy as np
 
+from yarn_env.parallel import add_worker_args
+
 from .parallel import AgentSpec, build, run_episodes
 from .planner import PlannerSettings
 
@@ -69,16 +71,13 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=0, help="seed of the first episode")
     ap.add_argument("--out", required=True, help="the .npz file to write (refused if it exists)")
     ap.add_argument("--force", action="store_true", help="overwrite --out")
-    ap.add_argument("--workers", type=int, default=1,
-                    help="Ray workers for the episodes (default 1: serial, no Ray)")
-    ap.add_argument("--ray-address", default=None,
-                    help="a running Ray cluster ('auto', HOST:6379, ray://HOST:10001)")
+    add_worker_args(ap)
     d = PlannerSettings()
     ap.add_argument("--population", type=int, default=d.population, help="CEM candidates per iteration")
     ap.add_argument("--elites", type=int, default=d.elites, help="CEM candidates kept")
     ap.add_argument("--iterations", type=int, default=d.iterations, help="CEM iterations (at most)")
     args = ap.parse_args(argv)
-    for name in ("episodes", "workers", "population", "elites"):
+    for name in ("episodes", "population", "elites"):
         if getattr(args, name) < 1:
             ap.error(f"--{name} {getattr(args, name)}: expected a positive integer")
     if args.iterations < 0:
@@ -97,7 +96,7 @@ def main(argv=None) -> int:
     try:
         demos = collect_demos(args.scene, args.episodes, args.seed, settings, args.workers,
                               args.ray_address)
-    except (YarnEnvError, ValueError, ImportError) as exc:
+    except (YarnEnvError, ValueError) as exc:
         print(f"demos: error: {exc}", file=sys.stderr)
         return 2
     out.parent.mkdir(parents=True, exist_ok=True)

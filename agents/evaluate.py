@@ -238,6 +238,7 @@ def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
 
 
 def main(argv=None) -> int:
+    from yarn_env.parallel import add_worker_args
     ap = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0])
     ap.add_argument("--agent", required=True)
     ap.add_argument("--scene", default=None, help="scene file (default: a training folder's scene from "
@@ -245,16 +246,10 @@ def main(argv=None) -> int:
     ap.add_argument("--episodes", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--workers", type=int, default=1,
-                    help="Ray workers for the episodes (default 1: serial, no Ray)")
-    ap.add_argument("--ray-address", default=None,
-                    help="a running Ray cluster ('auto', HOST:6379, ray://HOST:10001); default: "
-                    "a local Ray instance when --workers > 1")
+    add_worker_args(ap)
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error(f"--episodes {args.episodes}: expected a positive integer")
-    if args.workers < 1:
-        ap.error(f"--workers {args.workers}: expected a positive integer")
     from yarn_env.errors import YarnEnvError
     try:
         if args.workers > 1 or args.ray_address is not None:
@@ -265,7 +260,7 @@ def main(argv=None) -> int:
             env = make_env(args.scene, agent=args.agent)  # a training folder's config.json: its env
             agent = load_agent(args.agent, args.scene, env)
             res = evaluate(agent, env, args.episodes, args.seed, progress=not args.json, name=args.agent)
-    except (YarnEnvError, ValueError, ImportError) as exc:
+    except (YarnEnvError, ValueError) as exc:
         print(f"evaluate: error: {exc}", file=sys.stderr)
         return 2
     if args.json:

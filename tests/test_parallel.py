@@ -13,6 +13,8 @@ import tempfile
 import numpy as np
 import pytest
 
+from yarn_env import bench
+from yarn_env.errors import UsageError
 from yarn_env.parallel import check_workers, parallel_map
 
 RANDOM = "scenes/piecing_random.toml"
@@ -40,7 +42,7 @@ def test_serial_map_keeps_the_order_and_reports_each_result():
 
 @pytest.mark.parametrize("bad", [0, -1, 1.5, True, "2"])
 def test_bad_worker_counts_name_the_value(bad):
-    with pytest.raises(ValueError, match=f"workers = {bad!r}: expected an integer >= 1"):
+    with pytest.raises(UsageError, match=f"workers = {bad!r}: expected an integer >= 1"):
         check_workers(bad)
 
 
@@ -110,7 +112,7 @@ def test_demos_cli_refuses_to_overwrite_and_bad_flags(tmp_path, capsys):
         demos.main(["--scene", RANDOM, "--episodes", "1", "--out", str(out)])
     assert exc.value.code == 2 and "exists: pass --force" in capsys.readouterr().err
     assert out.read_bytes() == b"keep"
-    for flags, message in ((["--workers", "0"], "--workers 0: expected a positive integer"),
+    for flags, message in ((["--workers", "0"], "--workers: '0': expected an integer >= 1"),
                            (["--elites", "5", "--population", "2"], "--elites 5: expected at most"),
                            (["--episodes", "0"], "--episodes 0: expected a positive integer")):
         with pytest.raises(SystemExit) as exc:
@@ -123,4 +125,50 @@ def test_evaluate_cli_rejects_zero_workers(capsys):
     with pytest.raises(SystemExit) as exc:
         evaluate.main(["--agent", "table3", "--workers", "0"])
     assert exc.value.code == 2
-    assert "--workers 0: expected a positive integer" in capsys.readouterr().err
+    assert "argument --workers: '0': expected an integer >= 1" in capsys.readouterr().err
+
+
+def _short_jobs():
+    """Five short runs of Case 1, each timed once: two cost keys of generalized-alpha
+    (10 ms), two RK45 (20 us, viscosity off as in the sweep's RK45 study)."""
+    case = bench.CASE["case1"]
+
+    def job(label, overrides, t_end=0.01, drop=()):
+        scene = bench.horizon(bench.variant(case, overrides, drop), t_end)
+        return bench._Job(case, "test", label, scene, repeats=1)
+    return [job("4 el dt 2e-3", bench.ga(4, 2e-3, 0.5)), job("2 el", bench.ga(2, 1e-3, 0.5)),
+            job("4 el dt 1e-3", bench.ga(4, 1e-3, 0.5)),
+            job("rk45 a", bench.rk45(2, 1e-3), 2e-5, ("viscosity",)),
+            job("rk45 b", bench.rk45(2, 1e-4), 2e-5, ("viscosity",))]
+
+
+def test_accuracy_chains_keep_each_cost_key_in_order():
+    jobs = _short_jobs()
+    assert bench._chains(jobs) == [[0, 2], [1], [3], [4]]
+    # the plan holds every run of the sweep, once (labels unique per case)
+    st = bench.QUICK
+    per_case = (2 + len(st.elements) * len(st.dts) * len(st.rhos) + 2 + 2 * len(st.form_elements)
+                + 2 + len(st.rk_rtols) + len(st.rk_ga_dts) * len(st.rhos) + 1)
+    assert bench.accuracy_jobs(st) == 2 * per_case
+    for case in bench.CASES:
+        labels = [j.label for j in bench.accuracy_plan(case, st)]
+        assert len(labels) == len(set(labels)) == per_case
+
+
+def test_bench_workers_apply_to_accuracy_only(capsys):
+    from yarn_env.cli import main
+    assert main(["bench", "speed", "--workers", "2"]) == 2
+    assert "only 'bench accuracy' runs on several workers" in capsys.readouterr().err
+
+
+@pytest.mark.ray
+def test_accuracy_runs_on_two_workers_equal_the_serial_ones(ray_local):
+    jobs = _short_jobs()
+    st = bench.QUICK
+    serial = bench.run_jobs(jobs, st)
+    par = bench.run_jobs(jobs, st, workers=2)
+    for (a, skip_a), (b, skip_b) in zip(serial, par):
+        assert skip_a == skip_b == "" and a.ok and b.ok
+        assert (a.steps, a.rejected, a.newton_iterations) == (b.steps, b.rejected, b.newton_iterations)
+        assert np.array_equal(a.q, b.q)                       # the same trajectories, bit for bit
+        assert bench.trajectory_error(a, b) == 0.0

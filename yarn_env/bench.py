@@ -1,7 +1,8 @@
 """Benchmarks: what accuracy costs in time, the speed of the core, what the physics options cost.
 
 ``yarn-env bench accuracy|speed|effects [--quick] [--out DIR]`` (also the thin
-scripts in ``benchmarks/``):
+scripts in ``benchmarks/``); ``accuracy --workers N [--ray-address ADDR]``
+spreads the sweep's runs over Ray workers (:func:`run_jobs`):
 
 accuracy
     Work-precision sweep for Case 1 (``paper_drop``, 0.6 s) and Case 2
@@ -50,9 +51,10 @@ from typing import Callable, Iterable, Sequence
 import numpy as np
 
 from .element import shape_functions
-from .errors import SimulationError
+from .errors import SimulationError, UsageError
 from .integrators import make_integrator
 from .model import build_model
+from .parallel import add_worker_args, check_workers
 from .scene import Scene, load_scene, parse_scene, with_changes
 from .simulate import drive_to
 
@@ -510,45 +512,111 @@ def load_reference(path: Path, scene: Scene) -> BenchRun | None:
 # bench accuracy
 # ----------------------------------------------------------------------------
 
+@dataclass(frozen=True)
+class _Job:
+    """One run of the accuracy sweep.
+
+    ``label`` is unique within its case (the progress bar shows it); ``cap``:
+    subject to the per-run cap and the sweep budget; ``repeats``: how often it
+    is timed (None: :func:`repeats_for` its length); ``params``: the sweep
+    values the tables are built from.
+    """
+
+    case: Case
+    study: str
+    label: str
+    scene: Scene
+    cap: bool = True
+    repeats: int | None = None
+    params: dict = field(default_factory=dict)
+
+    @property
+    def cost_key(self) -> tuple:
+        """Runs with the same key estimate each other's cost (:meth:`_Sweep.estimate`)."""
+        s = self.scene
+        return (self.case.key, s.solver.integrator, s.model.elements, _effects_text(s))
+
+
 class _Sweep:
-    """Runs jobs under the per-run cap and the sweep's time budget."""
+    """Runs jobs under the per-run cap and the sweep's time budget (a deadline on
+    the wall clock, ``time.time()``, so that workers in other processes share it)."""
 
-    def __init__(self, st: Settings, bar):
+    def __init__(self, st: Settings, deadline: float):
         self.st = st
-        self.bar = bar
-        self.start = time.perf_counter()
-        self.cost: dict[tuple, float] = {}   # (case, integrator, elements) -> wall per step
+        self.deadline = deadline
+        self.cost: dict[tuple, float] = {}   # Job.cost_key -> wall per step
 
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.start
-
-    def estimate(self, case: Case, scene: Scene) -> float | None:
-        key = (case.key, scene.solver.integrator, scene.model.elements, _effects_text(scene))
-        per = self.cost.get(key)
+    def estimate(self, job: _Job) -> float | None:
+        per = self.cost.get(job.cost_key)
+        scene = job.scene
         if per is None or scene.solver.integrator == "rk45":
             return None
         return per * scene.run.t_end / scene.solver.dt
 
-    def run(self, case: Case, scene: Scene, label: str, cap: bool = True,
-            repeats=None) -> tuple[BenchRun | None, str]:
+    def run(self, job: _Job) -> tuple[BenchRun | None, str]:
         """A timed run, or ``None`` and the reason it was skipped."""
-        self.bar.set_postfix_str(f"{case.key} {label}", refresh=True)
-        try:
-            est = self.estimate(case, scene)
-            left = self.st.budget_s - self.elapsed()
-            if cap and est is not None and est > self.st.cap_s:
-                return None, f"skipped: estimated {est:.0f} s > per-run cap {self.st.cap_s:.0f} s"
-            if cap and left < (est or 0.0) + 1.0:
-                return None, f"skipped: sweep budget ({self.st.budget_s / 60:.0f} min) spent"
-            run = timed(scene, repeats or (lambda w: repeats_for(w, self.st.quick)),
-                        self.st.cap_s if cap else None)
-            if run.ok and run.steps:
-                key = (case.key, scene.solver.integrator, scene.model.elements, _effects_text(scene))
-                per = run.wall_s / run.steps
-                self.cost[key] = max(self.cost.get(key, 0.0), per)
-            return run, ""
-        finally:
-            self.bar.update(1)
+        est = self.estimate(job)
+        left = self.deadline - time.time()
+        if job.cap and est is not None and est > self.st.cap_s:
+            return None, f"skipped: estimated {est:.0f} s > per-run cap {self.st.cap_s:.0f} s"
+        if job.cap and left < (est or 0.0) + 1.0:
+            return None, f"skipped: sweep budget ({self.st.budget_s / 60:.0f} min) spent"
+        run = timed(job.scene, job.repeats or (lambda w: repeats_for(w, self.st.quick)),
+                    self.st.cap_s if job.cap else None)
+        if run.ok and run.steps:
+            per = run.wall_s / run.steps
+            self.cost[job.cost_key] = max(self.cost.get(job.cost_key, 0.0), per)
+        return run, ""
+
+
+def _chains(jobs: Sequence[_Job]) -> list[list[int]]:
+    """Indices of ``jobs`` in groups that must run in order in one place: the
+    generalized-alpha runs of one cost key (a run's skip decision uses the cost
+    of the ones before it); every RK45 run alone (no estimate)."""
+    groups: dict[tuple, list[int]] = {}
+    for i, job in enumerate(jobs):
+        key = job.cost_key if job.scene.solver.integrator != "rk45" else ("rk45", i)
+        groups.setdefault(key, []).append(i)
+    return list(groups.values())
+
+
+def _run_chain(task: tuple[Settings, float, list[_Job]]) -> list[tuple[BenchRun | None, str]]:
+    """Worker task: warm up this process's kernels, then run the jobs in order."""
+    st, deadline, jobs = task
+    warm_up(j.scene for j in jobs)
+    sw = _Sweep(st, deadline)
+    return [sw.run(j) for j in jobs]
+
+
+def run_jobs(jobs: Sequence[_Job], st: Settings, bar=None, workers: int = 1,
+             address: str | None = None) -> list[tuple[BenchRun | None, str]]:
+    """``(run, skip reason)`` of each job, in order. ``workers > 1`` or an
+    ``address``: the chains of :func:`_chains` over Ray workers
+    (:func:`yarn_env.parallel.parallel_map`); each run is timed in its worker
+    alone, so wall times are those of runs side by side on the machine. ``bar``: a tqdm
+    progress bar (optional)."""
+    deadline = time.time() + st.budget_s
+    if bar is None:
+        from tqdm import tqdm
+        bar = tqdm(total=len(jobs), disable=True)
+    if workers == 1 and address is None:
+        sw = _Sweep(st, deadline)
+        out = []
+        for job in jobs:
+            bar.set_postfix_str(f"{job.case.key} {job.label}", refresh=True)
+            out.append(sw.run(job))
+            bar.update(1)
+        return out
+    from .parallel import parallel_map
+    chains = _chains(jobs)
+    bar.set_postfix_str(f"{len(chains)} chains on {workers} workers", refresh=True)
+    done = parallel_map(_run_chain, [(st, deadline, [jobs[i] for i in c]) for c in chains],
+                        workers, address, on_result=lambda k, r: bar.update(len(chains[k])))
+    out: list = [None] * len(jobs)
+    for chain, results in zip(chains, done):
+        for i, res in zip(chain, results):
+            out[i] = res
+    return out
 
 
 def _row(study: str, case: Case, method: str, run: BenchRun | None, error: float,
@@ -576,14 +644,56 @@ def _status(run: BenchRun | None, skip: str, cap_s: float) -> str:
     return run.status
 
 
+def accuracy_plan(case: Case, st: Settings) -> list[_Job]:
+    """The runs of one case's sweep, in the order the serial sweep runs them."""
+    jobs: list[_Job] = []
+
+    def add(study, label, scene, cap=True, repeats=None, **params):
+        jobs.append(_Job(case, study, label, scene, cap, repeats, params))
+
+    (rn, rdt), (nn, ndt) = st.ref, st.ref_next
+    add("reference", "reference", variant(case, ga(rn, rdt, REF_RHO)), False, 1, n=rn, dt=rdt)
+    add("reference", "next-coarser reference", variant(case, ga(nn, ndt, REF_RHO)), False, 1,
+        n=nn, dt=ndt)
+    for n in st.elements:
+        for rho in st.rhos:
+            for dt in st.dts:
+                add("mesh-time", f"{n} el dt {dt:g} rho {rho:g}", variant(case, ga(n, dt, rho)),
+                    n=n, rho=rho, dt=dt)
+    (fn, fdt), (gn, gdt) = st.form_ref, st.form_ref_next
+    add("formulation-reference", "nu=0.3 reference", variant(case, ga(fn, fdt, REF_RHO) + NU03),
+        False, 1, n=fn, dt=fdt)
+    add("formulation-reference", "nu=0.3 next-coarser reference",
+        variant(case, ga(gn, gdt, REF_RHO) + NU03), False, 1, n=gn, dt=gdt)
+    for form in ("ecm", "continuum"):
+        for n in st.form_elements:
+            sc = variant(case, ga(n, st.form_dt, 0.5) + NU03 + [f'model.formulation="{form}"'])
+            add("formulation", f"{form} nu 0.3 {n} el", sc, form=form, n=n)
+    H, ne = st.rk_horizon, st.rk_elements
+    drop = ("viscosity",)
+    for label, rtol in (("RK45 reference", st.rk_ref_rtol[0]),
+                        ("RK45 next-coarser reference", st.rk_ref_rtol[1])):
+        add("rk45-reference", label, horizon(variant(case, rk45(ne, rtol), drop), H), False, 1,
+            rtol=rtol)
+    for rho in st.rhos:
+        for dt in st.rk_ga_dts:
+            add("rk45-horizon-ga", f"horizon GA dt {dt:g} rho {rho:g}",
+                horizon(variant(case, ga(ne, dt, rho), drop), H), rho=rho, dt=dt)
+    for rtol in st.rk_rtols:
+        add("rk45-horizon-rk", f"horizon RK45 rtol {rtol:g}",
+            horizon(variant(case, rk45(ne, rtol), drop), H), rtol=rtol)
+    add("rk45-probe", "RK45 probe", horizon(variant(case, rk45(ne, 1e-6)), st.probe_horizon),
+        repeats=1)
+    return jobs
+
+
 def accuracy_jobs(st: Settings) -> int:
-    per_case = (2 + len(st.elements) * len(st.dts) * len(st.rhos)
-                + 2 + 2 * len(st.form_elements)
-                + 2 + len(st.rk_rtols) + len(st.rk_ga_dts) * len(st.rhos) + 1)
-    return per_case * len(CASES)
+    return sum(len(accuracy_plan(case, st)) for case in CASES)
 
 
-def bench_accuracy(quick: bool, out: Path) -> list[dict]:
+def bench_accuracy(quick: bool, out: Path, workers: int = 1, address: str | None = None) -> list[dict]:
+    """The accuracy sweep; ``workers > 1`` (or a Ray ``address``) spreads its runs over
+    Ray workers (:func:`run_jobs`): the same rows and tables, each run timed where it ran."""
     st = settings(quick)
     rep = Report()
     rows: list[dict] = []
@@ -592,6 +702,9 @@ def bench_accuracy(quick: bool, out: Path) -> list[dict]:
     rep(f"error = max over report times of the max distance [m] at 17 material points s = jL/16 "
         f"against a reference the tool computes; wall = median of repeats after warm-up; "
         f"per-run cap {st.cap_s:.0f} s, sweep budget {st.budget_s / 60:.1f} min")
+    if workers > 1 or address is not None:
+        rep(f"runs spread over {workers} Ray workers" + (f" at {address}" if address else " (local)")
+            + ": each wall time is that of a run beside the others")
     t0 = time.perf_counter()
     warm = []
     for case in CASES:
@@ -600,13 +713,18 @@ def bench_accuracy(quick: bool, out: Path) -> list[dict]:
                  variant(case, NU03 + ['model.formulation="continuum"']),
                  variant(case, rk45(2, 1e-6), drop=("viscosity",))]
     rep(f"warm-up (numba compilation or cache load): {warm_up(warm):.1f} s")
-    bar = _progress(accuracy_jobs(st), "bench accuracy")
-    sw = _Sweep(st, bar)
+    plans = {case.key: accuracy_plan(case, st) for case in CASES}
+    jobs = [job for case in CASES for job in plans[case.key]]
+    bar = _progress(len(jobs), "bench accuracy")
     try:
-        for case in CASES:
-            summary[case.key] = _accuracy_case(case, st, sw, rows, rep)
+        results = run_jobs(jobs, st, bar, workers, address)
     finally:
         bar.close()
+    k = 0
+    for case in CASES:
+        n = len(plans[case.key])
+        summary[case.key] = _accuracy_case(case, st, plans[case.key], results[k:k + n], rows, rep)
+        k += n
     total = time.perf_counter() - t0
 
     # ---- the tables -------------------------------------------------------
@@ -673,16 +791,21 @@ def bench_accuracy(quick: bool, out: Path) -> list[dict]:
     return rows
 
 
-def _accuracy_case(case: Case, st: Settings, sw: _Sweep, rows: list, rep) -> dict:
+def _accuracy_case(case: Case, st: Settings, jobs: Sequence[_Job], results: Sequence,
+                   rows: list, rep) -> dict:
+    """The rows and summary of one case from its jobs (:func:`accuracy_plan`) and their
+    ``(run, skip)`` results."""
     out = {}
     base = variant(case)
     out["effects"] = _effects_text(base)
+    done = list(zip(jobs, results))
+
+    def of(study):
+        return [(j, run, skip) for j, (run, skip) in done if j.study == study]
 
     # ---- reference and its convergence -------------------------------------
-    (rn, rdt), (nn, ndt) = st.ref, st.ref_next
-    ref, _ = sw.run(case, variant(case, ga(rn, rdt, REF_RHO)), "reference", cap=False, repeats=1)
-    nxt, _ = sw.run(case, variant(case, ga(nn, ndt, REF_RHO)), "next-coarser reference",
-                    cap=False, repeats=1)
+    (rj, ref, _), (nj, nxt, _) = of("reference")
+    rn, rdt, nn, ndt = rj.params["n"], rj.params["dt"], nj.params["n"], nj.params["dt"]
     if not ref.ok:
         raise SimulationError(f"{case.key}: the reference run failed ({ref.status})", 0.0, 0)
     out["ref"] = ref
@@ -696,17 +819,14 @@ def _accuracy_case(case: Case, st: Settings, sw: _Sweep, rows: list, rep) -> dic
 
     # ---- elements x dt x rho ----------------------------------------------
     pts = []
-    for n in st.elements:
-        for rho in st.rhos:
-            for dt in st.dts:
-                sc = variant(case, ga(n, dt, rho))
-                run, skip = sw.run(case, sc, f"{n} el dt {dt:g} rho {rho:g}")
-                err = trajectory_error(run, ref) if run is not None and run.ok else math.nan
-                r = _row("mesh-time", case, f"GA rho {rho:g}, {n} el", run, err,
-                         _status(run, skip, st.cap_s), scene=sc)
-                rows.append(r)
-                if math.isfinite(err):
-                    pts.append((run.wall_s, err, r))
+    for job, run, skip in of("mesh-time"):
+        n, rho = job.params["n"], job.params["rho"]
+        err = trajectory_error(run, ref) if run is not None and run.ok else math.nan
+        r = _row("mesh-time", case, f"GA rho {rho:g}, {n} el", run, err,
+                 _status(run, skip, st.cap_s), scene=job.scene)
+        rows.append(r)
+        if math.isfinite(err):
+            pts.append((run.wall_s, err, r))
     front = pareto([(t, e) for t, e, _ in pts])
     for t, e, r in pts:
         r["pareto"] = (t, e) in front
@@ -714,11 +834,8 @@ def _accuracy_case(case: Case, st: Settings, sw: _Sweep, rows: list, rep) -> dic
     out["front"] = front
 
     # ---- formulation at nu = 0.3 -------------------------------------------
-    (fn, fdt), (gn, gdt) = st.form_ref, st.form_ref_next
-    fref, _ = sw.run(case, variant(case, ga(fn, fdt, REF_RHO) + NU03), "nu=0.3 reference",
-                     cap=False, repeats=1)
-    fnext, _ = sw.run(case, variant(case, ga(gn, gdt, REF_RHO) + NU03),
-                      "nu=0.3 next-coarser reference", cap=False, repeats=1)
+    (fj, fref, _), (gj, fnext, _) = of("formulation-reference")
+    fn, fdt, gn, gdt = fj.params["n"], fj.params["dt"], gj.params["n"], gj.params["dt"]
     out["form_ref_label"] = f"{fn} el, dt {fdt:g}, nu 0.3"
     out["form_next_label"] = f"{gn} el, dt {gdt:g}"
     out["form_ref_diff"] = trajectory_error(fnext, fref) if fref.ok else math.nan
@@ -726,54 +843,45 @@ def _accuracy_case(case: Case, st: Settings, sw: _Sweep, rows: list, rep) -> dic
                      fref.status if not fref.ok else "reference"))
     rows.append(_row("formulation-reference", case, f"ecm nu 0.3 {gn} el dt {gdt:g}", fnext,
                      out["form_ref_diff"], "next-coarser reference"))
-    for form in ("ecm", "continuum"):
-        for n in st.form_elements:
-            sc = variant(case, ga(n, st.form_dt, 0.5) + NU03 + [f'model.formulation="{form}"'])
-            run, skip = sw.run(case, sc, f"{form} nu 0.3 {n} el")
-            err = trajectory_error(run, fref) if run is not None and run.ok and fref.ok else math.nan
-            rows.append(_row("formulation", case, f"{form} nu 0.3, {n} el", run, err,
-                             _status(run, skip, st.cap_s), scene=sc))
+    for job, run, skip in of("formulation"):
+        form, n = job.params["form"], job.params["n"]
+        err = trajectory_error(run, fref) if run is not None and run.ok and fref.ok else math.nan
+        rows.append(_row("formulation", case, f"{form} nu 0.3, {n} el", run, err,
+                         _status(run, skip, st.cap_s), scene=job.scene))
 
     # ---- RK45 against generalized-alpha on a short horizon ------------------
     H, ne = st.rk_horizon, st.rk_elements
     T = base.run.t_end
-    drop = ("viscosity",)
-    out["rk_effects"] = _effects_text(variant(case, drop=drop))
-    rref, _ = sw.run(case, horizon(variant(case, rk45(ne, st.rk_ref_rtol[0]), drop), H),
-                     "RK45 reference", cap=False, repeats=1)
-    rnext, _ = sw.run(case, horizon(variant(case, rk45(ne, st.rk_ref_rtol[1]), drop), H),
-                      "RK45 next-coarser reference", cap=False, repeats=1)
+    out["rk_effects"] = _effects_text(variant(case, drop=("viscosity",)))
+    (_, rref, _), (_, rnext, _) = of("rk45-reference")
     out["rk_ref_diff"] = trajectory_error(rnext, rref)
     rows.append(_row("rk45-reference", case, f"RK45 rtol {st.rk_ref_rtol[0]:g}", rref, 0.0,
                      "reference", horizon_s=H))
     rows.append(_row("rk45-reference", case, f"RK45 rtol {st.rk_ref_rtol[1]:g}", rnext,
                      out["rk_ref_diff"], "next-coarser reference", horizon_s=H))
     ga_pts, ga_rows = [], []
-    for rho in st.rhos:
-        for dt in st.rk_ga_dts:
-            sc = horizon(variant(case, ga(ne, dt, rho), drop), H)
-            run, skip = sw.run(case, sc, f"horizon GA dt {dt:g} rho {rho:g}")
-            err = trajectory_error(run, rref) if run is not None and run.ok else math.nan
-            whole = extrapolate_wall(run.wall_s, H, T) if run is not None and run.ok else None
-            r = _row("rk45-horizon", case, f"GA rho {rho:g} dt {dt:g}", run, err,
-                     _status(run, skip, st.cap_s) if run is None or not run.ok else "extrapolated",
-                     scene=sc, horizon_s=H, whole=whole)
-            rows.append(r)
-            ga_rows.append(r)
-            if math.isfinite(err):
-                ga_pts.append((run.wall_s, err))
+    for job, run, skip in of("rk45-horizon-ga"):
+        rho, dt = job.params["rho"], job.params["dt"]
+        err = trajectory_error(run, rref) if run is not None and run.ok else math.nan
+        whole = extrapolate_wall(run.wall_s, H, T) if run is not None and run.ok else None
+        r = _row("rk45-horizon", case, f"GA rho {rho:g} dt {dt:g}", run, err,
+                 _status(run, skip, st.cap_s) if run is None or not run.ok else "extrapolated",
+                 scene=job.scene, horizon_s=H, whole=whole)
+        rows.append(r)
+        ga_rows.append(r)
+        if math.isfinite(err):
+            ga_pts.append((run.wall_s, err))
     finest = [r for r in ga_rows if r.get("dt") == min(st.rk_ga_dts)]
     out["rk_ref_ga_diff"] = min((r["error_m"] for r in finest), default=math.nan)
     ratios = []
     front = pareto(ga_pts)
-    for rtol in st.rk_rtols:
-        sc = horizon(variant(case, rk45(ne, rtol), drop), H)
-        run, skip = sw.run(case, sc, f"horizon RK45 rtol {rtol:g}")
+    for job, run, skip in of("rk45-horizon-rk"):
+        rtol = job.params["rtol"]
         err = trajectory_error(run, rref) if run is not None and run.ok else math.nan
         whole = extrapolate_wall(run.wall_s, H, T) if run is not None and run.ok else None
         r = _row("rk45-horizon", case, f"RK45 rtol {rtol:g}", run, err,
                  _status(run, skip, st.cap_s) if run is None or not run.ok else "extrapolated",
-                 scene=sc, horizon_s=H, whole=whole)
+                 scene=job.scene, horizon_s=H, whole=whole)
         if math.isfinite(err) and front:
             t_ga, how = time_at_error(ga_pts, max(err, 1e-300))
             r["ga_equal_s"] = t_ga
@@ -812,8 +920,8 @@ def _accuracy_case(case: Case, st: Settings, sw: _Sweep, rows: list, rep) -> dic
 
     # ---- RK45 probe with the scene's own effects -----------------------------
     ph = st.probe_horizon
-    sc = horizon(variant(case, rk45(ne, 1e-6)), ph)
-    run, skip = sw.run(case, sc, "RK45 probe", repeats=1)
+    ((job, run, skip),) = of("rk45-probe")
+    sc = job.scene
     if run is not None and run.ok:
         whole = extrapolate_wall(run.wall_s, ph, T)
         ga_whole = [r["wall_s"] for r in rows if r["case"] == case.key and r["study"] == "mesh-time"
@@ -1229,8 +1337,14 @@ def run_bench(args) -> int:
     out = Path(getattr(args, "out", None) or "bench_out")
     quick = bool(getattr(args, "quick", False))
     what = args.what
+    workers = getattr(args, "workers", 1)
+    address = getattr(args, "ray_address", None)
+    check_workers(workers, address)
+    if what != "accuracy" and (workers > 1 or address is not None):
+        raise UsageError(f"--workers {workers}: only 'bench accuracy' runs on several workers "
+                         f"(speed and effects time their runs alone)")
     if what == "accuracy":
-        bench_accuracy(quick, out)
+        bench_accuracy(quick, out, workers, address)
     elif what == "speed":
         bench_speed(quick, out)
     elif what == "effects":
@@ -1246,6 +1360,8 @@ def script_main(what: str, argv=None, description: str = "") -> int:
     ap = argparse.ArgumentParser(description=description or f"yarn-env bench {what}")
     ap.add_argument("--quick", action="store_true", help="a small sweep (about 1-2 minutes)")
     ap.add_argument("--out", default="bench_out", help="folder for the CSV, text and plots")
+    if what == "accuracy":
+        add_worker_args(ap)
     args = ap.parse_args(argv)
     args.what = what
     return run_bench(args)

@@ -6,7 +6,8 @@ Sub-commands::
     yarn-env static   SCENE [--set ...] [--json]
     yarn-env plot     SCENE [--set ...] [--out PNG] [--force]
     yarn-env replay   SCENE --agent NAME [--set ...] [--json] [--gif FILE]
-    yarn-env bench    accuracy [--quick] ...
+    yarn-env bench    accuracy|speed|effects [--quick] [--out DIR]
+                      (accuracy: [--workers N [--ray-address ADDR]], over Ray workers)
 
 Errors a user can cause (a bad scene value, a missing file, a numerical
 blow-up) print one line on stderr and exit with status 2; no traceback.
@@ -22,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import YarnEnvError
+from .parallel import add_worker_args
 
 log = logging.getLogger("yarn_env")
 
@@ -166,6 +168,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("what", choices=["accuracy", "speed", "effects"])
     p.add_argument("--quick", action="store_true")
     p.add_argument("--out", default="bench_out", help="folder for CSV and plots")
+    add_worker_args(p)
     p.set_defaults(func=cmd_bench)
     return ap
 

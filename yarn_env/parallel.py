@@ -20,11 +20,14 @@ function of an importable module.
 """
 from __future__ import annotations
 
+import argparse
 import logging
 import tempfile
 from typing import Callable, Iterable, Sequence, TypeVar
 
-__all__ = ["parallel_map", "check_workers", "RAY_INSTALL_HINT"]
+from .errors import MissingExtraError, UsageError
+
+__all__ = ["parallel_map", "check_workers", "add_worker_args", "RAY_INSTALL_HINT"]
 
 log = logging.getLogger(__name__)
 
@@ -35,20 +38,42 @@ RAY_INSTALL_HINT = "pip install 'yarn_env[ray]'"
 
 
 def check_workers(workers, address: str | None = None) -> int:
-    """``workers`` as an int >= 1; ``ValueError`` naming the value otherwise."""
+    """``workers`` as an int >= 1; :class:`~yarn_env.errors.UsageError` naming the
+    value otherwise (also for an empty ``address``)."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"workers = {workers!r}: expected an integer >= 1")
+        raise UsageError(f"workers = {workers!r}: expected an integer >= 1")
     if address is not None and (not isinstance(address, str) or not address.strip()):
-        raise ValueError(f"ray address = {address!r}: expected 'auto', 'HOST:PORT' or "
+        raise UsageError(f"ray address = {address!r}: expected 'auto', 'HOST:PORT' or "
                          "'ray://HOST:PORT'")
     return workers
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
+    return value
+
+
+def add_worker_args(parser: argparse.ArgumentParser) -> None:
+    """The ``--workers N`` and ``--ray-address ADDR`` options of every command that fans out."""
+    parser.add_argument("--workers", type=_positive_int, default=1,
+                        help="Ray workers to spread the independent runs over (default 1: "
+                        f"serially, without Ray; more needs {RAY_INSTALL_HINT})")
+    parser.add_argument("--ray-address", default=None, metavar="ADDR",
+                        help="a running Ray cluster ('auto', HOST:6379 or ray://HOST:10001; "
+                        "started with `ray start --head`); default a local Ray instance")
 
 
 def _import_ray():
     try:
         import ray
     except ImportError as exc:
-        raise ImportError(f"running on more than one worker needs Ray: {RAY_INSTALL_HINT}") from exc
+        raise MissingExtraError(f"running on more than one worker needs Ray: "
+                                f"{RAY_INSTALL_HINT}") from exc
     return ray
 
 
