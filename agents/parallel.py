@@ -38,10 +38,13 @@ class AgentSpec:
     planner: PlannerSettings | None = None
 
     def absolute(self) -> "AgentSpec":
-        """The same spec with existing local paths made absolute."""
+        """The same spec with the scene file and a training folder made absolute paths."""
+        from .schedules import SCHEDULES
+
         def fix(p):
             return str(Path(p).resolve()) if p is not None and Path(p).exists() else p
-        return AgentSpec(fix(self.agent), fix(self.scene), self.planner)
+        named = self.agent in SCHEDULES or self.agent == "planner"
+        return AgentSpec(self.agent if named else fix(self.agent), fix(self.scene), self.planner)
 
 
 @functools.lru_cache(maxsize=4)

@@ -172,3 +172,28 @@ def test_accuracy_runs_on_two_workers_equal_the_serial_ones(ray_local):
         assert (a.steps, a.rejected, a.newton_iterations) == (b.steps, b.rejected, b.newton_iterations)
         assert np.array_equal(a.q, b.q)                       # the same trajectories, bit for bit
         assert bench.trajectory_error(a, b) == 0.0
+
+
+def test_agent_spec_makes_paths_absolute_but_keeps_agent_names(tmp_path, monkeypatch):
+    from pathlib import Path
+
+    from agents.parallel import AgentSpec
+    (tmp_path / "planner").mkdir()             # a folder that shares an agent's name
+    (tmp_path / "s.toml").write_text("")
+    monkeypatch.chdir(tmp_path)
+    spec = AgentSpec("planner", "s.toml").absolute()
+    assert spec.agent == "planner" and spec.scene == str(tmp_path / "s.toml")
+    assert Path(AgentSpec("run_dir_missing").absolute().agent) == Path("run_dir_missing")
+
+
+@pytest.mark.ray
+def test_evaluate_cli_with_workers_prints_the_serial_records(ray_local, capsys):
+    import json
+
+    from agents import evaluate
+    args = ["--agent", "table3", "--scene", RANDOM, "--episodes", "2", "--seed", "7", "--json"]
+    assert evaluate.main(args) == 0
+    serial = json.loads(capsys.readouterr().out)
+    assert evaluate.main(args + ["--workers", "2"]) == 0
+    par = json.loads(capsys.readouterr().out)
+    assert par["per_episode"] == serial["per_episode"] and par["episodes"] == 2
