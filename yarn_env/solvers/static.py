@@ -1,0 +1,88 @@
+"""Static equilibrium by Newton's method with adaptive load stepping.
+
+Solves ``Q_free(q; lambda) = 0`` for the free coordinates, raising the load
+factor ``lambda`` (which scales the load terms, e.g. gravity) from 0 to 1.
+An increment whose Newton iteration fails is halved; the converged state of
+each increment is the start of the next (a simple continuation that follows
+a clamped yarn into large deflection).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConvergenceError
+from ..physics.model import Model, build_model
+from ..scene import Scene
+
+
+@dataclass
+class StaticResult:
+    """Equilibrium ``q (n_dof,)``, node ``positions (n_nodes, 3)`` [m],
+    total Newton ``iterations``, ``load_steps`` taken, final ``residual`` [N]."""
+
+    q: np.ndarray
+    positions: np.ndarray
+    iterations: int
+    load_steps: int
+    residual: float
+
+
+def _newton(model: Model, q, lam, tol, max_iter, band):
+    f = model.free
+    zero_v = np.zeros(model.n_dof)
+    Q = np.empty(model.n_dof)
+    q = q.copy()
+    scale = None
+    for it in range(1, max_iter + 1):
+        model.force(q, zero_v, 0.0, out=Q, load_factor=lam)
+        model.newton_matrix(band, q, zero_v, 0.0, 0.0, 1.0, 0.0)
+        if not band.factor():
+            return None, it, np.inf
+        dq = band.solve(Q[f])   # K dq = Q  (K = -dQ/dq)
+        step = float(np.max(np.abs(dq)))
+        if not np.isfinite(step):
+            return None, it, np.inf
+        # damp very large corrections (a tenth of the yarn length at most)
+        limit = 0.1 * model.scene.yarn.length
+        if step > limit:
+            dq *= limit / step
+        q[f] += dq
+        if step <= tol:
+            model.force(q, zero_v, 0.0, out=Q, load_factor=lam)
+            return q, it, float(np.max(np.abs(Q[f])))
+        if scale is not None and step > 1e3 * scale:
+            return None, it, step
+        scale = step if scale is None else min(scale, step)
+    return None, max_iter, step
+
+
+def solve_static(scene: Scene, model: Model | None = None) -> StaticResult:
+    """Static equilibrium of ``scene`` under its loads (velocity terms vanish)."""
+    model = build_model(scene) if model is None else model
+    spec = scene.static
+    band = model.new_band()
+    q = model.q0.copy()
+    lam = 0.0
+    dlam = 1.0 / spec.load_steps
+    min_dlam = dlam / 2**spec.max_cuts
+    iterations = 0
+    steps = 0
+    residual = np.inf
+    while lam < 1.0 - 1e-14:
+        target = min(1.0, lam + dlam)
+        q_new, it, residual = _newton(model, q, target, spec.tol, spec.max_iter, band)
+        iterations += it
+        if q_new is None:
+            dlam /= 2
+            if dlam < min_dlam:
+                raise ConvergenceError(f"static Newton failed at load factor {target:.4g}",
+                                       0.0, steps, residual, q)
+            continue
+        q, lam = q_new, target
+        steps += 1
+        if it <= 4:
+            dlam = min(2 * dlam, 1.0)
+    return StaticResult(q=q, positions=model.positions(q), iterations=iterations,
+                        load_steps=steps, residual=residual)
