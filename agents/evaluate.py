@@ -4,7 +4,8 @@
         [--workers W [--ray-address ADDR]]
 
 ``DIR`` is a folder written by :mod:`agents.train` (``model.zip`` and, when
-trained with it, ``vecnormalize.pkl``). Prints the success rate, the contact
+trained with it, ``vecnormalize.pkl``), or its ``DIR/best`` (the best model
+of its evaluations, ``best_model.zip``). Prints the success rate, the contact
 rate and the mean minimum clearance over seeded episodes.
 
 A folder with a ``config.json`` (written by :mod:`agents.train`) is evaluated
@@ -132,14 +133,14 @@ def load_agent(name: str, scene: str | None = None, env=None):
         from .planner import PlannerAgent
         return PlannerAgent()
     path = Path(name)
-    if path.is_dir() and (path / "model.zip").is_file():
+    if path.is_dir() and any((path / f).is_file() for f in ("model.zip", "best_model.zip")):
         from .train import load_trained
         agent = load_trained(path)
         if env is not None:
             check_env_matches(agent, env, path)
         return agent
     raise SystemExit(f"evaluate: error: --agent {name!r}: expected table3, table3_late, planner "
-                     "or a folder written by agents.train (with model.zip)")
+                     "or a folder written by agents.train (with model.zip, or best_model.zip: DIR/best)")
 
 
 def check_env_matches(agent, env, folder) -> None:
@@ -166,6 +167,24 @@ def check_env_matches(agent, env, folder) -> None:
         opts = cfg.get("env_kwargs") or {}
         raise ValueError(f"{folder}: the policy observes {tuple(expected)} values but the environment "
                          f"gives {tuple(got)} (trained with env options {opts or 'the defaults'}); {fix}")
+
+
+#: the largest seed accepted (gymnasium wants seeds >= 0; numpy's legacy seeding, used
+#: by stable-baselines3, < 2**32 with room for the offsets of the evaluation environments)
+SEED_MAX = 2**31 - 1
+
+
+def check_seed(seed, name: str = "seed") -> int:
+    """``seed`` as an int in ``[0, SEED_MAX]``, else ``ValueError`` naming it."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not 0 <= seed <= SEED_MAX:
+        raise ValueError(f"{name} = {seed!r}: expected an integer in [0, {SEED_MAX}]")
+    return int(seed)
+
+
+def check_seeds(seed, episodes: int) -> None:
+    """``ValueError`` unless every seed ``seed .. seed + episodes - 1`` is in ``[0, SEED_MAX]``."""
+    check_seed(seed)
+    check_seed(seed + max(int(episodes), 1) - 1, "seed + episodes - 1")
 
 
 def run_episode(agent, env, seed: int, record: bool = False) -> tuple[dict, dict | None]:
@@ -229,8 +248,10 @@ def scene_name(env) -> str:
 
 def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
              name: str = "agent") -> EvalResult:
-    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``)."""
+    """Run ``episodes`` seeded episodes (seeds ``seed .. seed + episodes - 1``, in
+    ``[0, SEED_MAX]``)."""
     from tqdm import tqdm
+    check_seeds(seed, episodes)
     start = time.perf_counter()
     rows = [run_episode(agent, env, seed + i)[0]
             for i in tqdm(range(episodes), desc=f"evaluate {name}", disable=not progress, leave=False)]
@@ -240,16 +261,22 @@ def evaluate(agent, env, episodes: int, seed: int = 0, progress: bool = True,
 def main(argv=None) -> int:
     from yarn_env.parallel import add_worker_args
     ap = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n\n")[0])
-    ap.add_argument("--agent", required=True)
-    ap.add_argument("--scene", default=None, help="scene file (default: a training folder's scene from "
-                    "its config.json, else the bundled piecing scene)")
-    ap.add_argument("--episodes", type=int, default=10)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--agent", required=True,
+                    help="table3, table3_late (schedules), planner (CEM), or a folder written by "
+                    "agents.train (model.zip)")
+    ap.add_argument("--scene", default=None, help="scene file or bundled scene name (default: a "
+                    "training folder's scene from its config.json, else the bundled paper_piecing)")
+    ap.add_argument("--episodes", type=int, default=10, help="number of episodes (default 10)")
+    ap.add_argument("--seed", type=int, default=0,
+                    help="seed of the first episode; episode i uses seed + i (default 0)")
+    ap.add_argument("--json", action="store_true",
+                    help="print one JSON object (the summary and every episode)")
     add_worker_args(ap)
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error(f"--episodes {args.episodes}: expected a positive integer")
+    if not 0 <= args.seed <= SEED_MAX - args.episodes + 1:
+        ap.error(f"--seed {args.seed}: expected an integer in [0, {SEED_MAX - args.episodes + 1}]")
     from yarn_env.errors import YarnEnvError
     try:
         if args.workers > 1 or args.ray_address is not None:

@@ -90,7 +90,8 @@ def evaluate_parallel(spec: AgentSpec, episodes: int, seed: int = 0, workers: in
     """
     from tqdm import tqdm
 
-    from .evaluate import scene_name, summarize
+    from .evaluate import check_seeds, scene_name, summarize
+    check_seeds(seed, episodes)
     name = spec.agent if name is None else name
     env, _ = build(spec)     # here first: a bad agent or scene fails before any worker starts
     start = time.perf_counter()

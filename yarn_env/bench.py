@@ -50,15 +50,16 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
+from .bundled import scenes_dir
 from .physics.elements import ELEMENTS
-from .errors import SimulationError, UsageError
+from .errors import SimulationError, UsageError, YarnEnvError
 from .parallel import add_worker_args, check_workers
 from .solvers import make_integrator
 from .physics.model import build_model
 from .scene import Scene, load_scene, parse_scene, with_changes
 from .simulate import drive_to
 
-SCENES_DIR = Path(__file__).resolve().parent.parent / "scenes"
+SCENES_DIR = scenes_dir()
 
 #: columns of ``accuracy.csv`` (in this order)
 ACCURACY_COLUMNS = ("study", "case", "method", "integrator", "elements", "dt", "rho_inf", "rtol",
@@ -84,8 +85,7 @@ class Case:
 
     @property
     def path(self) -> Path:
-        p = SCENES_DIR / self.scene_file
-        return p if p.is_file() else Path("scenes") / self.scene_file
+        return SCENES_DIR / self.scene_file
 
 
 CASES = (Case("case1", "Case 1 (paper_drop, 0.6 s)", "paper_drop.toml"),
@@ -1337,6 +1337,35 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
 # entry point
 # ----------------------------------------------------------------------------
 
+#: the files each benchmark writes into its ``--out`` folder (overwritten on a rerun)
+OUTPUT_FILES = {"accuracy": ("accuracy.csv", "accuracy.txt", "accuracy.png"),
+                "speed": ("speed.csv", "speed.txt"),
+                "effects": ("effects.csv", "effects.txt")}
+
+
+def check_out_folder(out: Path, what: str) -> None:
+    """Make the ``--out`` folder and check every file ``what`` will write there,
+    before any work: :class:`YarnEnvError` for a path that is not a folder, a
+    folder that cannot be created or written, or an output name taken by a folder.
+    (The reference ``.npz`` files of ``accuracy`` are checked the same way.)"""
+    if out.exists() and not out.is_dir():
+        raise YarnEnvError(f"--out {out}: is not a folder; give a folder for the benchmark's files")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise YarnEnvError(f"--out {out}: cannot create the folder "
+                           f"({exc.strerror or type(exc).__name__})") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise YarnEnvError(f"--out {out}: the folder is not writable")
+    names = list(OUTPUT_FILES.get(what, ()))
+    if what == "accuracy":
+        names += [p.name for p in out.glob("reference_*.npz")]
+    for name in names:
+        path = out / name
+        if path.exists() and not path.is_file():
+            raise YarnEnvError(f"--out {out}: {path}: is a folder or not a regular file")
+
+
 def run_bench(args) -> int:
     """``yarn-env bench accuracy|speed|effects [--quick] [--out DIR]``."""
     out = Path(getattr(args, "out", None) or "bench_out")
@@ -1348,6 +1377,7 @@ def run_bench(args) -> int:
     if what != "accuracy" and (workers > 1 or address is not None):
         raise UsageError(f"--workers {workers}: only 'bench accuracy' runs on several workers "
                          f"(speed and effects time their runs alone)")
+    check_out_folder(out, what)
     if what == "accuracy":
         bench_accuracy(quick, out, workers, address)
     elif what == "speed":

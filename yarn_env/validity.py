@@ -1,0 +1,105 @@
+"""Where the yarn model stops being valid, checked after every accepted step.
+
+Two bounds, both on the nodes' axial gradients ``r_x`` (every element kind
+stores a node as ``[r, r_x, ...]``: ``r_x`` is coordinates 3-5 of the node):
+
+- **Strain.** Each element's chord stretch ``|r_j - r_i| / l - 1`` (its mean
+  axial strain where it is straight; bending only shortens the chord). It does
+  not depend on the interpolation: the nodal slopes ``|r_x|`` are no measure
+  of the strain (a cable stretched uniformly keeps ``|r_x| = 1``, and an
+  undamped cable's nodal slopes drift by 14 % in Case 1 where its chords
+  stretch by 0.1 %). The law
+  is linear in the Green-Lagrange strain with a modulus measured at small
+  strain; yarns break at 5-10 % (cotton) to 15-30 % (polyester) strain. Above
+  :data:`STRAIN_WARN` (10 %) the run gets a warning; above
+  :data:`STRAIN_LIMIT` (100 %: a node's gradient doubled, a yarn pulled to
+  twice its length) it stops with :class:`~yarn_env.errors.ValidityError`.
+- **Step consistency.** The largest change of a node's ``r_x`` over one
+  accepted step, ``max_n |r_x(t + h) - r_x(t)|`` (the angle turned [rad] for
+  small strain). Above :data:`TURN_WARN` (0.5 rad per step) the step does not
+  resolve the motion, and a run with a smaller ``solver.dt`` can end far away:
+  a warning. (Measured with generalized-alpha: the paper scenes 0.002-0.05,
+  Case 2 with "axial" viscosity 0.31, the environment under uniform random
+  actions at most 0.19; a +-50 m/s whip 0.8-1.5 at every dt from 2e-3 to
+  2.5e-4 s, its runs ending 0.28 m apart.)
+
+Only an integrator that reports every accepted step
+(``Integrator.reports_every_step``) gets the step check; RK45 reports the end
+of each advance, and controls its own error.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ValidityError
+
+#: local axial strain beyond which the run is flagged (above any yarn's elastic range)
+STRAIN_WARN = 0.10
+#: local axial strain beyond which the run stops (a yarn would have broken long before)
+STRAIN_LIMIT = 1.0
+#: change of a node's axial gradient per accepted step [rad] beyond which the step is too long
+TURN_WARN = 0.5
+
+
+class ValidityMonitor:
+    """Tracks the two bounds over a run (call :meth:`reset`, then :meth:`observe`
+    after every accepted step) for ``n_nodes`` nodes, elements of length ``l`` [m].
+
+    Attributes
+    ----------
+    max_strain : float [-] largest chord stretch seen, at ``strain_t`` [s] and
+        ``strain_node`` (where, in words)
+    max_turn : float [rad] largest ``|r_x|`` change in a step, at ``turn_t`` [s]
+    """
+
+    def __init__(self, n_nodes: int, l: float, check_steps: bool = True):
+        self.n_nodes = int(n_nodes)
+        self.l = float(l)
+        self.check_steps = bool(check_steps)
+        self.reset()
+
+    def reset(self, q=None) -> None:
+        """Forget the run; ``q`` (n_dof,) the start state (for the first step's change)."""
+        self.max_strain, self.strain_t, self.strain_node = 0.0, 0.0, "element 0"
+        self.max_turn, self.turn_t = 0.0, 0.0
+        self._rx = None if q is None else self._gradients(q).copy()
+
+    def _gradients(self, q) -> np.ndarray:
+        return q.reshape(self.n_nodes, -1)[:, 3:6]
+
+    def observe(self, state, step: int = 0) -> None:
+        """Update the bounds with an accepted ``state``; raise
+        :class:`~yarn_env.errors.ValidityError` beyond :data:`STRAIN_LIMIT`."""
+        rx = self._gradients(state.q)
+        chord = np.diff(state.q.reshape(self.n_nodes, -1)[:, :3], axis=0)
+        strain = np.sqrt(np.einsum("ij,ij->i", chord, chord)) / self.l - 1.0
+        k = int(np.argmax(strain))
+        if strain[k] > self.max_strain:
+            where = f"element {k}"
+            self.max_strain, self.strain_t, self.strain_node = float(strain[k]), float(state.t), where
+            if self.max_strain > STRAIN_LIMIT:
+                raise ValidityError(f"axial strain at {where}", self.max_strain,
+                                    STRAIN_LIMIT, state.t, step, state.q, state.v)
+        if self.check_steps and self._rx is not None:
+            turn = float(np.max(np.linalg.norm(rx - self._rx, axis=1)))
+            if turn > self.max_turn:
+                self.max_turn, self.turn_t = turn, float(state.t)
+        self._rx = rx.copy()
+
+    def warnings(self) -> list[str]:
+        """One sentence per bound passed so far (empty when the run is valid)."""
+        out = []
+        if self.max_strain > STRAIN_WARN:
+            out.append(f"axial strain {self.max_strain:.3g} at {self.strain_node} (t = "
+                       f"{self.strain_t:.4g} s) is beyond {STRAIN_WARN:g}: outside the elastic "
+                       "range of any yarn, where the linear law means nothing")
+        if self.max_turn > TURN_WARN:
+            out.append(f"a node's gradient turned by {self.max_turn:.3g} rad in one step (t = "
+                       f"{self.turn_t:.4g} s), more than {TURN_WARN:g}: the step does not resolve "
+                       "the motion; a smaller solver.dt can give a different result")
+        return out
+
+    def summary(self) -> dict:
+        """``{"max_strain", "max_step_turn"}`` (JSON-serializable)."""
+        return {"max_strain": self.max_strain,
+                "max_step_turn": self.max_turn if self.check_steps else None}
