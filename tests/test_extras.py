@@ -28,7 +28,7 @@ def extras() -> dict[str, list[str]]:
 
 @pytest.mark.parametrize("extra, package", [
     ("rl", "stable-baselines3"), ("rl", "torch"), ("rl", "tensorboard"), ("rl", "pyyaml"),
-    ("viz", "moviepy"),
+    ("viz", "moviepy"), ("ray", "ray"),
 ])
 def test_each_feature_package_is_in_its_extra(extra, package):
     assert any(req.split("=")[0].split(">")[0].strip() == package for req in extras()[extra])
@@ -36,6 +36,7 @@ def test_each_feature_package_is_in_its_extra(extra, package):
 
 def test_the_test_extra_installs_rl_and_viz():
     assert "yarn_env[rl,viz]" in extras()["test"]
+    assert "yarn_env[ray]" in extras()["test"]      # tests/test_parallel.py starts a local Ray
 
 
 def test_require_names_the_extra(monkeypatch):

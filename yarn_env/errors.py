@@ -43,10 +43,6 @@ class UsageError(YarnEnvError, ValueError):
     """An argument out of range (a worker count, a flag that does not apply)."""
 
 
-class MissingExtraError(YarnEnvError, ImportError):
-    """An optional dependency is not installed; the message names the extra to install."""
-
-
 def unknown_key_error(section: str, key: str, allowed: Iterable[str]) -> SceneError:
     """A :class:`SceneError` for a key that is not part of the schema."""
     allowed = sorted(allowed)

@@ -6,6 +6,7 @@ The extras of ``pyproject.toml`` and what needs them:
 |---|---|---|
 | ``rl`` | torch, stable-baselines3, tensorboard | ``python -m agents.train`` (``--tensorboard``), trained agents |
 | ``viz`` | moviepy | Gymnasium's ``RecordVideo`` |
+| ``ray`` | ray | ``--workers`` / ``--ray-address`` (:mod:`yarn_env.parallel`) |
 
 GIFs (``--gif``) are written with Pillow and ``render_mode="human"`` draws in a
 matplotlib window, both of the base install. :func:`require` imports a module or

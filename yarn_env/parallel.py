@@ -25,7 +25,8 @@ import logging
 import tempfile
 from typing import Callable, Iterable, Sequence, TypeVar
 
-from .errors import MissingExtraError, UsageError
+from .errors import UsageError
+from .extras import require
 
 __all__ = ["parallel_map", "check_workers", "add_worker_args", "RAY_INSTALL_HINT"]
 
@@ -69,12 +70,7 @@ def add_worker_args(parser: argparse.ArgumentParser) -> None:
 
 
 def _import_ray():
-    try:
-        import ray
-    except ImportError as exc:
-        raise MissingExtraError(f"running on more than one worker needs Ray: "
-                                f"{RAY_INSTALL_HINT}") from exc
-    return ray
+    return require("ray", "ray", "running on more than one worker (--workers, --ray-address)")
 
 
 def parallel_map(fn: Callable[[T], R], items: Iterable[T], workers: int = 1,
