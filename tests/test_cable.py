@@ -327,18 +327,39 @@ def test_elastic_force_and_tangent_against_finite_differences(axial_points, EA, 
     np.testing.assert_allclose(K, K.T, atol=1e-12 * np.max(np.abs(K)))
 
 
+def _noise(n_el, l):
+    """Amplitude [m] of the nearly straight state's noise, ``delta l^2 / 6``."""
+    return cb.curvature_scale(n_el * l) * l * l / 6
+
+
+def _nearly_straight(n_el, l, rng):
+    """A straight line plus noise of ``delta l^2 / 6``: ``|k|`` of the order of the
+    curvature scale ``delta = CURVATURE_SMOOTHING / (n_el l)`` at the bending points."""
+    return _line(n_el, l, (0.6, 0.0, 0.8)) + _noise(n_el, l) * rng.standard_normal(6 * n_el + 6)
+
+
+@pytest.mark.parametrize("state", ["deformed", "nearly_straight"])
 @pytest.mark.parametrize("etaA, etaI", [(1.0, 0.0), (0.0, 1.0), (2.0, 3e-3)])
-def test_kelvin_voigt_jacobians_against_finite_differences(etaA, etaI, rng):
+def test_kelvin_voigt_jacobians_against_finite_differences(etaA, etaI, state, rng):
+    """cq (-dQ/dq) and cv (-dQ/dv) against central differences, bent (|k| >> delta) and
+    nearly straight (|k| ~ delta, where W turns fastest: the step changes k by 1e-3
+    delta)."""
     n_el, l = 3, L_EL
     qd = cb.CableQuadrature(l, 2)
-    q = _deformed(n_el, l, rng)
+    q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
+    h = 1e-6 if state == "deformed" else 1e-3 * _noise(n_el, l)
+    if state == "nearly_straight":
+        k = _strains_at(q, n_el, l, 0.5 * l * (np.polynomial.legendre.leggauss(3)[0] + 1))[1]
+        km = np.linalg.norm(k, axis=-1)
+        delta = cb.curvature_scale(n_el * l)
+        assert 0.05 * delta < np.median(km) < 20 * delta
     v = rng.standard_normal(q.size)
     ke = np.zeros((n_el, 12, 12))
     for cq, cv in ((1.0, 0.0), (0.0, 1.0)):
         cb.cable_kv_tangents(q, v, n_el, qd.ax, qd.bd, etaA, etaI, cq, cv, ke)
         K = _assemble(ke)
         if cq:
-            Kfd = -_fd_jacobian(lambda x: _kv(x, v, n_el, qd, etaA, etaI), q)
+            Kfd = -_fd_jacobian(lambda x: _kv(x, v, n_el, qd, etaA, etaI), q, h)
         else:
             Kfd = -_fd_jacobian(lambda x: _kv(q, x, n_el, qd, etaA, etaI), v)
             np.testing.assert_allclose(K, K.T, atol=1e-12 * np.max(np.abs(K)))
@@ -362,44 +383,138 @@ def _strains_at(q, n_el, l, x):
     return 0.5 * (s - 1), np.cross(a, b) / s[..., None] ** 1.5
 
 
-def test_kelvin_voigt_power_is_the_strain_rate_dissipation(rng):
-    """v . Q_kv = -int (etaA eps_dot^2 + etaI |k_dot|^2) dx, the rates by differences along v."""
+def _gauss_points(l, p):
+    x, w = np.polynomial.legendre.leggauss(p)
+    return 0.5 * l * (x + 1), 0.5 * l * w
+
+
+def _damped_rate_squared(k, k_dot, length):
+    """``k_dot . W k_dot`` with ``W = (delta^2 I + k k^T) / (|k|^2 + delta^2)``, delta =
+    CURVATURE_SMOOTHING / length: the squared rate of ``|k|`` plus the rotation of ``k``
+    weighted by ``delta^2 / (|k|^2 + delta^2)``."""
+    d2 = cb.curvature_scale(length) ** 2
+    s = np.sum(k * k, axis=-1) + d2
+    return (np.sum(k * k_dot, axis=-1) ** 2 + d2 * np.sum(k_dot * k_dot, axis=-1)) / s
+
+
+@pytest.mark.parametrize("state", ["deformed", "nearly_straight"])
+def test_kelvin_voigt_power_is_the_strain_rate_dissipation(state, rng):
+    """v . Q_kv = -int (etaA eps_dot^2 + etaI k_dot . W k_dot) dx, the rates by differences
+    along v; bent, k_dot . W k_dot is kappa_dot^2 (kappa = |k|) to (delta / |k|)^2."""
     n_el, l = 3, L_EL
     qd = cb.CableQuadrature(l, 2, 3)
     etaA, etaI = 2.0, 3e-3
-    q = _deformed(n_el, l, rng)
+    q = _deformed(n_el, l, rng) if state == "deformed" else _nearly_straight(n_el, l, rng)
     v = rng.standard_normal(q.size)
-    h = 1e-6
-    xa, wa = np.polynomial.legendre.leggauss(2)
-    xb, wb = np.polynomial.legendre.leggauss(3)
-    xa, wa, xb, wb = 0.5 * l * (xa + 1), 0.5 * l * wa, 0.5 * l * (xb + 1), 0.5 * l * wb
+    h = 1e-6 if state == "deformed" else 1e-3 * _noise(n_el, l)
+    (xa, wa), (xb, wb) = _gauss_points(l, 2), _gauss_points(l, 3)
     eps_dot = (_strains_at(q + h * v, n_el, l, xa)[0] - _strains_at(q - h * v, n_el, l, xa)[0]) / (2 * h)
+    k = _strains_at(q, n_el, l, xb)[1]
     k_dot = (_strains_at(q + h * v, n_el, l, xb)[1] - _strains_at(q - h * v, n_el, l, xb)[1]) / (2 * h)
-    power = -(etaA * np.sum(wa * eps_dot**2) + etaI * np.sum(wb * np.sum(k_dot**2, axis=-1)))
-    assert np.isclose(v @ _kv(q, v, n_el, qd, etaA, etaI), power, rtol=1e-7)
+    rate2 = _damped_rate_squared(k, k_dot, n_el * l)
+    for eA, eI in ((etaA, etaI), (0.0, etaI)):
+        power = -(eA * np.sum(wa * eps_dot**2) + eI * np.sum(wb * rate2))
+        assert power < 0
+        assert np.isclose(v @ _kv(q, v, n_el, qd, eA, eI), power, rtol=1e-6)
+    if state == "deformed":
+        kappa_dot = np.sum(k * k_dot, axis=-1) / np.linalg.norm(k, axis=-1)
+        rel = (cb.curvature_scale(n_el * l) / np.min(np.linalg.norm(k, axis=-1))) ** 2
+        np.testing.assert_allclose(rate2, kappa_dot**2, rtol=0,
+                                   atol=2 * rel * np.max(np.sum(k_dot**2, axis=-1)))
 
 
-def test_kelvin_voigt_of_a_rigidly_rotating_bent_cable(rng):
-    """The axial part is objective (zero for any rigid velocity). The bending part damps
-    the vector rate k_dot = w x k, so a bent cable spinning rigidly about an axis not
-    along its curvature vector dissipates etaI int |w x k|^2 dx; about k it does not."""
+def _arc_xz(n_el, l, rad):
+    """Nodal values of a circular arc of radius ``rad`` in the x-z plane (k along -y)."""
+    s = np.arange(n_el + 1) * l
+    return np.stack([rad * np.sin(s / rad), 0 * s, rad * (np.cos(s / rad) - 1),
+                     np.cos(s / rad), 0 * s, -np.sin(s / rad)], axis=1).reshape(-1)
+
+
+def test_kelvin_voigt_is_objective(rng):
+    """A bent cable moving rigidly (spin about any axis, plus a translation): damping the
+    vector rate k_dot = w x k would dissipate etaI int |w x k|^2 dx; here -v . Q is
+    etaI int delta^2 |w x k|^2 / (|k|^2 + delta^2) dx, at most (delta / |k|)^2 of
+    that (delta = 0.5 / m for the 0.16 m test cable: 2.5e-3 on the arc of radius 0.1 m),
+    and exactly zero for a spin about k.
+    Planar arc and a 3D curve."""
     n_el, l = 4, L_EL
     qd = cb.CableQuadrature(l, 2, 3)
-    # nodal values of a circular arc in the x-z plane: k is along y
-    s = np.arange(n_el + 1) * l
-    rad = 0.1
-    q = np.stack([rad * np.sin(s / rad), 0 * s, rad * (np.cos(s / rad) - 1),
-                  np.cos(s / rad), 0 * s, -np.sin(s / rad)], axis=1).reshape(-1)
-    xb, wb = np.polynomial.legendre.leggauss(3)
-    xb, wb = 0.5 * l * (xb + 1), 0.5 * l * wb
+    xb, wb = _gauss_points(l, 3)
+    etaA, etaI = 5.0, 1.0
+    d2 = cb.curvature_scale(n_el * l) ** 2
+    for q in (_arc_xz(n_el, l, 0.1), _deformed(n_el, l, rng)):
+        k = _strains_at(q, n_el, l, xb)[1]
+        k2 = np.sum(k * k, axis=-1)
+        assert np.all(k2 > 1.0)
+        rel = d2 / np.min(k2)
+        assert rel < 0.3
+        for w in ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.3, -0.8, 0.5]):
+            for c in ([0.0, 0.0, 0.0], [0.2, -1.0, 0.4]):
+                v = (np.cross(w, q.reshape(-1, 3)).reshape(-1)
+                     + np.tile(np.r_[c, 0.0, 0.0, 0.0], n_el + 1))
+                k_dot2 = np.sum(np.cross(w, k) ** 2, axis=-1)
+                vector_form = etaI * np.sum(wb * k_dot2)
+                left = etaI * np.sum(wb * d2 * k_dot2 / (k2 + d2))
+                D = -v @ _kv(q, v, n_el, qd, etaA, etaI)
+                if np.linalg.norm(np.cross(w, k[0, 0])) > 0.5 * np.linalg.norm(k[0, 0]):
+                    assert vector_form > 1.0                     # what the vector form loses
+                assert left <= rel * vector_form
+                assert np.isclose(D, left, rtol=1e-6, atol=1e-14 * max(vector_form, 1.0))
+    # about k itself (the arc's k is along y): nothing at all, force included
+    q = _arc_xz(n_el, l, 0.1)
+    v = np.cross([0.0, 1.0, 0.0], q.reshape(-1, 3)).reshape(-1)
+    assert np.max(np.abs(_kv(q, v, n_el, qd, etaA, etaI))) < 1e-10
+    tangents = np.zeros((n_el, 12, 12))
+    cb.cable_kv_tangents(q, np.zeros_like(q), n_el, qd.ax, qd.bd, etaA, etaI, 0.0, 1.0, tangents)
+    C = _assemble(tangents)
+    # the damping matrix maps translations to zero and spins to (delta / |k|)^2 of C
+    for w in np.eye(3):
+        assert np.max(np.abs(C @ np.tile(np.r_[w, 0, 0, 0], n_el + 1))) < 1e-12 * np.max(np.abs(C))
+        spin = np.cross(w, q.reshape(-1, 3)).reshape(-1)
+        assert np.max(np.abs(C @ spin)) < 2 * d2 * 0.1**2 * np.max(np.abs(C)) * np.max(np.abs(spin))
+
+
+def test_kelvin_voigt_of_a_pure_bending_rate_matches_the_vector_form():
+    """Where k changes only in magnitude in a fixed plane (an arc in the x-z plane
+    closing up), k_dot is along k and W k_dot = k_dot: the force is the vector form's
+    -etaI int (dk/dq)^T k_dot dx (the reference by differences of k), and the
+    dissipation etaI int kappa_dot^2 dx = etaI int |k_dot|^2 dx. (So a planar motion,
+    Case 1, is damped as before.)"""
+    n_el, l, rad = 4, L_EL, 0.1
+    qd = cb.CableQuadrature(l, 2, 3)
+    xb, wb = _gauss_points(l, 3)
+    etaI = 1.0
+    q = _arc_xz(n_el, l, rad)
+    h = 1e-7
+    v = (_arc_xz(n_el, l, rad * (1 - h)) - _arc_xz(n_el, l, rad * (1 + h))) / (2 * h)  # closes up
     k = _strains_at(q, n_el, l, xb)[1]
-    assert np.allclose(k[..., [0, 2]], 0, atol=1e-3 / rad) and np.all(np.abs(k[..., 1]) > 0.5 / rad)
-    for w in ([0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]):
-        v = np.cross(w, q.reshape(-1, 3)).reshape(-1)
-        assert np.max(np.abs(_kv(q, v, n_el, qd, 5.0, 0.0))) < 1e-12
-        expected = -np.sum(wb * np.sum(np.cross(w, k) ** 2, axis=-1))
-        assert np.isclose(v @ _kv(q, v, n_el, qd, 0.0, 1.0), expected, rtol=1e-6, atol=1e-9)
-    assert abs(expected) > 1.0       # about z: a real (non-objective) dissipation
+    dkdq = _fd_jacobian(lambda x: _strains_at(x, n_el, l, xb)[1].reshape(-1), q)
+    k_dot = (dkdq @ v).reshape(k.shape)
+    # the motion: k stays along y and grows
+    assert np.max(np.abs(k[..., [0, 2]])) < 1e-9 and np.max(np.abs(k_dot[..., [0, 2]])) < 1e-6
+    assert np.all(k[..., 1] * k_dot[..., 1] > 0) and np.min(np.abs(k[..., 1])) > 9.0
+    Q_vector = -etaI * dkdq.T @ (np.tile(wb[:, None], (n_el, 1, 3)) * k_dot).reshape(-1)
+    Q = _kv(q, v, n_el, qd, 0.0, etaI)
+    np.testing.assert_allclose(Q, Q_vector, rtol=0, atol=1e-7 * np.max(np.abs(Q_vector)))
+    D_vector = etaI * np.sum(np.tile(wb, (n_el, 1)) * np.sum(k_dot**2, axis=-1))
+    assert np.isclose(-v @ Q, D_vector, rtol=1e-7)
+
+
+def test_kelvin_voigt_of_a_cable_bending_out_of_straight():
+    """A straight cable starting to bend (k = 0, k_dot != 0): the damping is the full
+    etaI int |k_dot|^2 dx, the rate of |k| as k grows from zero (a smoothed kappa =
+    sqrt(|k|^2 + delta^2) would not damp it at all)."""
+    n_el, l = 3, L_EL
+    qd = cb.CableQuadrature(l, 2, 3)
+    xb, wb = _gauss_points(l, 3)
+    q = _line(n_el, l, (1.0, 0.0, 0.0))
+    rng = np.random.default_rng(3)
+    v = rng.standard_normal(q.size)
+    k_dot = (_strains_at(q + 1e-7 * v, n_el, l, xb)[1]
+             - _strains_at(q - 1e-7 * v, n_el, l, xb)[1]) / 2e-7
+    D = np.sum(np.tile(wb, (n_el, 1)) * np.sum(k_dot**2, axis=-1))
+    assert D > 1.0
+    assert np.isclose(-v @ _kv(q, v, n_el, qd, 0.0, 1.0), D, rtol=1e-7)
 
 
 def test_axial_strain_kernel():

@@ -56,20 +56,54 @@ rigid ones (``test_zero_energy_modes_of_the_free_straight_cable``); a clamp,
 or any prescribed slope, removes it, and bending couples it once the cable
 is curved. With 3 or more points there is none.
 
-Kelvin-Voigt damping of the curvature damps the vector rate ``k_dot``: under a
-rigid spin ``w`` it is ``w x k``, so a bent cable spinning rigidly about an
-axis other than its curvature vector dissipates ``etaI int |w x k|^2 dx``
-(``test_kelvin_voigt_of_a_rigidly_rotating_bent_cable``); the axial part is
-objective.
+Kelvin-Voigt damping of bending
+-------------------------------
+The elastic law's bending strain is the scalar curvature ``kappa = |k|``, and the
+Kelvin-Voigt term damps its rate, ``kappa_dot = k . k_dot / |k|``: dissipation
+``etaI int kappa_dot^2 dx``. That is objective: a rigid motion turns ``k`` without
+changing its length (under a spin ``w``, ``k_dot = w x k`` and ``k . k_dot = 0``); the
+axial part is objective as well. Damping the vector rate ``k_dot`` instead dissipates
+``etaI int |w x k|^2 dx`` in a rigid spin: the Case 1 yarn hanging as a clamped
+cantilever (16 elements, ``eta = 3.7e8`` Pa s), spinning about the vertical, would
+lose its kinetic energy at 867 1/s.
+
+``kappa_dot`` has no limit at ``k = 0`` (a straight cable, the inflection points of a
+planar one): as ``k`` grows out of zero it is ``|k_dot|``, but smoothing ``kappa`` to
+``sqrt(|k|^2 + delta^2)`` would damp nothing where ``|k| < delta``; measured on Case 1
+(``scenes/paper_drop.toml``, free end at 0.6 s), that moves the end by about 40 mm per
+1/m of ``delta`` (1.1 mm at 8 elements with ``delta = 1e-3 / l``). The damped rate is
+therefore ``k_dot . W k_dot`` with ``W = (delta^2 I + k k^T) / (|k|^2 + delta^2)``::
+
+    k_dot . W k_dot = kappa_dot^2 + delta^2 / (|k|^2 + delta^2) |k_dot_perp|^2
+
+(``k_dot_perp`` the part of ``k_dot`` normal to ``k``): the rate of ``|k|`` in full,
+and the rotation of ``k`` only where ``|k|`` is below about ``delta``, where a rigid
+spin rotates it by no more than ``|w| delta``. Out of straight it is the full
+``|k_dot|^2``; in a fixed plane (``k_dot`` along ``k``) it is ``|k_dot|^2`` exactly, so
+a planar motion is damped as by the vector form, whatever ``delta`` (Case 1 at 8 and 32
+elements: every node within 3e-16 m of the vector form). A rigid spin dissipates ``etaI
+delta^2 |w x k|^2 / (|k|^2 + delta^2)``, a fraction ``(delta / |k|)^2`` of the vector
+form's. ``delta = CURVATURE_SMOOTHING / L`` with ``L`` the yarn's length (0.25 1/m, a
+4 m radius, for the 0.32 m paper yarns): a property of the yarn, the same on every
+mesh, so that refining the mesh does not change the law. A smaller ``delta`` makes
+``W`` turn faster near ``k = 0`` and Newton slower where a 3D motion passes there
+(Case 2 at 32 / 64 / 128 elements: 16 / 42 / 157 rejected steps with 0.025 1/m,
+0 / 0 / 4 with 0.25 1/m). Case 1 is planar and does not depend on ``delta``; Case 2
+(``scenes/paper_piecing.toml``) whips, and the objective law changes it by 25 cm
+against the vector form, which had damped the rotation of the bent yarn. The force and its exact tangents are smooth in ``q`` and ``v``
+(``tests/test_cable.py``: objectivity, the power, the vector form in a plane, bending
+out of straight, finite differences bent and nearly straight).
 """
 from __future__ import annotations
 
 import numpy as np
 
-from .cable_kernels import (cable_axial_strain, cable_elastic_energy, cable_elastic_force,
-                            cable_elastic_tangents, cable_kv_force, cable_kv_tangents)
+from .cable_kernels import (CURVATURE_SMOOTHING, VECTOR_FORM, curvature_scale, cable_axial_strain, cable_elastic_energy,
+                            cable_elastic_force, cable_elastic_tangents, cable_kv_force,
+                            cable_kv_tangents)
 
 __all__ = ["NODE_DOF", "ELEMENT_DOF", "DEFAULT_AXIAL_POINTS", "DEFAULT_BENDING_POINTS",
+           "CURVATURE_SMOOTHING", "VECTOR_FORM", "curvature_scale",
            "shape_functions", "shape_derivatives", "mass_matrix_4", "gravity_force",
            "CableQuadrature", "cable_elastic_force", "cable_elastic_tangents",
            "cable_elastic_energy", "cable_kv_force", "cable_kv_tangents", "cable_axial_strain"]

@@ -295,10 +295,59 @@ def _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd):
             dJ[i, m] += cd[i] * g[m] + c[i] * pm
 
 
+#: Curvature scale of the Kelvin-Voigt bending term, relative to the yarn:
+#: ``delta = CURVATURE_SMOOTHING / L`` [1/m] (``L = n_el l`` the yarn's length), a
+#: property of the yarn, not of the mesh (0.25 1/m, a 4 m radius, for the 0.32 m paper
+#: yarns). The rotation of ``k`` is damped only where ``|k|`` is below about
+#: ``delta``: see :func:`cable_kv_force` and :mod:`yarn_env.physics.cable`.
+CURVATURE_SMOOTHING = 0.08
+
+
+def curvature_scale(length: float) -> float:
+    """``delta`` [1/m] of the Kelvin-Voigt bending term for a yarn of ``length`` [m]."""
+    return CURVATURE_SMOOTHING / length
+
+
+#: ``delta^2`` [1/m^2] that makes ``W`` the identity to round-off: the Kelvin-Voigt
+#: bending term then damps the vector rate ``k_dot`` (the ``"vector"`` reading, see
+#: :class:`~yarn_env.physics.terms.cable.CableKelvinVoigtTerm`)
+VECTOR_FORM = 1e200
+
+
 @njit(**INNER)
-def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
+def _smoothing(wb, n_el):
+    """``delta^2`` [1/m^2] of a yarn of ``n_el`` elements with bending weights ``wb``
+    (``sum wb = l``, the yarn's length ``n_el l``)."""
+    l = 0.0
+    for p in range(wb.shape[0]):
+        l += wb[p]
+    d = CURVATURE_SMOOTHING / (n_el * l)
+    return d * d
+
+
+@njit(**INNER)
+def _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk):
+    """The damped curvature rate at a bending point: writes ``kd (3,) = k_dot`` and
+    ``wk (3,) = W k_dot`` with ``W = (delta^2 I + k k^T) / s``; returns
+    ``(s, k . k_dot)`` with ``s = |k|^2 + delta^2``."""
+    s = kap[0] * kap[0] + kap[1] * kap[1] + kap[2] * kap[2] + d2
+    kk = 0.0
+    for i in range(3):
+        kd[i] = 0.0
+        for m in range(3):
+            kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
+        kk += kap[i] * kd[i]
+    for i in range(3):
+        wk[i] = (d2 * kd[i] + kap[i] * kk) / s
+    return s, kk
+
+
+@njit(**INNER)
+def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, d2, out):
     sxa, wa = ax
     sxb, sxxb, wb = bd
+    if d2 < 0.0:
+        d2 = _smoothing(wb, n_el)
     a = np.empty(3)
     b = np.empty(3)
     a_dot = np.empty(3)
@@ -306,6 +355,7 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
     c = np.empty(3)
     kap = np.empty(3)
     kd = np.empty(3)
+    wk = np.empty(3)
     g = np.empty(3)
     P = np.empty((3, 3))
     J = np.empty((3, 6))
@@ -331,22 +381,21 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
                 _gather(v, base, sxg, a_dot)
                 _gather(v, base, sxxg, b_dot)
                 _bend_point(a, b, c, kap, g, P, J)
-                for i in range(3):
-                    kd[i] = 0.0
-                    for m in range(3):
-                        kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
+                _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk)
                 t = etaI * wb[p]
                 for m in range(6):
-                    f[m] = t * (J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2])
+                    f[m] = t * (J[0, m] * wk[0] + J[1, m] * wk[1] + J[2, m] * wk[2])
                 for k in range(4):
                     for i in range(3):
                         out[base + 3 * k + i] -= sxg[k] * f[i] + sxxg[k] * f[3 + i]
 
 
 @njit(**INNER)
-def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
+def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all):
     sxa, wa = ax
     sxb, sxxb, wb = bd
+    if d2 < 0.0:
+        d2 = _smoothing(wb, n_el)
     a = np.empty(3)
     b = np.empty(3)
     a_dot = np.empty(3)
@@ -354,10 +403,15 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
     c = np.empty(3)
     kap = np.empty(3)
     kd = np.empty(3)
+    wk = np.empty(3)
     g = np.empty(3)
     P = np.empty((3, 3))
     J = np.empty((3, 6))
     dJ = np.empty((3, 6))
+    K = np.empty((3, 6))
+    jk = np.empty(6)
+    jkd = np.empty(6)
+    djk = np.empty(6)
     G = np.empty((6, 6))
     T = np.empty((3, 3))
     for e in range(n_el):
@@ -382,12 +436,23 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
                 _gather(v, base, sxb[p], a_dot)
                 _gather(v, base, sxxb[p], b_dot)
                 phi = _bend_point(a, b, c, kap, g, P, J)
+                s, kk = _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk)
                 _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd)
+                for m in range(6):
+                    jk[m] = J[0, m] * kap[0] + J[1, m] * kap[1] + J[2, m] * kap[2]
+                    jkd[m] = J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2]
+                    djk[m] = dJ[0, m] * kap[0] + dJ[1, m] * kap[1] + dJ[2, m] * kap[2]
+                # f = J^T W k_dot:  -dQ/dv = J^T W J;  -dQ/dq = sum_i (W k_dot)_i
+                # d2k_i/dy2 + J^T (W dJ + (dW/dy) k_dot), the last two rows K below
+                for i in range(3):
+                    for m in range(6):
+                        K[i, m] = (cv * (d2 * J[i, m] + kap[i] * jk[m])
+                                   + cq * (d2 * dJ[i, m] + kap[i] * djk[m] + kk * J[i, m]
+                                           + kap[i] * jkd[m] - 2.0 * wk[i] * jk[m])) / s
                 t = etaI * wb[p]
                 G[:, :] = 0.0
-                _add_jtj(J, J, t * cv, G)
-                _add_jtj(J, dJ, t * cq, G)
-                _add_hessian(a, b, c, phi, g, P, kd, t * cq, G)
+                _add_jtj(J, K, t, G)
+                _add_hessian(a, b, c, phi, g, P, wk, t * cq, G)
                 _scatter6(G, sxb[p], sxxb[p], False, ke)
 
 
@@ -426,23 +491,32 @@ def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
 
 
 @njit(cache=CACHE)
-def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out):
+def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out, d2=-1.0):
     """Kelvin-Voigt damping of the strains, added into ``out (n_dof,)`` [N, N m]::
 
-        Q = -int [etaA eps_dot deps/dq + etaI (dk/dq)^T k_dot] dx
+        Q = -int [etaA eps_dot deps/dq + etaI (dk/dq)^T W k_dot] dx,
+        W = (delta^2 I + k k^T) / (|k|^2 + delta^2)
 
-    ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; a zero
+    with ``delta^2 = d2`` [1/m^2] (negative: ``curvature_scale(L)^2``, the objective
+    default; :data:`VECTOR_FORM`: ``W = I``). Power ``-v . Q = int (etaA eps_dot^2
+    + etaI k_dot . W k_dot) dx``, where ``k_dot . W k_dot = kappa_dot^2 + delta^2
+    |k_dot_perp|^2 / (|k|^2 + delta^2)``: the rate of the scalar curvature ``kappa = |k|``
+    in full, and the rotation of ``k`` (``k_dot_perp``, the part normal to ``k``) only
+    where ``|k| < delta``. A rigid spin ``w`` (``k_dot = w x k``) dissipates
+    ``etaI delta^2 |w x k|^2 / (|k|^2 + delta^2)``: nothing to the order
+    ``(delta / |k|)^2`` where the cable is bent, and no more than ``etaI delta^2 |w|^2``
+    anywhere. ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; a zero
     coefficient skips its loop.
     """
-    _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out)
+    _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, d2, out)
 
 
 @njit(cache=CACHE)
-def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all):
+def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2=-1.0):
     """``ke_all (n_el, 12, 12) = cq (-dQ_e/dq_e) + cv (-dQ_e/dv_e)`` of
     :func:`cable_kv_force`, exact (the ``dq`` part holds the second derivatives
     of ``eps`` and ``k`` contracted with the rates; it is not symmetric)."""
-    _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all)
+    _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all)
 
 
 @njit(cache=CACHE)
