@@ -6,7 +6,8 @@ Sub-commands::
     yarn-env static   SCENE [--set ...] [--json]
     yarn-env plot     SCENE [--set ...] [--out PNG] [--force]
     yarn-env replay   SCENE --agent NAME [--set ...] [--json] [--gif FILE [--gif-slowdown X]]
-    yarn-env bench    accuracy [--quick] ...
+    yarn-env bench    accuracy|speed|effects [--quick] [--out DIR]
+                      (accuracy: [--workers N [--ray-address ADDR]], over Ray workers)
     yarn-env --version
 
 SCENE is a scene file or the name of a bundled scene (``paper_drop``; an
@@ -27,6 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import YarnEnvError
+from .parallel import add_worker_args
 
 log = logging.getLogger("yarn_env")
 
@@ -198,6 +200,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "steps/s; effects: what each physics option changes and costs")
     p.add_argument("--quick", action="store_true", help="a smaller sweep (about 1-2 minutes)")
     p.add_argument("--out", default="bench_out", help="folder for CSV and plots")
+    add_worker_args(p)
     p.set_defaults(func=cmd_bench)
     return ap
 
