@@ -251,7 +251,7 @@ def scene_title(scene: Scene) -> str:
             effects.append(f"drag ({scene.effects.drag.model})")
         else:
             effects.append(name)
-    return (f"{scene.name}: {scene.model.elements} elements ({scene.model.formulation}), "
+    return (f"{scene.name}: {_mesh_label(scene)}, "
             f"{scene.solver.integrator}, dt = {scene.solver.dt:g} s\n"
             f"effects: {', '.join(effects) if effects else 'none'}")
 
@@ -389,6 +389,13 @@ def _scene_with_viscosity(scene: Scene, model: str) -> Scene:
 def _position_at(shapes: Shapes, node: int, t: float) -> tuple[float, np.ndarray]:
     k = int(np.argmin(np.abs(shapes.times - t)))
     return float(shapes.times[k]), shapes.nodes[k, node].copy()
+
+
+def _mesh_label(scene) -> str:
+    """``"8 cable elements"`` or ``"8 beam elements (nodal)"``."""
+    m = scene.model
+    form = f" ({m.formulation})" if m.element == "beam" else ""
+    return f"{m.elements} {m.element} elements{form}"
 
 
 def plot_viscosity_comparison(scene_path, out, models: Sequence[str] = VISCOSITY_CHOICES,
