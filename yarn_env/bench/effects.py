@@ -1,0 +1,98 @@
+"""``yarn-env bench effects``: what each physics option changes and costs (:mod:`yarn_env.bench`)."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+
+
+from .core import (CASE, EFFECTS_COLUMNS, NU03, Report, _effects_text, _progress,
+                   format_table, load_reference, node_difference, reference_path, timed,
+                   trajectory_error, variant, warm_up, write_csv)
+
+
+# ----------------------------------------------------------------------------
+# bench effects
+# ----------------------------------------------------------------------------
+
+EFFECT_VARIANTS = (
+    # label, overrides, dropped effects
+    ("bundled scene", [], ()),
+    ("gravity only", [], ("viscosity", "drag")),
+    ("viscosity none", [], ("viscosity",)),
+    ("viscosity axial", ['effects.viscosity.model="axial"'], ()),
+    ("viscosity relaxation", ['effects.viscosity.model="relaxation"'], ()),
+    ("drag none", [], ("drag",)),
+    ("drag crossflow", ['effects.drag.model="crossflow"'], ()),
+    ("formulation continuum, nu 0", ['model.formulation="continuum"'], ()),
+    ("formulation ecm, nu 0.3", NU03, ()),
+    ("formulation continuum, nu 0.3", NU03 + ['model.formulation="continuum"'], ()),
+)
+
+
+def bench_effects(quick: bool, out: Path) -> list[dict]:
+    rep = Report()
+    case = CASE["case1"]
+    base = variant(case)
+    reps = 1 if quick else 3
+    rep(f"yarn-env bench effects ({'quick' if quick else 'full'}): {case.title}, "
+        f"{base.model.elements} elements, generalized-alpha dt {base.solver.dt:g}, "
+        f"rho_inf {base.solver.rho_inf:g}; wall = median of {reps} after warm-up")
+    scenes = [(label, variant(case, ov, drop)) for label, ov, drop in EFFECT_VARIANTS]
+    rep(f"warm-up: {warm_up(s for _, s in scenes):.1f} s")
+    runs = {}
+    bar = _progress(len(scenes), "bench effects")
+    try:
+        for label, sc in scenes:
+            bar.set_postfix_str(label, refresh=True)
+            runs[label] = timed(sc, reps)
+            bar.update(1)
+    finally:
+        bar.close()
+    bundled = runs["bundled scene"]
+    g = runs["gravity only"]
+    g_step = g.wall_s / g.steps if g.ok and g.steps else math.nan
+    rows = []
+    for label, sc in scenes:
+        r = runs[label]
+        eff = sc.effects
+        row = {"variant": label, "viscosity": eff.viscosity.model if eff.viscosity else "none",
+               "drag": eff.drag.model if eff.drag else "none", "formulation": sc.model.formulation,
+               "nu": sc.yarn.nu_LT, "wall_s": r.wall_s, "repeats": len(r.walls), "steps": r.steps,
+               "status": r.status}
+        if r.ok and r.steps:
+            row["ms_per_step"] = 1e3 * r.wall_s / r.steps
+            row["newton_per_step"] = r.newton_iterations / r.steps
+            row["ms_per_newton"] = 1e3 * r.wall_s / max(1, r.newton_iterations)
+            row["step_cost_vs_gravity_only"] = (r.wall_s / r.steps) / g_step
+            row["diff_to_bundled_m"] = node_difference(r, bundled)
+        rows.append(row)
+    ecm3, cont3 = runs["formulation ecm, nu 0.3"], runs["formulation continuum, nu 0.3"]
+    if ecm3.ok and cont3.ok:
+        d = node_difference(cont3, ecm3)
+        for row in rows:
+            if row["variant"] == "formulation continuum, nu 0.3":
+                row["note"] = f"{d:.3g} m from ecm at nu 0.3"
+    rep()
+    rep(format_table(("variant", "wall_s", "rep", "steps", "ms/step", "newton/step",
+                      "ms/newton", "step cost / gravity-only", "diff to bundled [m]", "status",
+                      "note"),
+                     [(r["variant"], r["wall_s"], r["repeats"], r["steps"], r.get("ms_per_step"),
+                       r.get("newton_per_step"), r.get("ms_per_newton"),
+                       r.get("step_cost_vs_gravity_only"),
+                       r.get("diff_to_bundled_m"), r["status"], r.get("note", ""))
+                      for r in rows]))
+    rep("diff to bundled: max over the report times of the max node-position distance to the "
+        f"bundled scene ({_effects_text(base)}), same mesh and step")
+    for tag in ("full", "quick"):
+        ref = load_reference(reference_path(out, case, tag), base)
+        if ref is not None and bundled.ok:
+            rep(f"for scale: the bundled scene's own discretization error at {bundled.n_el} "
+                f"elements is {trajectory_error(bundled, ref):.3g} m (against the {ref.n_el}-element "
+                f"reference of bench accuracy, 17 material points)")
+            break
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "effects.csv", EFFECTS_COLUMNS, rows)
+    rep.save(out / "effects.txt")
+    print(f"wrote {out / 'effects.csv'}, {out / 'effects.txt'}")
+    return rows
