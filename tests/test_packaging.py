@@ -25,19 +25,10 @@ from yarn_env.envs_registration import (DEFAULT_SCENE_NAME, ENV_ID, default_max_
 from yarn_env.errors import SceneError
 from yarn_env.scene import load_scene
 
+from .test_cli import CHEAP, one_error_line
+
 ROOT = Path(__file__).resolve().parents[1]
 NAMES = ("cantilever", "paper_drop", "paper_piecing", "paper_piecing_late", "piecing_random")
-#: a run of a few milliseconds: 2 elements, 5 ms
-CHEAP = ["--set", "model.elements=2", "--set", "run.t_end=0.005", "--set", "run.report_times=[0.005]"]
-
-
-def one_error_line(capsys) -> str:
-    err = capsys.readouterr().err
-    assert "Traceback" not in err
-    lines = err.splitlines()
-    assert len(lines) == 1, err
-    assert lines[0].startswith("yarn-env: error: ")
-    return lines[0][len("yarn-env: error: "):]
 
 
 # --------------------------------------------------------------------------
