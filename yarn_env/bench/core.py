@@ -90,7 +90,9 @@ def rk45(elements: int, rtol: float, max_step: float = 1e-3) -> list[str]:
             f"solver.atol={rtol * 1e-3!r}", f"solver.dt={max_step!r}"]
 
 
-NU03 = ["yarn.nu_LT=0.3", "yarn.nu_TT=0.3"]
+#: the beam element at a Poisson ratio of 0.3 (the formulation studies: the cable element has
+#: no section law and no formulation)
+NU03 = ['model.element="beam"', "yarn.nu_LT=0.3", "yarn.nu_TT=0.3"]
 
 
 # ----------------------------------------------------------------------------
