@@ -12,10 +12,11 @@ from typing import Any, Mapping
 
 from .errors import SceneError
 
-#: chosen from the measured work-precision frontier (``yarn-env bench accuracy``,
-#: docs/bench/): the mesh sets the error, so each preset takes the largest step
-#: that does not add to it. Case 1 / Case 2 error against the converged reference:
-#: fast 0.061 m / 0.18 m, balanced 7.0e-3 m / 0.075 m, accurate 6.2e-4 m / 0.031 m.
+#: chosen from the measured work-precision frontier of the beam element (``yarn-env bench
+#: accuracy``, docs/bench/): there the mesh sets the error, so each preset takes the largest
+#: step that does not add to it (Case 1 / Case 2 error against the converged reference:
+#: fast 0.061 m / 0.18 m, balanced 7.0e-3 m / 0.075 m, accurate 6.2e-4 m / 0.031 m). With the
+#: default cable element Case 1 is 6.2e-4 / 3.3e-4 / 1.6e-4 m off (``yarn-env bench speed``).
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "fast": {"model": {"elements": 8}, "solver": {"dt": 4e-3, "rho_inf": 0.5}},
     "balanced": {"model": {"elements": 16}, "solver": {"dt": 2e-3, "rho_inf": 0.5}},
