@@ -100,7 +100,7 @@ def best_saver(out: Path, config: dict):
     return) next to ``best_model.zip`` in ``out/best``."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from .train import write_config
+    from .runs import write_config
 
     class SaveBest(BaseCallback):
         def _on_step(self) -> bool:

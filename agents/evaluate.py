@@ -77,7 +77,7 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
 
     import yarn_env  # noqa: F401  (registers the environment)
     from .residual import DEFAULT_SCALE, ResidualWrapper
-    from .train import config_scene, read_config
+    from .runs import config_scene, read_config
     cfg = read_config(agent) if agent is not None else None
     if cfg is not None:
         kwargs = {**(cfg.get("env_kwargs") or {}), **kwargs}
@@ -92,28 +92,6 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
     if residual is not None:
         env = ResidualWrapper(env, residual, DEFAULT_SCALE if residual_scale is None else residual_scale)
     return env
-
-
-class NormalizedPolicy:
-    """A stable-baselines3 model with its saved observation normalization.
-
-    ``config`` is the training folder's ``config.json`` (None for older runs).
-    """
-
-    def __init__(self, model, vecnormalize=None, config=None):
-        self.model = model
-        self.vecnormalize = vecnormalize
-        self.config = config
-
-    def reset(self):
-        pass
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        obs = observation
-        if self.vecnormalize is not None:
-            obs = self.vecnormalize.normalize_obs(np.asarray(observation, dtype=np.float32))
-        return self.model.predict(obs, state=state, episode_start=episode_start,
-                                  deterministic=deterministic)
 
 
 def load_agent(name: str, scene: str | None = None, env=None):
@@ -134,7 +112,7 @@ def load_agent(name: str, scene: str | None = None, env=None):
         return PlannerAgent()
     path = Path(name)
     if path.is_dir() and any((path / f).is_file() for f in ("model.zip", "best_model.zip")):
-        from .train import load_trained
+        from .runs import load_trained
         agent = load_trained(path)
         if env is not None:
             check_env_matches(agent, env, path)

@@ -51,18 +51,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import hashlib
-import json
 import logging
 import signal
 import sys
 import threading
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
 
+from .runs import file_sha256, load_trained, read_config, versions, write_config  # noqa: F401
 from .curve import parse_baseline, write_curve
 
 log = logging.getLogger(__name__)
@@ -71,7 +69,6 @@ ALGOS = ("ppo", "sac")
 #: the environment id (also the key of the hyperparameter files)
 ENV_ID = "yarn_env/YarnPiecing-v0"
 #: name of the run description in a training folder
-CONFIG_NAME = "config.json"
 #: default steps between checkpoints
 DEFAULT_CHECKPOINT_FREQ = 2000
 #: PPO's initial log standard deviation with a residual: std 0.37, so the
@@ -222,7 +219,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         "env_kwargs": {**env_kwargs, "overrides": list(overrides)},
         "scene": str(scene),
         "scene_path": str(Path(scene).resolve()),
-        "scene_sha256": _file_sha256(scene),
+        "scene_sha256": file_sha256(scene),
         "steps": int(steps),
         "total_timesteps": None,
         "n_envs": int(n_envs),
@@ -244,7 +241,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         "complete": False,
         "interrupted": False,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "versions": _versions(),
+        "versions": versions(),
     }
     evals = earlier_evaluations(resume, point.steps) if point is not None else None
     rows = earlier_progress(resume, point.steps) if point is not None else None
@@ -367,69 +364,6 @@ def _sigint_ignored(*extra):
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
-def _file_sha256(path) -> str | None:
-    try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-    except OSError:
-        return None
-
-
-def _versions() -> dict:
-    out = {"python": sys.version.split()[0]}
-    for mod in ("yarn_env", "stable_baselines3", "gymnasium", "torch", "numpy"):
-        try:
-            out[mod] = __import__(mod).__version__
-        except Exception:  # noqa: BLE001 - informational only
-            out[mod] = None
-    return out
-
-
-def write_config(out: Path, config: dict) -> Path:
-    """``out/config.json`` (written to a temporary file first, then renamed)."""
-    path = Path(out) / CONFIG_NAME
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(config, indent=2) + "\n")
-    tmp.replace(path)
-    return path
-
-
-def read_config(folder) -> dict | None:
-    """The ``config.json`` of a training folder, or None (not a folder, or an
-    older run without one)."""
-    try:
-        path = Path(folder) / CONFIG_NAME
-    except TypeError:
-        return None
-    if not path.is_file():
-        return None
-    try:
-        cfg = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise ValueError(f"{path}: not a readable training config ({exc})") from None
-    if not isinstance(cfg, dict):
-        raise ValueError(f"{path}: expected a JSON object")
-    res = cfg.get("residual")
-    if res is not None:
-        from .residual import check_residual
-        if not isinstance(res, dict) or "schedule" not in res or "scale" not in res:
-            raise ValueError(f"{path}: residual = {res!r}: expected "
-                             '{"schedule": NAME, "scale": S} or null')
-        check_residual(res["schedule"], res["scale"])
-    return cfg
-
-
-def config_scene(cfg: dict) -> str | None:
-    """The scene a training config names: the path as given if it exists from
-    here, else the absolute path recorded at training time (a warning if the
-    file changed since)."""
-    given, absolute = cfg.get("scene"), cfg.get("scene_path")
-    path = given if given and Path(given).is_file() else (absolute or given)
-    digest = cfg.get("scene_sha256")
-    if path and digest and Path(path).is_file() and _file_sha256(path) != digest:
-        warnings.warn(f"scene {path} changed since the agent was trained on it", stacklevel=3)
-    return path
-
-
 def _check_resume(resume: Path, algo: str, residual: dict | None, env_kwargs: dict) -> None:
     """``ValueError`` unless the run in ``resume`` used the same algorithm,
     residual and observation options (older runs: plain, default observations)."""
@@ -444,44 +378,6 @@ def _check_resume(resume: Path, algo: str, residual: dict | None, env_kwargs: di
     if old_env != env_kwargs:
         raise ValueError(f"--resume {resume}: that run used observation options {old_env}, this one "
                          f"{env_kwargs}: pass the same --observe-hook / --observe-time")
-
-
-def load_trained(folder: Path):
-    """A trained agent with ``predict`` (observation normalization applied;
-    ``.config`` the folder's config.json or None). A residual policy's
-    actions are corrections: step it in ``agents.evaluate.make_env(scene,
-    agent=folder)``, which adds the schedule."""
-    import pickle
-
-    from yarn_env.extras import require
-    require("stable_baselines3", "rl", "a trained agent", package="stable-baselines3")
-    from stable_baselines3 import PPO, SAC
-
-    from .evaluate import NormalizedPolicy
-    folder = Path(folder)
-    config = read_config(folder)
-    classes = {"ppo": PPO, "sac": SAC}
-    algo = (config or {}).get("algo")
-    order = [classes[algo]] if algo in classes else [PPO, SAC]
-    model = None
-    path = folder / "model.zip"
-    if not path.is_file() and (folder / "best_model.zip").is_file():
-        path = folder / "best_model.zip"  # a run's best/ folder
-    for cls in order:
-        try:
-            model = cls.load(path, device="cpu")
-            break
-        except Exception:  # noqa: BLE001 - try the other algorithm
-            continue
-    if model is None:
-        names = "a " + algo.upper() if algo in classes else "a PPO or SAC"
-        raise SystemExit(f"cannot load {path} as {names} model")
-    vn = None
-    if (folder / "vecnormalize.pkl").exists():
-        with open(folder / "vecnormalize.pkl", "rb") as fh:
-            vn = pickle.load(fh)
-        vn.training = False
-    return NormalizedPolicy(model, vn, config)
 
 
 def main(argv=None) -> int:

@@ -1,0 +1,136 @@
+"""A training run's folder: ``config.json`` (written by :mod:`agents.train`, read by
+:mod:`agents.evaluate` to rebuild the same agent and environment) and the trained agent
+it holds (model, observation normalization)."""
+from __future__ import annotations
+
+import hashlib
+import json
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+CONFIG_NAME = "config.json"
+
+
+def file_sha256(path) -> str | None:
+    try:
+        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    except OSError:
+        return None
+
+
+def versions() -> dict:
+    out = {"python": sys.version.split()[0]}
+    for mod in ("yarn_env", "stable_baselines3", "gymnasium", "torch", "numpy"):
+        try:
+            out[mod] = __import__(mod).__version__
+        except Exception:  # noqa: BLE001 - informational only
+            out[mod] = None
+    return out
+
+
+def write_config(out: Path, config: dict) -> Path:
+    """``out/config.json`` (written to a temporary file first, then renamed)."""
+    path = Path(out) / CONFIG_NAME
+    tmp = path.with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(config, indent=2) + "\n")
+    tmp.replace(path)
+    return path
+
+
+def read_config(folder) -> dict | None:
+    """The ``config.json`` of a training folder, or None (not a folder, or an
+    older run without one)."""
+    try:
+        path = Path(folder) / CONFIG_NAME
+    except TypeError:
+        return None
+    if not path.is_file():
+        return None
+    try:
+        cfg = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a readable training config ({exc})") from None
+    if not isinstance(cfg, dict):
+        raise ValueError(f"{path}: expected a JSON object")
+    res = cfg.get("residual")
+    if res is not None:
+        from .residual import check_residual
+        if not isinstance(res, dict) or "schedule" not in res or "scale" not in res:
+            raise ValueError(f"{path}: residual = {res!r}: expected "
+                             '{"schedule": NAME, "scale": S} or null')
+        check_residual(res["schedule"], res["scale"])
+    return cfg
+
+
+def config_scene(cfg: dict) -> str | None:
+    """The scene a training config names: the path as given if it exists from
+    here, else the absolute path recorded at training time (a warning if the
+    file changed since)."""
+    given, absolute = cfg.get("scene"), cfg.get("scene_path")
+    path = given if given and Path(given).is_file() else (absolute or given)
+    digest = cfg.get("scene_sha256")
+    if path and digest and Path(path).is_file() and file_sha256(path) != digest:
+        warnings.warn(f"scene {path} changed since the agent was trained on it", stacklevel=3)
+    return path
+
+
+class NormalizedPolicy:
+    """A stable-baselines3 model with its saved observation normalization.
+
+    ``config`` is the training folder's ``config.json`` (None for older runs).
+    """
+
+    def __init__(self, model, vecnormalize=None, config=None):
+        self.model = model
+        self.vecnormalize = vecnormalize
+        self.config = config
+
+    def reset(self):
+        pass
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = observation
+        if self.vecnormalize is not None:
+            obs = self.vecnormalize.normalize_obs(np.asarray(observation, dtype=np.float32))
+        return self.model.predict(obs, state=state, episode_start=episode_start,
+                                  deterministic=deterministic)
+
+
+def load_trained(folder: Path):
+    """A trained agent with ``predict`` (observation normalization applied;
+    ``.config`` the folder's config.json or None). A residual policy's
+    actions are corrections: step it in ``agents.evaluate.make_env(scene,
+    agent=folder)``, which adds the schedule."""
+    import pickle
+
+    from yarn_env.extras import require
+    require("stable_baselines3", "rl", "a trained agent", package="stable-baselines3")
+    from stable_baselines3 import PPO, SAC
+
+    folder = Path(folder)
+    config = read_config(folder)
+    classes = {"ppo": PPO, "sac": SAC}
+    algo = (config or {}).get("algo")
+    order = [classes[algo]] if algo in classes else [PPO, SAC]
+    model = None
+    path = folder / "model.zip"
+    if not path.is_file() and (folder / "best_model.zip").is_file():
+        path = folder / "best_model.zip"  # a run's best/ folder
+    for cls in order:
+        try:
+            model = cls.load(path, device="cpu")
+            break
+        except Exception:  # noqa: BLE001 - try the other algorithm
+            continue
+    if model is None:
+        names = "a " + algo.upper() if algo in classes else "a PPO or SAC"
+        raise SystemExit(f"cannot load {path} as {names} model")
+    vn = None
+    if (folder / "vecnormalize.pkl").exists():
+        with open(folder / "vecnormalize.pkl", "rb") as fh:
+            vn = pickle.load(fh)
+        vn.training = False
+    return NormalizedPolicy(model, vn, config)
