@@ -24,9 +24,14 @@ EFFECT_VARIANTS = (
     ("viscosity relaxation", ['effects.viscosity.model="relaxation"'], ()),
     ("drag none", [], ("drag",)),
     ("drag crossflow", ['effects.drag.model="crossflow"'], ()),
-    ("formulation continuum, nu 0", ['model.formulation="continuum"'], ()),
-    ("formulation ecm, nu 0.3", NU03, ()),
-    ("formulation continuum, nu 0.3", NU03 + ['model.formulation="continuum"'], ()),
+    ("viscosity bending rate objective", ['effects.viscosity.bending="objective"'], ()),
+    ("beam element (nodal)", ['model.element="beam"'], ()),
+    ("beam element, formulation ecm (the paper's)", ['model.element="beam"',
+                                                     'model.formulation="ecm"'], ()),
+    ("beam element, formulation continuum, nu 0", ['model.element="beam"',
+                                                   'model.formulation="continuum"'], ()),
+    ("beam element, formulation ecm, nu 0.3", NU03 + ['model.formulation="ecm"'], ()),
+    ("beam element, formulation continuum, nu 0.3", NU03 + ['model.formulation="continuum"'], ()),
 )
 
 
