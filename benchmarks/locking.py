@@ -8,7 +8,7 @@ Usage::
 The paper's 24-coordinate element (``model.element = "beam"``) with the Case 1 yarn
 (``scenes/cantilever.toml`` with ``E_L = 1.03e8`` Pa, ``E_T = E_L``),
 clamped horizontally and sagging under its own weight (``q L^3 / EI = 54.5``), solved
-by ``yarn_env.static.solve_static`` (20 load steps). The reference is the
+by ``yarn_env.solvers.static.solve_static`` (20 load steps). The reference is the
 inextensible elastica ``EI theta'' = -q (L - s) cos(theta)``, ``theta(0) = 0``,
 ``theta'(L) = 0``, solved here with scipy's ``solve_bvp`` (tip (0.07415, -0.29198) m).
 Prints one row per formulation and mesh: the tip, its distance to the elastica

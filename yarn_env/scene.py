@@ -324,7 +324,7 @@ class GripperSpec:
         and the gripper ends each phase where the sharp schedule is, less
         ``v_1 ramp / 2``. The commands are the pieces of constant acceleration:
         at each piece's start, the velocity at its end and its duration (the
-        ``ramp`` argument of :meth:`~yarn_env.model.Model.set_drive_velocity`).
+        ``ramp`` argument of :meth:`~yarn_env.physics.model.Model.set_drive_velocity`).
         """
         times = self.change_times()
         targets = [np.array(ph.velocity) for ph in self.schedule] + [np.zeros(3)]
