@@ -93,6 +93,8 @@ class DragTerm(ForceTerm):
         Uniform air velocity.
     n_gp : int
         Gauss points per element along the centre line.
+    element : :class:`~yarn_env.physics.elements.ElementKind`
+        Whose centre-line shape functions the drag is integrated with.
     """
 
     name = "drag"
@@ -101,8 +103,8 @@ class DragTerm(ForceTerm):
 
     def __init__(self, n_el: int, l: float, diameter: float, model: str = "paper",
                  C_r: float = 0.34, C_t: float = 0.01, air_density: float = 1.2,
-                 air_viscosity: float = 1.5e-5, wind=(0.0, 0.0, 0.0), n_gp: int = 4,
-                 element=None):
+                 air_viscosity: float = 1.5e-5, wind=(0.0, 0.0, 0.0), n_gp: int = 4, *,
+                 element):
         if model not in MODELS:
             raise ValueError(f"drag model must be one of {sorted(MODELS)}, got {model!r}")
         self.n_el = int(n_el)
@@ -122,9 +124,6 @@ class DragTerm(ForceTerm):
                                  d / self.air_viscosity, EPS_VELOCITY])
         # the kernels' (paper, crossflow): the parameters of the model in use, None for the other
         self._laws = (self.par, None) if model == "paper" else (None, self.par)
-        if element is None:
-            from ..elements import ELEMENTS
-            element = ELEMENTS["beam"]
         self.node_dof = element.node_dof
         xg, wg = gauss_legendre_01(n_gp)
         x = xg * self.l
