@@ -143,7 +143,13 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
     def _solve(self, model, state, h, euler):
         system = self._system(model, state, h, euler)
         mark = -h if euler else h   # the Newton matrices of the two schemes differ
-        x, it = self._newton(model, system, self._predict(model, system, state, h, euler), mark)
+        # the Newton matrices' axial forces start at the last accepted state
+        model.newton_iterate(state.q, state.v, system.x_coast, system.cq, system.cv, 1)
+        try:
+            x, it = self._newton(model, system, self._predict(model, system, state, h, euler),
+                                 mark)
+        finally:
+            model.newton_iterate(state.q, state.v, system.x_coast, system.cq, system.cv, 0)
         q, v = system.at(x)
         return q, v, x, it
 
@@ -246,11 +252,13 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
             limited = corr > self.max_correction
             if limited:
                 dx = self._limit(system, r, dx, corr)
+            model.newton_iterate(*system.at(x), dx, system.cq, system.cv, 2)
             x = x - dx
             r = system.residual(x)
-            if not limited:
+            big = limited or corr > self.refresh_above * self.newton_tol
+            if not big:
                 dx_new, corr_new = self._correction(system, r)
-            if limited or self._slow(corr_new, corr, self.max_iter - it):
+            if big or self._slow(corr_new, corr, self.max_iter - it):
                 self._refresh(model, *system.at(x), system.t, h)
                 dx_new, corr_new = self._correction(system, r)
             dx, corr = dx_new, corr_new

@@ -219,7 +219,54 @@ def _cable_elastic_force(q, n_el, ax, bd, EA, EI, out):
 
 
 @njit(**INNER)
-def _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
+def _axial_geometric(nm, e, p, exact):
+    """The axial force [N] at axial point ``p`` of element ``e`` that a Newton matrix's
+    geometric part uses: ``nm[e, p]`` where it is set (finite; see
+    :func:`_cable_axial_iterate`), else ``exact``, the force at the matrix's own state."""
+    if nm.shape[0] > 0:
+        n = nm[e, p]
+        if n == n:
+            return n
+    return exact
+
+
+@njit(**INNER)
+def _cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, nm):
+    """Set the Newton iteration's axial forces ``nm (n_el, p)`` [N] (mixed integration
+    point Newton, see :mod:`yarn_env.solvers.ga_kernel`) of the force
+    ``N = cE eps + cV eps_dot`` at the points of ``sx (p, 4)``.
+
+    ``mode`` 0: unset (NaN: the Newton matrix uses the force at its own state); 1: ``N``
+    at ``(q, v)``; 2: ``N`` at ``(q, v)`` linearized along the correction ``dx (n_free,)``
+    that the iteration is about to apply (``q -= cq dx``, ``v -= cv dx`` on the free
+    coordinates, ``free_index (n_dof,)`` their positions, -1 if prescribed):
+    ``N + cE a.da + cV (a_dot.da + a.da_dot)``.
+    """
+    a = np.empty(3)
+    ad = np.empty(3)
+    for e in range(n_el):
+        base = 6 * e
+        for p in range(sx.shape[0]):
+            if mode == 0:
+                nm[e, p] = np.nan
+                continue
+            sxg = sx[p]
+            _gather(q, base, sxg, a)
+            _gather(v, base, sxg, ad)
+            n = (cE * 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
+                 + cV * (a[0] * ad[0] + a[1] * ad[1] + a[2] * ad[2]))
+            if mode == 2:
+                for k in range(4):
+                    for i in range(3):
+                        f = free_index[base + 3 * k + i]
+                        if f >= 0:
+                            d = -sxg[k] * dx[f]
+                            n += (cq * d) * (cE * a[i] + cV * ad[i]) + cV * (cv * d) * a[i]
+            nm[e, p] = n
+
+
+@njit(**INNER)
+def _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm):
     sxa, wa = ax
     sxb, sxxb, wb = bd
     a = np.empty(3)
@@ -239,10 +286,11 @@ def _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
             _gather(q, base, sxa[p], a)
             eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
             t = EA * wa[p]
+            n = wa[p] * _axial_geometric(nm, e, p, EA * eps)
             for i in range(3):
                 for j in range(3):
                     T[i, j] = t * a[i] * a[j]
-                T[i, i] += t * eps
+                T[i, i] += n
             _scatter3(T, sxa[p], True, ke)
         for p in range(wb.shape[0] if EI != 0.0 else 0):
             _gather(q, base, sxb[p], a)
@@ -391,7 +439,7 @@ def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, d2, out):
 
 
 @njit(**INNER)
-def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all):
+def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all, nm):
     sxa, wa = ax
     sxb, sxxb, wb = bd
     if d2 < 0.0:
@@ -424,10 +472,11 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all):
                 _gather(v, base, sxa[p], a_dot)
                 epsd = a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2]
                 t = etaA * wa[p]
+                n = wa[p] * cq * _axial_geometric(nm, e, p, etaA * epsd)
                 for i in range(3):
                     for j in range(3):
                         T[i, j] = t * a[i] * (cq * a_dot[j] + cv * a[j])
-                    T[i, i] += t * cq * epsd
+                    T[i, i] += n
                 _scatter3(T, sxa[p], False, ke)
         if etaI != 0.0:
             for p in range(wb.shape[0]):
@@ -467,6 +516,10 @@ def _cable_axial_strain(q, n_el, sx, out):
 
 # ------------------------------------------------- entry points for Python
 
+#: ``nm`` of the public tangent kernels when none is given: the exact tangent
+_EXACT = np.full((0, 0), np.nan)
+
+
 @njit(cache=CACHE)
 def cable_elastic_energy(q, n_el, ax, bd, EA, EI):
     """Elastic energy ``U`` [J] of ``n_el`` elements.
@@ -484,10 +537,16 @@ def cable_elastic_force(q, n_el, ax, bd, EA, EI, out):
 
 
 @njit(cache=CACHE)
-def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all):
+def _elastic_tangents_entry(q, n_el, ax, bd, EA, EI, ke_all, nm):
+    _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm)
+
+
+def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm=None):
     """``ke_all (n_el, 12, 12) = -dQ_e/de`` [N/m, N, N m]: the exact, symmetric
-    second derivative of ``U`` (material and geometric parts)."""
-    _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all)
+    second derivative of ``U`` (material and geometric parts); with ``nm (n_el, pa)``
+    [N] given, its geometric part takes those axial forces where they are set
+    (:func:`cable_axial_iterate`)."""
+    _elastic_tangents_entry(q, n_el, ax, bd, EA, EI, ke_all, _EXACT if nm is None else nm)
 
 
 @njit(cache=CACHE)
@@ -512,11 +571,23 @@ def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out, d2=-1.0):
 
 
 @njit(cache=CACHE)
-def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2=-1.0):
+def _kv_tangents_entry(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2, nm):
+    _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all, nm)
+
+
+def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2=-1.0, nm=None):
     """``ke_all (n_el, 12, 12) = cq (-dQ_e/dq_e) + cv (-dQ_e/dv_e)`` of
     :func:`cable_kv_force`, exact (the ``dq`` part holds the second derivatives
-    of ``eps`` and ``k`` contracted with the rates; it is not symmetric)."""
-    _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all)
+    of ``eps`` and ``k`` contracted with the rates; it is not symmetric); ``nm`` as in
+    :func:`cable_elastic_tangents`, the viscous axial forces ``etaA eps_dot``."""
+    _kv_tangents_entry(q, v, n_el, ax, bd, etaA, etaI, float(cq), float(cv), ke_all, float(d2),
+                       _EXACT if nm is None else nm)
+
+
+@njit(cache=CACHE)
+def cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, nm):
+    """:func:`_cable_axial_iterate` for Python callers."""
+    _cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, nm)
 
 
 @njit(cache=CACHE)

@@ -47,12 +47,16 @@ class Slot:
         adds ``cq K + cv C`` (``K = -dQ/dq``, ``C = -dQ/dv``) on the free coordinates into
         the band ``ab`` (``ke_all (n_el, n_e, n_e)``, ``ke (n_e, n_e)`` scratch); None for a
         constant force
+    iterate : compiled ``iterate(q, v, dx, free_index, cq, cv, n_el, part, mode)`` or None:
+        sets the stresses that the part's Newton matrix uses from the Newton iterate
+        (:func:`fused_iterate`), for a term whose matrix has a geometric part
     """
 
     name: str
     data: type
     force: Callable
     matrix: Callable | None = None
+    iterate: Callable | None = None
 
 
 #: the registered slots by name, in registration order
@@ -60,13 +64,13 @@ SLOTS: dict[str, Slot] = {}
 _BY_DATA: dict[type, Slot] = {}
 
 
-def register_slot(name: str, data: type, force, matrix=None) -> str:
+def register_slot(name: str, data: type, force, matrix=None, iterate=None) -> str:
     """Register a term's compiled part (see :class:`Slot`); returns ``name``, the value of
     the term class's ``fused_slot``."""
     if name in SLOTS and SLOTS[name].data is not data:
         raise ValueError(f"compiled slot {name!r} is registered already "
                          f"(for {SLOTS[name].data.__qualname__})")
-    slot = Slot(name, data, force, matrix)
+    slot = Slot(name, data, force, matrix, iterate)
     SLOTS[name] = slot
     _BY_DATA[data] = slot
     return name
@@ -108,6 +112,12 @@ def _unrolled(args: str, part_arg: str, kernels) -> Callable:
     return env["impl"]
 
 
+def _parts_iterate(q, v, dx, free_index, cq, cv, n_el, parts, mode):
+    """Call the ``iterate`` kernel of every part of ``parts`` that has one (compiled code
+    only)."""
+    raise NotImplementedError
+
+
 @overload(_parts_force)
 def _parts_force_impl(q, v, n_el, parts, out):
     if not isinstance(parts, types.BaseTuple):
@@ -122,6 +132,28 @@ def _parts_matrix_impl(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, k
         return None
     return _unrolled("q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, ke", "parts",
                      [_slot_of(t).matrix for t in parts.types])
+
+
+@overload(_parts_iterate)
+def _parts_iterate_impl(q, v, dx, free_index, cq, cv, n_el, parts, mode):
+    if not isinstance(parts, types.BaseTuple):
+        return None
+    return _unrolled("q, v, dx, free_index, cq, cv, n_el, parts, mode", "parts",
+                     [_slot_of(t).iterate for t in parts.types])
+
+
+@njit(cache=CACHE)
+def fused_iterate(q, v, dx, free_index, cq, cv, data, mode):
+    """Set the stresses that the Newton matrix's geometric parts use (the mixed integration
+    point Newton of :mod:`yarn_env.solvers.ga_kernel`), in every part that has them.
+
+    ``mode`` 0: unset (the matrix uses the stresses at its own state, the exact
+    tangent); 1: the stresses at ``(q, v)``; 2: the stresses at ``(q, v)`` linearized
+    along the correction ``q -= cq dx``, ``v -= cv dx`` (``dx (n_free,)``) that the
+    iteration is about to apply. ``free_index (n_dof,)``: the free coordinates' positions.
+    """
+    n_el, parts = data
+    _parts_iterate(q, v, dx, free_index, cq, cv, n_el, parts, mode)
 
 
 @njit(cache=CACHE)
@@ -219,6 +251,10 @@ class FusedTerms:
 
     def force(self, q, v, out, parts: dict | None = None) -> None:
         terms_force(q, v, self.data(parts), out)
+
+    def iterate(self, q, v, dx, free_index, cq, cv, mode: int, parts: dict | None = None) -> None:
+        """:func:`fused_iterate` on this model's parts."""
+        fused_iterate(q, v, dx, free_index, float(cq), float(cv), self.data(parts), int(mode))
 
     def newton_matrix(self, band, mass, q, v, cm, cq, cv, parts: dict | None = None) -> None:
         fused_newton_matrix(q, v, self.data(parts), mass.ab, float(cm), float(cq), float(cv),

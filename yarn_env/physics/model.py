@@ -246,6 +246,13 @@ class Model:
                 term.add_force(q, v, t, out, *extra)
         return out
 
+    def newton_iterate(self, q, v, dx, cq: float, cv: float, mode: int) -> None:
+        """Set the stresses that the Newton matrices' geometric parts use
+        (:func:`~yarn_env.physics.fused.fused_iterate`: ``mode`` 0 unset, 1 at ``q, v``,
+        2 at ``q, v`` linearized along the correction ``-cq dx, -cv dx``)."""
+        if self.fused is not None:
+            self.fused.iterate(q, v, dx, self.free_index, cq, cv, mode, self.inputs.parts())
+
     def new_band(self) -> BandMatrix:
         return BandMatrix(self.free_index, self.half)
 

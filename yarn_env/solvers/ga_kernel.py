@@ -18,7 +18,7 @@ import numpy as np
 from numba import njit
 
 from ..linalg.block_lu import factor, solve
-from ..physics.fused import fused_newton_matrix, fused_residual
+from ..physics.fused import fused_iterate, fused_newton_matrix, fused_residual
 from ..physics.kernels import CACHE
 
 
@@ -63,7 +63,8 @@ def _converged(corr, prev, tol):
 @njit(cache=CACHE, inline="always")
 def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, data,
               ab, kl, ku, free_index, fac, work, ke_all, ke, Q,
-              refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries, stats):
+              refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries,
+              refresh_corr, stats):
     """Newton on the step's acceleration ``x (n_free,)`` in place.
 
     Parameters
@@ -81,6 +82,8 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     work : (>= 4, n_free) scratch (rows 0-3); Q : (n_dof,) scratch
     refresh_first : bool
         Build and factorize the Newton matrix at the prediction first.
+    refresh_corr : float [m, -]
+        A correction above it is followed by a new Newton matrix at the corrected iterate.
     stats : (2,) out: factorizations made, last correction [m, -]
 
     Returns the number of corrections (>= 1), or 0 if the iteration failed
@@ -140,11 +143,14 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
                 f = max_corr / c
                 for i in range(n):
                     dx[i] *= f
+        # the axial forces of the next Newton matrix: linearized along the correction
+        fused_iterate(q, v, dx, free_index, cq, cv, data, 2)
         for i in range(n):
             x[i] -= dx[i]
         fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
-        slow = limited
-        if not limited:
+        # a large correction: the Jacobian in hand describes the old iterate, not this one
+        slow = limited or corr > refresh_corr
+        if not slow:
             corr_new = _correction(fac, r, dxn, cq)
             if corr_new == np.inf:
                 stats[1] = corr_new

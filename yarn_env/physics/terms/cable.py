@@ -32,12 +32,15 @@ from .base import ForceTerm
 
 class CableElasticData(NamedTuple):
     """The compiled part of :class:`CableElasticTerm`: the quadrature's axial and bending
-    tables (:class:`~yarn_env.physics.cable.CableQuadrature`), ``EA`` [N], ``EI`` [N m^2]."""
+    tables (:class:`~yarn_env.physics.cable.CableQuadrature`), ``EA`` [N], ``EI`` [N m^2],
+    the Newton iteration's axial forces ``nm (n_el, pa)`` [N] (NaN where unset: see
+    :func:`~yarn_env.physics.cable_kernels.cable_axial_iterate`)."""
 
     ax: np.ndarray
     bd: np.ndarray
     EA: float
     EI: float
+    nm: np.ndarray
 
 
 @njit(**INNER)
@@ -48,19 +51,27 @@ def _elastic_force(q, v, n_el, d, out):
 @njit(**INNER)
 def _elastic_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     if cq != 0.0:
-        cb._cable_elastic_tangents(q, n_el, d.ax, d.bd, d.EA, d.EI, ke_all)
+        cb._cable_elastic_tangents(q, n_el, d.ax, d.bd, d.EA, d.EI, ke_all, d.nm)
         _scatter_elements(ke_all, free_index, ke.shape[0] // 2, cq, ab, off)
+
+
+@njit(**INNER)
+def _elastic_iterate(q, v, dx, free_index, cq, cv, n_el, d, mode):
+    cb._cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, d.ax[0], d.EA, 0.0, mode, d.nm)
 
 
 class CableKelvinVoigtData(NamedTuple):
     """The compiled part of :class:`CableKelvinVoigtTerm`: the quadrature's tables,
-    ``etaA`` [N s], ``etaI`` [N m^2 s], the curvature scale squared ``delta2`` [1/m^2]."""
+    ``etaA`` [N s], ``etaI`` [N m^2 s], the curvature scale squared ``delta2`` [1/m^2], the
+    Newton iteration's viscous axial forces ``nm (n_el, pa)`` [N] (as
+    :class:`CableElasticData`'s)."""
 
     ax: np.ndarray
     bd: np.ndarray
     etaA: float
     etaI: float
     delta2: float
+    nm: np.ndarray
 
 
 @njit(**INNER)
@@ -70,8 +81,15 @@ def _kv_force(q, v, n_el, d, out):
 
 @njit(**INNER)
 def _kv_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
-    cb._cable_kv_tangents(q, v, n_el, d.ax, d.bd, d.etaA, d.etaI, d.delta2, cq, cv, ke_all)
+    cb._cable_kv_tangents(q, v, n_el, d.ax, d.bd, d.etaA, d.etaI, d.delta2, cq, cv, ke_all,
+                          d.nm)
     _scatter_elements(ke_all, free_index, ke.shape[0] // 2, 1.0, ab, off)
+
+
+@njit(**INNER)
+def _kv_iterate(q, v, dx, free_index, cq, cv, n_el, d, mode):
+    cb._cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, d.ax[0], 0.0, d.etaA, mode,
+                            d.nm)
 
 
 def _section(diameter):
@@ -89,7 +107,8 @@ class CableElasticTerm(ForceTerm):
     """
 
     name = "elastic"
-    fused_slot = register_slot("cable_elastic", CableElasticData, _elastic_force, _elastic_matrix)
+    fused_slot = register_slot("cable_elastic", CableElasticData, _elastic_force, _elastic_matrix,
+                               _elastic_iterate)
 
     def __init__(self, n_el: int, quad, EA: float, EI: float):
         self.n_el = int(n_el)
@@ -97,6 +116,7 @@ class CableElasticTerm(ForceTerm):
         self.EA = float(EA)
         self.EI = float(EI)
         self._ke = np.zeros((self.n_el, 12, 12))
+        self._nm = np.full((self.n_el, quad.axial_points), np.nan)
 
     @classmethod
     def build(cls, scene, n_el: int, l: float, axial_points: int) -> "CableElasticTerm":
@@ -105,7 +125,7 @@ class CableElasticTerm(ForceTerm):
         return cls(n_el, cable.CableQuadrature(l, axial_points), E * A, E * I)
 
     def fused_data(self):
-        return CableElasticData(self.quad.ax, self.quad.bd, self.EA, self.EI)
+        return CableElasticData(self.quad.ax, self.quad.bd, self.EA, self.EI, self._nm)
 
     def add_force(self, q, v, t, out):
         cable.cable_elastic_force(q, self.n_el, self.quad.ax, self.quad.bd, self.EA, self.EI, out)
@@ -113,7 +133,7 @@ class CableElasticTerm(ForceTerm):
     def element_tangents(self, q) -> np.ndarray:
         """``-dQ_e/de`` of every element, ``(n_el, 12, 12)``."""
         cable.cable_elastic_tangents(q, self.n_el, self.quad.ax, self.quad.bd, self.EA,
-                                     self.EI, self._ke)
+                                     self.EI, self._ke, self._nm)
         return self._ke
 
     def add_jacobian(self, q, v, t, cq, cv, band):
@@ -140,7 +160,8 @@ class CableKelvinVoigtTerm(ForceTerm):
 
     name = "viscosity"
     uses_velocity = True
-    fused_slot = register_slot("cable_kv", CableKelvinVoigtData, _kv_force, _kv_matrix)
+    fused_slot = register_slot("cable_kv", CableKelvinVoigtData, _kv_force, _kv_matrix,
+                               _kv_iterate)
 
     def __init__(self, n_el: int, quad, etaA: float, etaI: float, model: str, delta2: float):
         self.n_el = int(n_el)
@@ -150,9 +171,11 @@ class CableKelvinVoigtTerm(ForceTerm):
         self.model = model
         self.delta2 = float(delta2)
         self._ke = np.zeros((self.n_el, 12, 12))
+        self._nm = np.full((self.n_el, quad.axial_points), np.nan)
 
     def fused_data(self):
-        return CableKelvinVoigtData(self.quad.ax, self.quad.bd, self.etaA, self.etaI, self.delta2)
+        return CableKelvinVoigtData(self.quad.ax, self.quad.bd, self.etaA, self.etaI, self.delta2,
+                                    self._nm)
 
     def add_force(self, q, v, t, out):
         cable.cable_kv_force(q, v, self.n_el, self.quad.ax, self.quad.bd, self.etaA, self.etaI,
@@ -160,7 +183,7 @@ class CableKelvinVoigtTerm(ForceTerm):
 
     def add_jacobian(self, q, v, t, cq, cv, band):
         cable.cable_kv_tangents(q, v, self.n_el, self.quad.ax, self.quad.bd, self.etaA,
-                                self.etaI, cq, cv, self._ke, self.delta2)
+                                self.etaI, cq, cv, self._ke, self.delta2, self._nm)
         scatter_elements(self._ke, band.free_index, 6, 1.0, band.ab, band.off)
 
     def dissipation(self, q, v, t):
