@@ -255,10 +255,9 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
             model.newton_iterate(*system.at(x), dx, system.cq, system.cv, 2)
             x = x - dx
             r = system.residual(x)
-            big = limited or corr > self.refresh_above * self.newton_tol
-            if not big:
+            if not limited:
                 dx_new, corr_new = self._correction(system, r)
-            if big or self._slow(corr_new, corr, self.max_iter - it):
+            if limited or self._slow(corr_new, corr, self.max_iter - it):
                 self._refresh(model, *system.at(x), system.t, h)
                 dx_new, corr_new = self._correction(system, r)
             dx, corr = dx_new, corr_new

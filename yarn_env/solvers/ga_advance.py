@@ -39,8 +39,8 @@ from .ga_kernel import ga_newton, ga_prepare
 # -- cfg: settings ----------------------------------------------------------------
 (C_DT, C_AM, C_AF, C_GAMMA, C_BETA, C_TOL, C_MAX_CORR, C_THETA, C_LM_MU0, C_PREDICT,
  C_JUMP_TOL, C_L, C_MAX_SPEED, C_MAX_GRAD, C_MAX_ITER, C_REUSE, C_MAX_CUTS, C_LM_TRIES,
- C_GROW_AFTER, C_START_H, C_START_GROW, C_START_BE, C_REFRESH_ABOVE) = range(23)
-N_CFG = 23
+ C_GROW_AFTER, C_START_H, C_START_GROW, C_START_BE) = range(22)
+N_CFG = 22
 # -- clk: controller floats ----------------------------------------------------
 #: time [s], target [s], current step [s], the Jacobian's step (nan: none), time and
 #: step of the acceleration history, end of the gripper ramp [s] (-inf: none), the last
@@ -167,8 +167,7 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     it = ga_newton(x, free, qn, vn, work[4], work[5], cq, cv,
                    inertia, mass_ab, moff, data, ab, kl, ku, free_index, fac, work, ke_all, ke,
                    Q, refresh, int(cfg[C_MAX_ITER]), cfg[C_TOL], cfg[C_MAX_CORR], cfg[C_THETA],
-                   cfg[C_LM_MU0], int(cfg[C_LM_TRIES]), cfg[C_REFRESH_ABOVE] * cfg[C_TOL],
-                   stats)
+                   cfg[C_LM_MU0], int(cfg[C_LM_TRIES]), stats)
     fused_iterate(q, v, x, free_index, cq, cv, data, 0)
     made = int(stats[0])
     if made:

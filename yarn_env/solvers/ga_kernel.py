@@ -63,8 +63,7 @@ def _converged(corr, prev, tol):
 @njit(cache=CACHE, inline="always")
 def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, data,
               ab, kl, ku, free_index, fac, work, ke_all, ke, Q,
-              refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries,
-              refresh_corr, stats):
+              refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries, stats):
     """Newton on the step's acceleration ``x (n_free,)`` in place.
 
     Parameters
@@ -82,8 +81,6 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
     work : (>= 4, n_free) scratch (rows 0-3); Q : (n_dof,) scratch
     refresh_first : bool
         Build and factorize the Newton matrix at the prediction first.
-    refresh_corr : float [m, -]
-        A correction above it is followed by a new Newton matrix at the corrected iterate.
     stats : (2,) out: factorizations made, last correction [m, -]
 
     Returns the number of corrections (>= 1), or 0 if the iteration failed
@@ -148,9 +145,8 @@ def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, dat
         for i in range(n):
             x[i] -= dx[i]
         fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
-        # a large correction: the Jacobian in hand describes the old iterate, not this one
-        slow = limited or corr > refresh_corr
-        if not slow:
+        slow = limited
+        if not limited:
             corr_new = _correction(fac, r, dxn, cq)
             if corr_new == np.inf:
                 stats[1] = corr_new

@@ -25,10 +25,10 @@ band LU, as the reference the tests compare it with):
 - the start is the last acceleration where the motion is smooth and the
   velocity-only prediction where the unresolved section modes make the
   acceleration history rough (:func:`~yarn_env.solvers.ga_kernel.ga_prepare`);
-- the Jacobian is rebuilt at the current iterate after a correction larger than
-  ``refresh_above`` times ``newton_tol`` and whenever the one in hand contracts
-  the corrections too slowly (full Newton where the step is hard, modified Newton
-  where it is easy), and it may serve several steps (``jacobian_reuse``);
+- the Jacobian is rebuilt at the current iterate whenever the one in hand
+  contracts the corrections too slowly (full Newton where the step is hard,
+  modified Newton where it is easy), and it may serve several steps
+  (``jacobian_reuse``);
 - the geometric parts of the Newton matrices (the axial force times the second
   derivative of the strain) take the stresses as iterates of their own, the
   mixed integration point Newton of Magisano, Leonetti & Garcea (2017): they start
@@ -104,9 +104,6 @@ class GeneralizedAlpha(Integrator):
     ----------
     theta_refresh : float
         Contraction of the corrections up to which the Jacobian in hand is kept.
-    refresh_above : float
-        A correction larger than ``refresh_above * newton_tol`` is followed by a new
-        Jacobian at the corrected iterate (the one in hand no longer describes it).
     max_correction : float [m, -]
         Largest Newton correction taken as it is.
     lm_mu0, lm_tries : float, int
@@ -147,7 +144,6 @@ class GeneralizedAlpha(Integrator):
         self.jacobian_reuse = int(jacobian_reuse)
         self.max_cuts = int(max_cuts)
         self.theta_refresh = 0.3
-        self.refresh_above = 30.0
         self.max_correction = 0.1
         self.lm_mu0 = 1e-6
         self.lm_tries = 6
@@ -181,8 +177,7 @@ class GeneralizedAlpha(Integrator):
                          (ga.C_REUSE, self.jacobian_reuse), (ga.C_MAX_CUTS, self.max_cuts),
                          (ga.C_LM_TRIES, self.lm_tries), (ga.C_GROW_AFTER, self.grow_after),
                          (ga.C_START_H, self.start_h), (ga.C_START_GROW, self.start_grow),
-                         (ga.C_START_BE, self.start_euler),
-                         (ga.C_REFRESH_ABOVE, self.refresh_above)):
+                         (ga.C_START_BE, self.start_euler)):
             cfg[i] = value
         return cfg
 
