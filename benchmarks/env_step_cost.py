@@ -29,7 +29,8 @@ from yarn_env.solvers import make_integrator
 CHOICES = [  # dt [s], start_h [s] (0: halvings to jump_tol), newton_tol (None: the scene's)
     (1e-3, 0.0, 1e-6), (1e-3, 0.0, 1e-5), (2e-3, 0.0, 1e-5),         # halvings after a jump
     (1e-3, 1e-5, 1e-5), (1e-3, 3e-5, 1e-6), (1e-3, 3e-5, 1e-5),      # backward Euler start
-    (1e-3, 1e-4, 1e-5), (2e-3, 3e-5, 1e-5), (2e-3, 3e-5, 3e-5), (5e-3, 3e-5, 1e-5),
+    (1e-3, 1e-4, 1e-5), (2e-3, 1e-5, 1e-5), (2e-3, 3e-5, 1e-5), (2e-3, 3e-5, 3e-5),
+    (5e-3, 3e-5, 1e-5),
 ]
 REFERENCE = (2.5e-5, 0.0, 1e-8)   # fine steps, the halvings after a jump
 
