@@ -192,7 +192,7 @@ def _assert_compiled_equals_reference(scene, overrides):
                      max_iter=sc.solver.newton_max_iter, jacobian_reuse=sc.solver.jacobian_reuse)
         runs.append(simulate(sc, integrator=integ))
     fast, slow = runs
-    assert fast.steps == slow.steps >= 100 and fast.rejected == slow.rejected
+    assert fast.steps == slow.steps >= 0.1 / sc.solver.dt and fast.rejected == slow.rejected
     assert abs(fast.stats["newton_iterations"] - slow.stats["newton_iterations"]) <= 2
     assert abs(fast.stats["factorizations"] - slow.stats["factorizations"]) <= 2
     assert np.max(np.abs(fast.q - slow.q)) < 1e-8
