@@ -135,7 +135,7 @@ def _dense_lu_solve_rows(D, m, piv, B, nc):
             B[i, c] *= inv
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s):
     """Factorize the block-tridiagonal ``S A S`` (``S = diag(s)``, ``s_i = 1/sqrt|A_ii|``).
 
@@ -196,7 +196,7 @@ def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s):
     return worst
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x):
     """``x = A^-1 b`` from :func:`block_lu_factor`'s factors (``x`` may be ``b``)."""
     n = s.shape[0]

@@ -207,6 +207,14 @@ def elastic_element_tangents(q, n_el, sx, sy, sz, w, D, ke_all):
                 ke[j, i] = ke[i, j]
 
 
+@njit(**INNER)
+def copy_into(dst, src):
+    """``dst[:] = src`` for arrays of one shape ``(n,)``, element by element (a slice
+    assignment compiles numba's shape-mismatch message, seconds of compile time)."""
+    for i in range(dst.shape[0]):
+        dst[i] = src[i]
+
+
 @njit(cache=CACHE)
 def band_matvec(ab, off, x, out):
     """``out = A x`` for a band matrix ``A`` stored as in LAPACK's ``gbtrf`` layout (kl = ku)."""

@@ -171,10 +171,20 @@ def _clearance(pieces, prm, x1, j0, lower, upper):
     ry = prm[0]
     ns, mp = lower.shape
     row = np.empty(ns)
+    order = np.empty(ns, np.int64)
     for i in range(ns):
-        row[i] = lower[i].min()
+        low = lower[i, 0]
+        for jj in range(1, mp):
+            low = min(low, lower[i, jj])
+        row[i] = low
+        # insertion sort of the capsules by their bound (a short list; ties in index order)
+        k = i
+        while k > 0 and row[order[k - 1]] > low:
+            order[k] = order[k - 1]
+            k -= 1
+        order[k] = i
     best = upper
-    for i in np.argsort(row):
+    for i in order:
         if row[i] >= best:
             break
         px, py, pz = x1[i, 0], x1[i, 1], x1[i, 2]
@@ -213,8 +223,10 @@ def _near_part(pieces, j0, j1, prm, x0, x1, mids, half_len, half, depth):
     levels = np.empty((depth + 1, mp), np.int64)
     stack_t = np.empty((depth + 1, 2))
     stack_d = np.empty(depth + 1, np.int64)
+    touch = -1
     for i in range(ns):
-        n_cand = 0
+        # not a literal 0: the call below would be typed, and compiled, for Literal[int](0) too
+        n_cand = np.int64(0)
         for jj in range(mp):
             if lower[i, jj] <= 2.0 * half[i]:
                 cand[n_cand] = j0 + jj
@@ -225,8 +237,9 @@ def _near_part(pieces, j0, j1, prm, x0, x1, mids, half_len, half, depth):
         if state == TOUCH_NOW:
             return i, 0.0
         if state == TOUCH_SWEPT:
-            return i, _clearance(pieces, prm, x1, j0, lower, upper)
-    return -1, _clearance(pieces, prm, x1, j0, lower, upper)
+            touch = i
+            break
+    return touch, _clearance(pieces, prm, x1, j0, lower, upper)
 
 
 @njit(**INNER)
@@ -282,7 +295,9 @@ def _check_interval(pieces, groups, ranges, prm, x0, x1, first, clear):
                 mids[i, 1] = x1[i, 1] + 0.5 * dy
                 mids[i, 2] = x1[i, 2] + 0.5 * dz
                 half[i] = 0.5 * max(disp[i], disp[i + 1])
-            width = half.max()
+            width = 0.0
+            for i in range(n - 1):
+                width = max(width, half[i])
             while width > leaf:  # bisection depths down to the leaf inflation
                 width *= 0.5
                 depth += 1

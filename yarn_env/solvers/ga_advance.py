@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..physics.kernels import CACHE, state_extremes
+from ..physics.kernels import CACHE, copy_into, state_extremes
 from .ga_kernel import ga_newton, ga_prepare
 
 # -- cfg: settings ----------------------------------------------------------------
@@ -123,8 +123,8 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     am, af, g, b = cfg[C_AM], cfg[C_AF], cfg[C_GAMMA], cfg[C_BETA]
     t = clk[K_T]
     # the prescribed coordinates over the step (Model.advance_prescribed)
-    qn[:] = q
-    vn[:] = v
+    copy_into(qn, q)
+    copy_into(vn, v)
     for j in prescribed:
         qn[j] = q[j] + h * v[j]
     ramping = clk[K_DRIVE_UNTIL] > t and drive.shape[0] > 0
@@ -172,7 +172,7 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     if it == 0:
         return 0
     if euler:   # the generalized-alpha history starts consistent: alg = acc = x
-        alg_new[:] = x
+        copy_into(alg_new, x)
         return it
     for i in range(x.shape[0]):
         alg_new[i] = (af * acc[i] - am * alg[i] + (1 - af) * x[i]) / (1 - am)
@@ -247,11 +247,11 @@ def ga_advance(cfg, clk, cnt, sysm, lin, wk, st, rec, data, node_dof, stop):
         if until > t and t1 >= until - 1e-12 * max(1.0, abs(until)):
             drive_acc[:] = 0.0
             clk[K_DRIVE_UNTIL] = -np.inf
-        acc_prev[:] = acc
-        acc[:] = x
-        alg[:] = alg_new
-        q[:] = qn
-        v[:] = vn
+        copy_into(acc_prev, acc)
+        copy_into(acc, x)
+        copy_into(alg, alg_new)
+        copy_into(q, qn)
+        copy_into(v, vn)
         clk[K_PREV_T] = t1
         clk[K_PREV_H] = h
         cnt[N_HAS_PREV] = 1
@@ -263,8 +263,8 @@ def ga_advance(cfg, clk, cnt, sysm, lin, wk, st, rec, data, node_dof, stop):
         k = cnt[N_REC]
         if k < rec_t.shape[0]:
             rec_t[k] = t1
-            rec_q[k, :] = q
-            rec_v[k, :] = v
+            copy_into(rec_q[k], q)
+            copy_into(rec_v[k], v)
             cnt[N_REC] = k + 1
         cnt[N_STREAK] += 1
         if cnt[N_RAMP]:
