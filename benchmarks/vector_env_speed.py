@@ -131,15 +131,25 @@ def main(argv=None) -> None:
     base = single["steps"] / single["wall_s"]
     rows = [("single env (gymnasium.make)", 1, 1, single["steps"], single["wall_s"], None, base, "")]
     for n in args.n:
-        sync = run_vector("sync", n, args.steps, args.scene)
+        try:
+            sync = run_vector("sync", n, args.steps, args.scene)
+        except AttributeError:
+            # gymnasium's SyncVectorEnv cannot batch an info key that is None in some envs
+            # and a dict in others: info["contact"] once one env touches the hook
+            sync = None
         for threads in sorted({min(t, n) for t in args.threads}):
             native = run_vector("vector_entry_point", n, args.steps, args.scene, threads=threads)
-            same = (np.array_equal(native["rewards"], sync["rewards"])
-                    and np.array_equal(native["flags"], sync["flags"]))
+            same = "" if sync is None else (
+                "same" if np.array_equal(native["rewards"], sync["rewards"])
+                and np.array_equal(native["flags"], sync["flags"]) else "DIFFERENT")
             rows.append(("native vector env", n, threads, native["steps"], native["wall_s"], native["cpu_s"],
-                         native["steps"] / native["wall_s"], "same" if same else "DIFFERENT"))
-        rows.append(("SyncVectorEnv", n, 1, sync["steps"], sync["wall_s"], sync["cpu_s"],
-                     sync["steps"] / sync["wall_s"], ""))
+                         native["steps"] / native["wall_s"], same))
+        if sync is None:
+            print(f"N = {n}: SyncVectorEnv failed (it cannot batch info['contact'], None in some "
+                  "envs and a dict in others): no sync row")
+        else:
+            rows.append(("SyncVectorEnv", n, 1, sync["steps"], sync["wall_s"], sync["cpu_s"],
+                         sync["steps"] / sync["wall_s"], ""))
     print(f"{args.scene}, uniform random actions, {args.steps} control steps per env")
     print(f"{'env':30s} {'N':>3s} {'threads':>7s} {'steps':>6s} {'wall s':>8s} {'cpu s':>7s} {'steps/s':>8s} "
           f"{'x single':>9s}  native == sync")
