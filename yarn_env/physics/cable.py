@@ -28,24 +28,32 @@ bending in large deflection (membrane locking). Integrating the axial term
 with fewer Gauss points than the bending term is the known remedy. Measured
 on the heavy elastica of Case 1 (``scenes/paper_drop.toml``: ``q L^3 / EI =
 54.5``, clamped horizontally; inextensible elastica tip (0.0742, -0.2920) m),
-tip error [mm] by elements (rows) and axial Gauss points (columns), 3 bending
+tip error [mm] by elements (rows) and axial Gauss points (columns), 2 bending
 points (``tests/test_cable.py::test_membrane_locking_table`` recomputes it)::
 
     elements |      2       3       4       5
     ---------+--------------------------------
-           2 | 15.224  43.203  82.622 112.404
-           4 |  5.487  18.295  21.800  27.638
-           8 |  0.637   3.066   2.718   3.210
-          16 |  0.039   0.479   0.492   0.497
-          32 |  0.005   0.036   0.046   0.046
+           2 | 42.928  44.298  82.948 112.469
+           4 |  1.441  19.284  22.025  27.792
+           8 |  0.203   3.211   2.836   3.322
+          16 |  0.019   0.494   0.506   0.511
+          32 |  0.005   0.040   0.049   0.049
 
 (The reference is the shooting solution of the elastica, 0.07415, -0.29198 m; at 32
 elements what is left, 5 um, is about the stretch ``q L^2 / (2 EA)`` that the
 inextensible elastica leaves out.) Clamped 30 deg down, and for the Case 2 yarn
-(``scenes/paper_piecing.toml``, ``q L^3 / EI = 46``), 2 points give 0.04-0.6 mm
-at 8 elements where 3-5 points give 1.3-3.4 mm. Three or more points lock;
+(``scenes/paper_piecing.toml``, ``q L^3 / EI = 46``), 2 points give 0.06-0.20 mm
+at 8 elements where 3-5 points give 1.4-3.5 mm. Three or more points lock;
 five integrate ``eps^2`` (degree 8) exactly and lock the most. The default is
 therefore 2 axial points (:data:`DEFAULT_AXIAL_POINTS`).
+
+The bending integral takes 2 Gauss points as well (:data:`DEFAULT_BENDING_POINTS`):
+``r''`` is linear along the element, so 2 points integrate the small-deflection bending
+energy exactly, and in large deflection they sample the curvature where the 2 axial
+points sample the stretch. With 3 bending points (the column for 2 axial points above):
+2 / 4 / 8 / 16 / 32 elements 15.2 / 5.49 / 0.637 / 0.039 / 0.005 mm; at 8 elements
+0.20 mm with 2 against 0.64 mm with 3 (Case 2 yarn 0.18 against 0.51 mm), for two thirds
+of the bending work in every residual and Newton matrix.
 
 What 2 points cost: ``eps`` is seen at two points only, and one deformation
 leaves it zero at both in every element: all nodal slopes stretched along a
@@ -112,8 +120,8 @@ NODE_DOF = 6          #: r, r_x
 ELEMENT_DOF = 12      #: two nodes
 #: Gauss points of the axial term (chosen by the locking measurement above)
 DEFAULT_AXIAL_POINTS = 2
-#: Gauss points of the bending term
-DEFAULT_BENDING_POINTS = 3
+#: Gauss points of the bending term (see "Membrane locking and the axial quadrature")
+DEFAULT_BENDING_POINTS = 2
 
 
 # ---------------------------------------------------------------- constants
