@@ -20,10 +20,18 @@ all envs still playing advanced in one call per control step), played to its end
   :class:`~yarn_env.piecing.task.RewardWeights`; defaults 10 and 10);
 * ``infos[i]``: the episode's last info (``is_success``, ``contact``,
   ``min_clearance``, ...), its ``phases``, ``closest`` and ``steps``, and
-  ``terminal_observation`` (the observation the action was chosen from).
+  ``terminal_observation`` (the observation the last action was chosen from).
+
+With a two-decision :class:`ScheduleAction` (``decisions = 2``) an episode is two
+steps: the first action's schedule plays to the end of phase 0 (reward 0, not done,
+the observation there returned), the second action's phases play to the end (the
+score above, done); an episode that ends in phase 0 ends at the first step with its
+score. Every env keeps its own stage. Train it with ``gamma = 1`` so that the first
+action is credited with the episode's score.
 
 The policy is evaluated the same way per control step by
-:class:`yarn_env.policy.PolicyAgent` (its first action decides, the schedule plays).
+:class:`yarn_env.policy.PolicyAgent` (its first action decides, the schedule plays;
+with two decisions its second action revises the later phases).
 """
 from __future__ import annotations
 
@@ -34,6 +42,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
 from yarn_env.piecing.schedule_action import ScheduleAction
+from yarn_env.piecing.schedules import ScheduleAgent
 
 from .vec import EnvAccess
 
@@ -72,6 +81,11 @@ class ScheduleVecEnv(EnvAccess, VecEnv):
         super().__init__(venv.num_envs, venv.single_observation_space, action_space)
         self._actions: np.ndarray | None = None
         self._obs: np.ndarray | None = None
+        m = venv.num_envs
+        self._first: list = [None] * m        # each env's first observation of its episode
+        self._agents: list = [None] * m       # the schedule each env plays
+        self._steps = np.zeros(m, dtype=np.int64)
+        self._closest = np.full(m, math.inf)
 
     def reset(self) -> np.ndarray:
         obs, infos = self.venv.reset_each(range(self.num_envs), list(self._seeds),
@@ -79,52 +93,80 @@ class ScheduleVecEnv(EnvAccess, VecEnv):
         self.reset_infos = list(infos)
         self._reset_seeds()
         self._reset_options()
-        self._obs = obs
+        self._start(range(self.num_envs), obs)
         return obs.copy()
+
+    def _start(self, indices, obs) -> None:
+        """Episodes begin in ``indices`` with first observations ``obs``."""
+        if self._obs is None:
+            self._obs = np.array(obs, copy=True)
+        for j, i in enumerate(indices):
+            self._obs[i] = obs[j]
+            self._first[i] = np.array(obs[j], copy=True)
+            self._agents[i] = None
+            self._steps[i] = 0
+            self._closest[i] = math.inf
 
     def step_async(self, actions: np.ndarray) -> None:
         self._actions = np.asarray(actions, dtype=np.float64)
 
+    def _decide(self, i: int, action: np.ndarray) -> int | None:
+        """Env ``i``'s schedule after ``action``; the control step to stop at (None: its end)."""
+        env0, d = self.envs[0], self.decider
+        if self._agents[i] is None:
+            agent = d.agent(action, self._first[i], env0.control_dt, env0.v_max)
+            self._agents[i] = agent
+            return d.decision_step(agent.phases, env0.control_dt)
+        phases = d.revise(self._agents[i].phases, action, self._first[i], env0.control_dt, env0.v_max)
+        self._agents[i] = ScheduleAgent(phases, env0.control_dt, env0.v_max)
+        return None
+
     def step_wait(self):
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async(actions)")
-        env0 = self.envs[0]
-        agents = [self.decider.agent(a, o, env0.control_dt, env0.v_max)
-                  for a, o in zip(self._actions, self._obs)]
-        self._actions = None
         n = self.num_envs
-        closest = np.full(n, math.inf)
+        seen = self._obs.copy()               # what each action was chosen from
+        stop = [self._decide(i, a) for i, a in enumerate(self._actions)]
+        self._actions = None
         last: list[dict] = [{} for _ in range(n)]
-        steps = np.zeros(n, dtype=np.int64)
+        done = np.zeros(n, dtype=bool)
         active = list(range(n))
         while active:
-            acts = np.stack([agents[i].action_at(int(steps[i])) for i in active])
-            _, _, terminated, truncated, infos = self.venv.step_each(active, acts)
+            acts = np.stack([self._agents[i].action_at(int(self._steps[i])) for i in active])
+            obs, _, terminated, truncated, infos = self.venv.step_each(active, acts)
             still = []
             for j, i in enumerate(active):
-                steps[i] += 1
+                self._steps[i] += 1
                 d = infos[j].get("eye_distance")
                 if d is not None:
-                    closest[i] = min(closest[i], float(d))
+                    self._closest[i] = min(self._closest[i], float(d))
                 last[i] = infos[j]
-                if not (terminated[j] or truncated[j]):
+                self._obs[i] = obs[j]
+                if terminated[j] or truncated[j]:
+                    done[i] = True
+                elif stop[i] is None or self._steps[i] < stop[i]:
                     still.append(i)
             active = still
-        rewards = np.empty(n, dtype=np.float32)
-        out_infos = []
-        for i in range(n):
+        rewards = np.zeros(n, dtype=np.float32)
+        out_infos = [{} for _ in range(n)]
+        for i in np.flatnonzero(done):
             info = dict(last[i])
             w = self.envs[i].task.weights
             clear = info.get("min_clearance") or {}
             rewards[i] = episode_score(bool(info.get("is_success")), min(clear.values(), default=0.0),
-                                       closest[i], info.get("contact") is not None, w.success, w.contact)
-            info.update(phases=agents[i].phases, closest=float(closest[i]), steps=int(steps[i]),
-                        terminal_observation=self._obs[i].copy(), **{"TimeLimit.truncated": False})
-            out_infos.append(info)
-        obs, reset_infos = self.venv.reset_each(range(n))
-        self.reset_infos = list(reset_infos)
-        self._obs = obs
-        return obs.copy(), rewards, np.ones(n, dtype=bool), out_infos
+                                       self._closest[i], info.get("contact") is not None, w.success,
+                                       w.contact)
+            info.update(phases=self._agents[i].phases, closest=float(self._closest[i]),
+                        steps=int(self._steps[i]), terminal_observation=seen[i],
+                        **{"TimeLimit.truncated": False})
+            out_infos[i] = info
+        ended = [int(i) for i in np.flatnonzero(done)]
+        if ended:
+            obs, reset_infos = self.venv.reset_each(ended)
+            for i, info in zip(ended, reset_infos):
+                self.reset_infos[i] = info
+            self._start(ended, obs)
+        return self._obs.copy(), rewards, done, out_infos
 
     def close(self) -> None:
         self.venv.close()

@@ -131,7 +131,9 @@ class PolicyAgent:
     * ``config["schedule"]`` (a schedule policy,
       :class:`~yarn_env.piecing.schedule_action.ScheduleAction`): the policy acts once,
       on the episode's first observation, and its action decides the schedule that the
-      rest of the episode plays;
+      rest of the episode plays; with ``decisions = 2`` it acts again at the end of
+      phase 0 (:meth:`~yarn_env.piecing.schedule_action.ScheduleAction.revise`: that
+      observation's action decides the later phases);
     * else the policy's action.
 
     Counts steps like a :class:`~yarn_env.piecing.schedules.ScheduleAgent` (``reset``
@@ -151,14 +153,16 @@ class PolicyAgent:
         self.control_dt, self.v_max = float(control_dt), float(v_max)
         self.obs_dim = getattr(policy, "obs_dim", None)
         self.steps = 0
-        self.phases = self._played = None
+        self.phases = self._played = self._first = None
+        self._second: int | None = None
 
     def reset(self) -> None:
         self.steps = 0
-        self.phases = self._played = None
+        self.phases = self._played = self._first = None
+        self._second = None
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        from .piecing.schedules import residual_action
+        from .piecing.schedules import ScheduleAgent, residual_action
         if episode_start is not None and np.any(episode_start):
             self.reset()
         if self.decider is not None:
@@ -166,6 +170,13 @@ class PolicyAgent:
                 decided, _ = self.policy.predict(observation, deterministic=True)
                 self._played = self.decider.agent(decided, observation, self.control_dt, self.v_max)
                 self.phases = self._played.phases
+                self._first = np.array(observation, copy=True)
+                self._second = self.decider.decision_step(self.phases, self.control_dt)
+            elif self.steps == self._second:
+                decided, _ = self.policy.predict(observation, deterministic=True)
+                self.phases = self.decider.revise(self.phases, decided, self._first, self.control_dt,
+                                                  self.v_max)
+                self._played = ScheduleAgent(self.phases, self.control_dt, self.v_max)
             action = self._played.action_at(self.steps)
         else:
             action, _ = self.policy.predict(observation, deterministic=True)

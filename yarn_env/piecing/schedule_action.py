@@ -22,6 +22,17 @@ The velocities are clipped to ``[-v_max, v_max]`` and the steps rounded to whole
 numbers in ``[1, max_phase_steps]``. The rest of the episode plays that schedule (zero
 velocity after its end). A trained schedule policy is therefore a map from the scene
 it sees to the planner's kind of plan, found in one network evaluation.
+
+With ``decisions = 2`` the policy acts twice: at reset its action decides the whole
+schedule as above, but only phase 0 of it is played as decided; at the end of phase 0
+(:meth:`ScheduleAction.decision_step`) the policy sees the yarn again (its nodes have
+moved by then as the drawn material makes them) and its second action ``a'`` decides
+phases 1 .. n - 1 (:meth:`ScheduleAction.revise`: ``a'[4:]`` about the start's phases,
+``a'[1:4]`` unused). One network makes both decisions; it tells them apart by the
+observation (the straight yarn at rest, or the lifted one). With ``miss_below`` set,
+``a'[0]`` is a go / no-go: below it the schedule ends with phase 0 (a clean miss: the
+gripper stands still and the lifted yarn hangs more than 30 mm from the eye of
+``piecing_random``'s draws), else ``a'[0]`` is unused too.
 """
 from __future__ import annotations
 
@@ -57,6 +68,12 @@ class ScheduleAction:
         Index of the eye centre ``(3,)`` in the observation (``translate``).
     eye_ref, start_ref : (3,) [m]
         The eye centre and yarn start the start schedule is written for (``translate``).
+    decisions : int, 1 or 2
+        Actions per episode (module docstring): 1 decides the whole schedule at reset;
+        2 decides phases 1 .. n - 1 again at the end of phase 0.
+    miss_below : float in [-1, 1] or None
+        With ``decisions = 2``: a second action whose ``a'[0]`` is below this value
+        ends the schedule with phase 0 (a clean miss); None: never.
     """
 
     start: str = "table3"
@@ -67,6 +84,8 @@ class ScheduleAction:
     eye_index: int = 3
     eye_ref: tuple = (0.0, 0.0, 0.0)
     start_ref: tuple = (0.0, 0.0, 0.0)
+    decisions: int = 1
+    miss_below: float | None = None
 
     def __post_init__(self):
         if self.start not in SCHEDULES:
@@ -79,6 +98,14 @@ class ScheduleAction:
             m = getattr(self, name)
             if isinstance(m, bool) or not isinstance(m, int) or m < lo:
                 raise SceneError(f"schedule.{name}", m, f"an integer >= {lo}")
+        if isinstance(self.decisions, bool) or self.decisions not in (1, 2):
+            raise SceneError("schedule.decisions", self.decisions, "1 or 2 (actions per episode)")
+        if self.decisions == 2 and len(SCHEDULES[self.start]) < 2:
+            raise SceneError("schedule.decisions", 2, f"1: the start {self.start!r} has one phase")
+        m = self.miss_below
+        if m is not None and (isinstance(m, bool) or not isinstance(m, (int, float)) or not -1 <= m <= 1
+                              or self.decisions != 2):
+            raise SceneError("schedule.miss_below", m, "None, or a number in [-1, 1] with decisions = 2")
         if not isinstance(self.translate, bool):
             raise SceneError("schedule.translate", self.translate, "true or false")
         for name in ("eye_ref", "start_ref"):
@@ -126,6 +153,22 @@ class ScheduleAction:
     def agent(self, action, observation, control_dt: float, v_max: float) -> ScheduleAgent:
         """A :class:`~yarn_env.piecing.schedules.ScheduleAgent` playing :meth:`phases`."""
         return ScheduleAgent(self.phases(action, observation, control_dt, v_max), control_dt, v_max)
+
+    def decision_step(self, phases, control_dt: float) -> int | None:
+        """The control step at which the second action is taken (the end of phase 0 of
+        ``phases``, the schedule of the first), or None with ``decisions = 1``."""
+        if self.decisions == 1:
+            return None
+        return int(round(phases[0][1] / control_dt))
+
+    def revise(self, phases, action, observation, control_dt: float, v_max: float) -> tuple[Phase, ...]:
+        """The schedule after the second action ``action`` ``(dim,)``: phase 0 of ``phases``
+        (the first action's schedule, already played), then phases 1 .. n - 1 of
+        :meth:`phases` of ``action`` (``observation`` the episode's first; those phases
+        do not depend on it); only phase 0 where ``action[0] < miss_below``."""
+        if self.miss_below is not None and float(np.asarray(action).reshape(-1)[0]) < self.miss_below:
+            return (tuple(phases[0]),)
+        return (tuple(phases[0]),) + self.phases(action, observation, control_dt, v_max)[1:]
 
     def to_dict(self) -> dict:
         d = asdict(self)
