@@ -5,7 +5,7 @@
                            [--n-steps N] [--seed 0] [--eval-freq 2000] [--eval-episodes 10]
                            [--checkpoint-freq 2000] [--verbose 0|1|2] [--tensorboard]
                            [--observe-hook] [--observe-time] [--residual NAME [--residual-scale S]]
-                           [--schedule NAME]
+                           [--schedule NAME [--decisions 2 [--miss-below X]] [--demos FILE ...]]
                            [--set SECTION.KEY=VALUE ...] [--baseline NAME=RATE ...]
                            [--max-minutes M] [--resume DIR0] [--force]
 
@@ -47,6 +47,11 @@ the environment receives ``clip(base(t) + S * a, -1, 1)``, ``S =
 (``log_std_init = -1`` unless the file's ``policy_kwargs`` sets it), so the
 untrained agent plays nearly the schedule.
 ``--set`` changes the scene like ``yarn-env --set`` (recorded in config.json).
+``--decisions 2`` makes a schedule policy act twice (at reset and at the end of phase 0,
+:mod:`yarn_env.piecing.schedule_action`; ``--miss-below X``: its second action's first
+entry below ``X`` chooses a clean miss). ``--demos FILE ...`` (written by
+:mod:`agents.schedule_demos`) first fits the policy to the planner's demonstrations
+(:mod:`agents.bc`, behaviour cloning); ``--steps 0`` then trains no further.
 """
 from __future__ import annotations
 
@@ -131,7 +136,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
           residual: str | None = None, residual_scale: float | None = None,
           max_minutes: float | None = None, hyperparams=None, hp_overrides: dict | None = None,
           checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ, verbose: int = 0,
-          baselines: dict | None = None, schedule: str | None = None):
+          baselines: dict | None = None, schedule: str | None = None, decisions: int = 1,
+          miss_below: float | None = None, demos=None, bc_epochs: int = 3000):
     """Train and save; returns the trained model.
 
     Hyperparameters come from ``hyperparams`` (a file in rl-zoo3's layout,
@@ -206,9 +212,12 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         from yarn_env.piecing.env import DEFAULT_SCENE
         scene = str(DEFAULT_SCENE)
     scene = str(resolve_scene(scene))  # a bundled name: its file (recorded in config.json)
+    if demos and (schedule is None or resume is not None or algo != "ppo"):
+        raise ValueError("--demos: behaviour cloning of a new PPO schedule policy (--schedule, no --resume)")
     hp = load_hyperparams(algo, ENV_ID, hyperparams,
-                          {**(hp_overrides or {}), "n_timesteps": steps, "n_envs": n_envs, "n_steps": n_steps})
-    steps, n_envs = hp.n_timesteps, hp.n_envs
+                          {**(hp_overrides or {}), "n_timesteps": steps or None, "n_envs": n_envs,
+                           "n_steps": n_steps})
+    steps, n_envs = (0 if demos and steps == 0 else hp.n_timesteps), hp.n_envs
     out = Path(out)
     same = resume is not None and out.resolve() == Path(resume).resolve()
     if (out / "model.zip").exists() and not force and not same:
@@ -280,7 +289,11 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         from yarn_env.piecing.schedule_action import ScheduleAction
         from yarn_env.piecing.env import YarnPiecingEnv
         probe = YarnPiecingEnv(scene, overrides=tuple(overrides), **env_kwargs)
-        vec["decider"] = decider = ScheduleAction.for_env(probe, schedule, translate=bool(observe_hook))
+        try:
+            vec["decider"] = decider = ScheduleAction.for_env(probe, schedule, translate=bool(observe_hook),
+                                                              decisions=decisions, miss_below=miss_below)
+        except SceneError as exc:
+            raise ValueError(f"--decisions {decisions} / --miss-below {miss_below}: {exc}") from None
         probe.close()
         config["schedule"] = decider.to_dict()
         write_config(out, config)
@@ -293,6 +306,9 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         config["resumed_at"] = int(model.num_timesteps)
     else:
         model = cls(hp.policy, venv, seed=seed, verbose=verbose, **hp.algo_kwargs())
+    if demos:
+        config["bc"] = _clone(model, venv, decider, demos, bc_epochs, seed)
+        write_config(out, config)
     model.verbose = verbose
     model.set_logger(_logger(out, verbose, tensorboard, rows))
 
@@ -316,7 +332,9 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     start = time.perf_counter()
     interrupted = False
     try:
-        model.learn(total_timesteps=steps, callback=CallbackList(callbacks), reset_num_timesteps=point is None)
+        if steps > 0:
+            model.learn(total_timesteps=steps, callback=CallbackList(callbacks),
+                        reset_num_timesteps=point is None)
     except KeyboardInterrupt:
         interrupted = True
         log.warning("interrupted at %d steps: saving the model, normalization and config.json",
@@ -344,6 +362,26 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
             pass
     model.interrupted = interrupted
     return model
+
+
+def _clone(model, venv, decider, paths, epochs: int, seed: int) -> dict:
+    """Behaviour cloning of ``model`` on the demonstrations ``paths`` (:mod:`agents.bc`);
+    the record for ``config.json``."""
+    import json as _json
+
+    from .bc import clone
+    from .schedule_demos import load_demos
+    demos = load_demos(*paths)
+    recorded = _json.loads(str(demos["schedule"]))
+    mine = decider.to_dict()
+    differ = sorted(k for k in recorded if k not in ("decisions", "miss_below") and recorded[k] != mine.get(k))
+    if differ or decider.decisions != 2:
+        raise ValueError(f"--demos {list(map(str, paths))}: recorded for schedule {recorded}, not for this "
+                         f"run's {mine} (differs in {differ or ['decisions']}; pass --decisions 2)")
+    start = time.perf_counter()
+    stats = clone(model, venv, demos, decider.miss_below is not None, epochs=epochs, seed=seed)
+    return {**stats, "files": [str(p) for p in paths], "epochs": int(epochs),
+            "seconds": round(time.perf_counter() - start, 2)}
 
 
 def _normalized(raw, eval_raw, hp, point):
@@ -457,6 +495,13 @@ def main(argv=None) -> int:
     ap.add_argument("--schedule", metavar="NAME", default=None,
                     help=f"train a schedule policy about this start, one of {sorted(SCHEDULES)}: its "
                     "first action decides the episode's schedule (steps count episodes)")
+    ap.add_argument("--decisions", type=int, choices=(1, 2), default=1,
+                    help="schedule policy: 1 decides at reset; 2 also at the end of phase 0 (default 1)")
+    ap.add_argument("--miss-below", metavar="X", type=float, default=None,
+                    help="--decisions 2: a second action whose first entry is below X plays a clean miss")
+    ap.add_argument("--demos", nargs="+", metavar="FILE", default=None,
+                    help="planner demonstrations (agents.schedule_demos) to clone first (--steps 0: only that)")
+    ap.add_argument("--bc-epochs", type=int, default=3000, help="full-batch Adam steps of the cloning")
     ap.add_argument("--residual-scale", metavar="S", type=float, default=None,
                     help="residual scale in (0, 2], default 0.3: env action = clip(base + S * a, -1, 1)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -470,7 +515,11 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.max_minutes is not None and not (args.max_minutes > 0 and np.isfinite(args.max_minutes)):
         ap.error(f"--max-minutes {args.max_minutes}: expected a number of minutes > 0")
-    for flag, value in (("--steps", args.steps), ("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
+    if args.demos and args.steps == 0:
+        args.steps = 0
+    elif args.steps is not None and args.steps < 1:
+        ap.error(f"--steps {args.steps}: expected a positive integer (0 only with --demos)")
+    for flag, value in (("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
                         ("--eval-episodes", args.eval_episodes)):
         if value is not None and value < 1:
             ap.error(f"{flag} {value}: expected a positive integer")
@@ -518,7 +567,9 @@ def main(argv=None) -> int:
                       residual=args.residual, residual_scale=args.residual_scale,
                       max_minutes=args.max_minutes, hyperparams=args.hyperparams,
                       hp_overrides=hp_overrides, checkpoint_freq=args.checkpoint_freq,
-                      verbose=args.verbose, baselines=baselines, schedule=args.schedule)
+                      verbose=args.verbose, baselines=baselines, schedule=args.schedule,
+                      decisions=args.decisions, miss_below=args.miss_below, demos=args.demos,
+                      bc_epochs=args.bc_epochs)
     except (FileExistsError, ValueError, YarnEnvError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2
