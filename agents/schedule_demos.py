@@ -25,6 +25,9 @@ the policy can decide (``v_x`` stays the start's). The ``.npz`` file (``N`` epis
     base_contact   (N,) bool               ... touches
     evaluations    (N,) int64              schedules simulated by the search
     schedule       () str                  the ScheduleAction as JSON (its ``to_dict``)
+    cand_x         (N, C, 3 (n - 1)) f32   every point the search simulated, in action units
+                                           (clipped; NaN rows past ``evaluations``)
+    cand_score     (N, C) float64          its score (>= 10: hooked; NaN past the end)
 
 An episode that ends in phase 0 (a touch, or hooked) has no second decision: its
 ``obs_second`` is its last observation, ``action_second`` zeros, ``evaluations`` 0.
@@ -41,6 +44,9 @@ import numpy as np
 
 DEMO_KEYS = ("seeds", "obs_first", "obs_second", "action_second", "success", "contact",
              "clearance_m", "base_success", "base_contact", "evaluations", "schedule")
+
+#: the search's every candidate (files written before they were recorded lack them)
+CANDIDATE_KEYS = ("cand_x", "cand_score")
 
 #: the search's initial spread in action units: 0.3 m/s of velocity, 1.5 control steps
 SIGMA_ACTION = (0.6, 0.6, 0.75)
@@ -79,21 +85,27 @@ def demo_episode(env, decider, seed: int, settings, batch: int = 1) -> dict:
         return {**row, "success": hooked, "contact": touched, "clearance_m": clear,
                 "base_success": hooked, "base_contact": touched, "evaluations": 0}
     scorer = Scorer(base.scene, batch=batch)
+    seen_x, seen_score = [], []
+
+    def score_many(xs):
+        scores = scorer.score_many([schedule(x) for x in xs])
+        seen_x.extend(np.clip(x, -1.0, 1.0) for x in xs)
+        seen_score.extend(scores)
+        return scores
     try:
         def schedule(x):
             return decider.revise(first, second_action(decider, x), obs0, dt, vmax)
         x0 = np.zeros(3 * (decider.dim // 4 - 1))
         sigma = np.tile(SIGMA_ACTION, decider.dim // 4 - 1)
-        res = cem(lambda x: scorer.score(schedule(x)), x0, sigma, settings,
-                  scorer.target(settings.good_clearance),
-                  score_many=lambda xs: scorer.score_many([schedule(x) for x in xs]))
+        res = cem(lambda x: float(score_many([x])[0]), x0, sigma, settings,
+                  scorer.target(settings.good_clearance), score_many=score_many)
         best, start = scorer.outcomes(schedule(res.x))[0], scorer.outcomes(schedule(x0))[0]
     finally:
         scorer.close()
     return {**row, "action_second": second_action(decider, res.x), "success": best.success,
             "contact": best.contact is not None, "clearance_m": best.clearance,
             "base_success": start.success, "base_contact": start.contact is not None,
-            "evaluations": res.evaluations}
+            "evaluations": res.evaluations, "cand_x": np.array(seen_x), "cand_score": np.array(seen_score)}
 
 
 def collect(scene, episodes: int, seed: int, settings, batch: int = 1, progress: bool = True,
@@ -121,6 +133,13 @@ def collect(scene, episodes: int, seed: int, settings, batch: int = 1, progress:
                        ("evaluations", np.int64)):
         out[key] = np.array([r[key] for r in rows], dtype=dtype)
     out["schedule"] = np.array(json.dumps(decider.to_dict()))
+    c = 1 + settings.iterations * settings.population
+    out["cand_x"] = np.full((len(rows), c, 3 * (decider.dim // 4 - 1)), np.nan, dtype=np.float32)
+    out["cand_score"] = np.full((len(rows), c), np.nan)
+    for i, r in enumerate(rows):
+        m = len(r.get("cand_score", ()))
+        if m:
+            out["cand_x"][i, :m], out["cand_score"][i, :m] = r["cand_x"], r["cand_score"]
     return out
 
 
@@ -132,10 +151,17 @@ def load_demos(*paths) -> dict[str, np.ndarray]:
             missing = sorted(set(DEMO_KEYS) - set(data.files))
             if missing:
                 raise ValueError(f"{p}: not a schedule demonstration file (no {missing})")
-            parts.append({k: data[k] for k in DEMO_KEYS})
-    if len({str(d["schedule"]) for d in parts}) != 1:
+            parts.append({k: data[k] for k in DEMO_KEYS + CANDIDATE_KEYS if k in data.files})
+    from yarn_env.piecing.schedule_action import ScheduleAction
+
+    def recorded(d):   # the decision setup, whatever fields the writer's version had
+        cfg = ScheduleAction.from_dict(json.loads(str(d["schedule"]))).to_dict()
+        return json.dumps({k: v for k, v in cfg.items() if k != "miss_below"}, sort_keys=True)
+    if len({recorded(d) for d in parts}) != 1:
         raise ValueError(f"{list(map(str, paths))}: demonstrations of different schedule actions")
     out = {k: np.concatenate([d[k] for d in parts]) for k in DEMO_KEYS if k != "schedule"}
+    if all(k in d for d in parts for k in CANDIDATE_KEYS) and len({d["cand_x"].shape[1:] for d in parts}) == 1:
+        out.update({k: np.concatenate([d[k] for d in parts]) for k in CANDIDATE_KEYS})
     out["schedule"] = parts[0]["schedule"]
     return out
 

@@ -5,7 +5,8 @@
                            [--n-steps N] [--seed 0] [--eval-freq 2000] [--eval-episodes 10]
                            [--checkpoint-freq 2000] [--verbose 0|1|2] [--tensorboard]
                            [--observe-hook] [--observe-time] [--residual NAME [--residual-scale S]]
-                           [--schedule NAME [--decisions 2 [--miss-below X]] [--demos FILE ...]]
+                           [--schedule NAME [--decisions 2 [--miss-below X]] [--demos FILE ...]
+                            [--demo-episodes N [--demo-seed 1000]]]
                            [--set SECTION.KEY=VALUE ...] [--baseline NAME=RATE ...]
                            [--max-minutes M] [--resume DIR0] [--force]
 
@@ -52,6 +53,8 @@ untrained agent plays nearly the schedule.
 entry below ``X`` chooses a clean miss). ``--demos FILE ...`` (written by
 :mod:`agents.schedule_demos`) first fits the policy to the planner's demonstrations
 (:mod:`agents.bc`, behaviour cloning); ``--steps 0`` then trains no further.
+``--demo-episodes N`` first writes ``N`` of them (seeds ``--demo-seed`` on) to
+``DIR/demos.npz`` and clones those too (an existing file is reused).
 """
 from __future__ import annotations
 
@@ -137,7 +140,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
           max_minutes: float | None = None, hyperparams=None, hp_overrides: dict | None = None,
           checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ, verbose: int = 0,
           baselines: dict | None = None, schedule: str | None = None, decisions: int = 1,
-          miss_below: float | None = None, demos=None, bc_epochs: int = 3000):
+          miss_below: float | None = None, demos=None, bc_epochs: int = 3000,
+          bc_weight_decay: float = 0.0, bc_rounds: int = 0, bc_gate_folds: int = 0):
     """Train and save; returns the trained model.
 
     Hyperparameters come from ``hyperparams`` (a file in rl-zoo3's layout,
@@ -307,7 +311,9 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     else:
         model = cls(hp.policy, venv, seed=seed, verbose=verbose, **hp.algo_kwargs())
     if demos:
-        config["bc"] = _clone(model, venv, decider, demos, bc_epochs, seed)
+        from .bc import clone_files
+        config["bc"] = clone_files(model, venv, decider, demos, bc_epochs, seed, bc_weight_decay,
+                                   bc_rounds, bc_gate_folds, (scene, tuple(overrides), env_kwargs))
         write_config(out, config)
     model.verbose = verbose
     model.set_logger(_logger(out, verbose, tensorboard, rows))
@@ -362,26 +368,6 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
             pass
     model.interrupted = interrupted
     return model
-
-
-def _clone(model, venv, decider, paths, epochs: int, seed: int) -> dict:
-    """Behaviour cloning of ``model`` on the demonstrations ``paths`` (:mod:`agents.bc`);
-    the record for ``config.json``."""
-    import json as _json
-
-    from .bc import clone
-    from .schedule_demos import load_demos
-    demos = load_demos(*paths)
-    recorded = _json.loads(str(demos["schedule"]))
-    mine = decider.to_dict()
-    differ = sorted(k for k in recorded if k not in ("decisions", "miss_below") and recorded[k] != mine.get(k))
-    if differ or decider.decisions != 2:
-        raise ValueError(f"--demos {list(map(str, paths))}: recorded for schedule {recorded}, not for this "
-                         f"run's {mine} (differs in {differ or ['decisions']}; pass --decisions 2)")
-    start = time.perf_counter()
-    stats = clone(model, venv, demos, decider.miss_below is not None, epochs=epochs, seed=seed)
-    return {**stats, "files": [str(p) for p in paths], "epochs": int(epochs),
-            "seconds": round(time.perf_counter() - start, 2)}
 
 
 def _normalized(raw, eval_raw, hp, point):
@@ -501,7 +487,17 @@ def main(argv=None) -> int:
                     help="--decisions 2: a second action whose first entry is below X plays a clean miss")
     ap.add_argument("--demos", nargs="+", metavar="FILE", default=None,
                     help="planner demonstrations (agents.schedule_demos) to clone first (--steps 0: only that)")
+    ap.add_argument("--demo-episodes", type=int, default=0, metavar="N",
+                    help="first plan N demonstrations into OUT/demos.npz (agents.schedule_demos) and clone them")
+    ap.add_argument("--demo-seed", type=int, default=1000, help="seed of the first demonstration (default 1000)")
+    ap.add_argument("--demo-iterations", type=int, default=5, help="the planner's CEM iterations per "
+                    "demonstration (default 5; 0: the start only)")
     ap.add_argument("--bc-epochs", type=int, default=3000, help="full-batch Adam steps of the cloning")
+    ap.add_argument("--bc-weight-decay", type=float, default=0.0, help="AdamW weight decay of the cloning")
+    ap.add_argument("--bc-gate-folds", type=int, default=0, help="with --miss-below: teach the gate "
+                    "where a policy cloned on the other folds hooks (K folds; 0: the planner's outcomes)")
+    ap.add_argument("--bc-rounds", type=int, default=0, help="re-choose each scene's target among its "
+                    "hooked candidates nearest to the fit, and fit again, this many times (agents.bc)")
     ap.add_argument("--residual-scale", metavar="S", type=float, default=None,
                     help="residual scale in (0, 2], default 0.3: env action = clip(base + S * a, -1, 1)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -515,6 +511,20 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.max_minutes is not None and not (args.max_minutes > 0 and np.isfinite(args.max_minutes)):
         ap.error(f"--max-minutes {args.max_minutes}: expected a number of minutes > 0")
+    if args.demo_episodes < 0:
+        ap.error(f"--demo-episodes {args.demo_episodes}: expected an integer >= 0")
+    if args.demo_episodes:
+        path = Path(args.out) / "demos.npz"
+        if not path.is_file():
+            from yarn_env.planning import CEMSettings
+
+            from .schedule_demos import collect
+            path.parent.mkdir(parents=True, exist_ok=True)
+            data = collect(args.scene, args.demo_episodes, args.demo_seed,
+                           CEMSettings(iterations=args.demo_iterations), progress=args.verbose == 0,
+                           env_kwargs={"overrides": tuple(args.overrides)})
+            np.savez_compressed(path, **data)
+        args.demos = [*(args.demos or []), str(path)]
     if args.demos and args.steps == 0:
         args.steps = 0
     elif args.steps is not None and args.steps < 1:
@@ -569,7 +579,8 @@ def main(argv=None) -> int:
                       hp_overrides=hp_overrides, checkpoint_freq=args.checkpoint_freq,
                       verbose=args.verbose, baselines=baselines, schedule=args.schedule,
                       decisions=args.decisions, miss_below=args.miss_below, demos=args.demos,
-                      bc_epochs=args.bc_epochs)
+                      bc_epochs=args.bc_epochs, bc_weight_decay=args.bc_weight_decay,
+                      bc_rounds=args.bc_rounds, bc_gate_folds=args.bc_gate_folds)
     except (FileExistsError, ValueError, YarnEnvError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2

@@ -125,10 +125,14 @@ def test_demos_clone_export_and_evaluate(tmp_path):
     assert data["obs_second"].shape == (2, 33) and (data["evaluations"] == 1).all()
     assert json.loads(str(data["schedule"]))["decisions"] == 2
     np.testing.assert_array_equal(data["action_second"], 0.0)   # the start is the plan
-    run = tmp_path / "run"
+    run = tmp_path / "run"   # the same two demonstrations, planned by agents.train itself
     assert train_cli.main(["--scene", "piecing_random", "--schedule", "table3", "--observe-hook",
-                           "--decisions", "2", "--miss-below", "0", "--demos", str(demos), "--steps", "0",
-                           "--bc-epochs", "300", "--out", str(run)]) == 0
+                           "--decisions", "2", "--miss-below", "0", "--demo-episodes", "2",
+                           "--demo-iterations", "0", "--steps", "0", "--bc-epochs", "300",
+                           "--out", str(run)]) == 0
+    again = schedule_demos.load_demos(run / "demos.npz")
+    for key in ("obs_first", "obs_second", "success", "cand_score"):
+        np.testing.assert_array_equal(again[key], data[key])
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["schedule"]["decisions"] == 2 and cfg["bc"]["demos"] == 2 and cfg["bc"]["loss"] < 1e-3
     for name in ("model.zip", "vecnormalize.pkl"):
@@ -148,3 +152,22 @@ def test_demos_clone_export_and_evaluate(tmp_path):
     env = make_env("piecing_random", agent=str(exported.parent))
     res = evaluate(load_agent(str(exported.parent), env=env), env, episodes=1, seed=1000, progress=False)
     assert res.episodes == 1
+
+
+def test_retarget_picks_the_hooked_candidate_nearest_to_the_fit():
+    from agents.bc import retarget, targets
+    nan = np.nan
+    demos = {"success": np.array([True, False]), "evaluations": np.array([3, 3]),
+             "action_second": np.zeros((2, 12), dtype=np.float32),
+             "obs_first": np.zeros((2, 5), dtype=np.float32), "obs_second": np.ones((2, 5), dtype=np.float32),
+             "cand_x": np.array([[[0.0] * 6, [0.5] * 6, [-0.5] * 6], [[0.9] * 6, [nan] * 6, [nan] * 6]]),
+             "cand_score": np.array([[-3.0, 11.0, 12.0], [12.0, nan, nan]])}
+    fitted = np.zeros((2, 12))
+    fitted[:, 4:] = -0.3
+    out = retarget(demos, fitted)
+    cols = [5, 6, 7, 9, 10, 11]
+    np.testing.assert_array_equal(out["action_second"][0, cols], -0.5)  # hooked, nearest to -0.3
+    np.testing.assert_array_equal(out["action_second"][1], 0.0)          # not hooked: kept
+    obs, tgt, w = targets(out, gate=True)
+    assert obs.shape == (4, 5) and w[:2, :4].all() and not w[:2, 4:].any()   # reset: a[:4] = 0
+    assert tgt[2, 0] == 1.0 and tgt[3, 0] == -1.0 and w[3, 4:].sum() == 0    # gate, no action fit
