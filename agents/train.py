@@ -5,7 +5,8 @@
                            [--n-steps N] [--seed 0] [--eval-freq 2000] [--eval-episodes 10]
                            [--checkpoint-freq 2000] [--verbose 0|1|2] [--tensorboard]
                            [--observe-hook] [--observe-time] [--residual NAME [--residual-scale S]]
-                           [--schedule NAME]
+                           [--schedule NAME [--decisions 2 [--miss-below X]] [--demos FILE ...]
+                            [--demo-episodes N [--demo-seed 1000]]]
                            [--set SECTION.KEY=VALUE ...] [--baseline NAME=RATE ...]
                            [--max-minutes M] [--resume DIR0] [--force]
 
@@ -47,6 +48,13 @@ the environment receives ``clip(base(t) + S * a, -1, 1)``, ``S =
 (``log_std_init = -1`` unless the file's ``policy_kwargs`` sets it), so the
 untrained agent plays nearly the schedule.
 ``--set`` changes the scene like ``yarn-env --set`` (recorded in config.json).
+``--decisions 2`` makes a schedule policy act twice (at reset and at the end of phase 0,
+:mod:`yarn_env.piecing.schedule_action`; ``--miss-below X``: its second action's first
+entry below ``X`` chooses a clean miss). ``--demos FILE ...`` (written by
+:mod:`agents.schedule_demos`) first fits the policy to the planner's demonstrations
+(:mod:`agents.bc`, behaviour cloning); ``--steps 0`` then trains no further.
+``--demo-episodes N`` first writes ``N`` of them (seeds ``--demo-seed`` on) to
+``DIR/demos.npz`` and clones those too (an existing file is reused).
 """
 from __future__ import annotations
 
@@ -131,7 +139,9 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
           residual: str | None = None, residual_scale: float | None = None,
           max_minutes: float | None = None, hyperparams=None, hp_overrides: dict | None = None,
           checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ, verbose: int = 0,
-          baselines: dict | None = None, schedule: str | None = None):
+          baselines: dict | None = None, schedule: str | None = None, decisions: int = 1,
+          miss_below: float | None = None, demos=None, bc_epochs: int = 3000,
+          bc_weight_decay: float = 0.0, bc_rounds: int = 0, bc_gate_folds: int = 0):
     """Train and save; returns the trained model.
 
     Hyperparameters come from ``hyperparams`` (a file in rl-zoo3's layout,
@@ -206,9 +216,12 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         from yarn_env.piecing.env import DEFAULT_SCENE
         scene = str(DEFAULT_SCENE)
     scene = str(resolve_scene(scene))  # a bundled name: its file (recorded in config.json)
+    if demos and (schedule is None or resume is not None or algo != "ppo"):
+        raise ValueError("--demos: behaviour cloning of a new PPO schedule policy (--schedule, no --resume)")
     hp = load_hyperparams(algo, ENV_ID, hyperparams,
-                          {**(hp_overrides or {}), "n_timesteps": steps, "n_envs": n_envs, "n_steps": n_steps})
-    steps, n_envs = hp.n_timesteps, hp.n_envs
+                          {**(hp_overrides or {}), "n_timesteps": steps or None, "n_envs": n_envs,
+                           "n_steps": n_steps})
+    steps, n_envs = (0 if demos and steps == 0 else hp.n_timesteps), hp.n_envs
     out = Path(out)
     same = resume is not None and out.resolve() == Path(resume).resolve()
     if (out / "model.zip").exists() and not force and not same:
@@ -280,7 +293,11 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         from yarn_env.piecing.schedule_action import ScheduleAction
         from yarn_env.piecing.env import YarnPiecingEnv
         probe = YarnPiecingEnv(scene, overrides=tuple(overrides), **env_kwargs)
-        vec["decider"] = decider = ScheduleAction.for_env(probe, schedule, translate=bool(observe_hook))
+        try:
+            vec["decider"] = decider = ScheduleAction.for_env(probe, schedule, translate=bool(observe_hook),
+                                                              decisions=decisions, miss_below=miss_below)
+        except SceneError as exc:
+            raise ValueError(f"--decisions {decisions} / --miss-below {miss_below}: {exc}") from None
         probe.close()
         config["schedule"] = decider.to_dict()
         write_config(out, config)
@@ -293,6 +310,11 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         config["resumed_at"] = int(model.num_timesteps)
     else:
         model = cls(hp.policy, venv, seed=seed, verbose=verbose, **hp.algo_kwargs())
+    if demos:
+        from .bc import clone_files
+        config["bc"] = clone_files(model, venv, decider, demos, bc_epochs, seed, bc_weight_decay,
+                                   bc_rounds, bc_gate_folds, (scene, tuple(overrides), env_kwargs))
+        write_config(out, config)
     model.verbose = verbose
     model.set_logger(_logger(out, verbose, tensorboard, rows))
 
@@ -316,7 +338,9 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     start = time.perf_counter()
     interrupted = False
     try:
-        model.learn(total_timesteps=steps, callback=CallbackList(callbacks), reset_num_timesteps=point is None)
+        if steps > 0:
+            model.learn(total_timesteps=steps, callback=CallbackList(callbacks),
+                        reset_num_timesteps=point is None)
     except KeyboardInterrupt:
         interrupted = True
         log.warning("interrupted at %d steps: saving the model, normalization and config.json",
@@ -457,6 +481,23 @@ def main(argv=None) -> int:
     ap.add_argument("--schedule", metavar="NAME", default=None,
                     help=f"train a schedule policy about this start, one of {sorted(SCHEDULES)}: its "
                     "first action decides the episode's schedule (steps count episodes)")
+    ap.add_argument("--decisions", type=int, choices=(1, 2), default=1,
+                    help="schedule policy: 1 decides at reset; 2 also at the end of phase 0 (default 1)")
+    ap.add_argument("--miss-below", metavar="X", type=float, default=None,
+                    help="--decisions 2: a second action whose first entry is below X plays a clean miss")
+    ap.add_argument("--demos", nargs="+", metavar="FILE", default=None,
+                    help="planner demonstrations (agents.schedule_demos) to clone first (--steps 0: only that)")
+    ap.add_argument("--demo-episodes", type=int, default=0, metavar="N",
+                    help="first plan N demonstrations into OUT/demos.npz (agents.schedule_demos) and clone them")
+    ap.add_argument("--demo-seed", type=int, default=1000, help="seed of the first demonstration (default 1000)")
+    ap.add_argument("--demo-iterations", type=int, default=5, help="the planner's CEM iterations per "
+                    "demonstration (default 5; 0: the start only)")
+    ap.add_argument("--bc-epochs", type=int, default=3000, help="full-batch Adam steps of the cloning")
+    ap.add_argument("--bc-weight-decay", type=float, default=0.0, help="AdamW weight decay of the cloning")
+    ap.add_argument("--bc-gate-folds", type=int, default=0, help="with --miss-below: teach the gate "
+                    "where a policy cloned on the other folds hooks (K folds; 0: the planner's outcomes)")
+    ap.add_argument("--bc-rounds", type=int, default=0, help="re-choose each scene's target among its "
+                    "hooked candidates nearest to the fit, and fit again, this many times (agents.bc)")
     ap.add_argument("--residual-scale", metavar="S", type=float, default=None,
                     help="residual scale in (0, 2], default 0.3: env action = clip(base + S * a, -1, 1)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -470,7 +511,25 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     if args.max_minutes is not None and not (args.max_minutes > 0 and np.isfinite(args.max_minutes)):
         ap.error(f"--max-minutes {args.max_minutes}: expected a number of minutes > 0")
-    for flag, value in (("--steps", args.steps), ("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
+    if args.demo_episodes < 0:
+        ap.error(f"--demo-episodes {args.demo_episodes}: expected an integer >= 0")
+    if args.demo_episodes:
+        path = Path(args.out) / "demos.npz"
+        if not path.is_file():
+            from yarn_env.planning import CEMSettings
+
+            from .schedule_demos import collect
+            path.parent.mkdir(parents=True, exist_ok=True)
+            data = collect(args.scene, args.demo_episodes, args.demo_seed,
+                           CEMSettings(iterations=args.demo_iterations), progress=args.verbose == 0,
+                           env_kwargs={"overrides": tuple(args.overrides)})
+            np.savez_compressed(path, **data)
+        args.demos = [*(args.demos or []), str(path)]
+    if args.demos and args.steps == 0:
+        args.steps = 0
+    elif args.steps is not None and args.steps < 1:
+        ap.error(f"--steps {args.steps}: expected a positive integer (0 only with --demos)")
+    for flag, value in (("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
                         ("--eval-episodes", args.eval_episodes)):
         if value is not None and value < 1:
             ap.error(f"{flag} {value}: expected a positive integer")
@@ -518,7 +577,10 @@ def main(argv=None) -> int:
                       residual=args.residual, residual_scale=args.residual_scale,
                       max_minutes=args.max_minutes, hyperparams=args.hyperparams,
                       hp_overrides=hp_overrides, checkpoint_freq=args.checkpoint_freq,
-                      verbose=args.verbose, baselines=baselines, schedule=args.schedule)
+                      verbose=args.verbose, baselines=baselines, schedule=args.schedule,
+                      decisions=args.decisions, miss_below=args.miss_below, demos=args.demos,
+                      bc_epochs=args.bc_epochs, bc_weight_decay=args.bc_weight_decay,
+                      bc_rounds=args.bc_rounds, bc_gate_folds=args.bc_gate_folds)
     except (FileExistsError, ValueError, YarnEnvError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2
