@@ -69,9 +69,11 @@ class ValidityMonitor:
     def _gradients(self, q) -> np.ndarray:
         return q.reshape(self.n_nodes, -1)[:, 3:6]
 
-    def _bounds(self, q) -> tuple:
+    def bounds(self, q) -> tuple:
         """``(peak (n,), element (n,), turn (n,))`` of the states ``q (n, n_dof)``
-        (:func:`~yarn_env.validity_kernels.frame_bounds`, from the last observed ``r_x``)."""
+        (:func:`~yarn_env.validity_kernels.frame_bounds`, from the last observed ``r_x``):
+        what :meth:`first_invalid` and :meth:`observe_frames` take as ``bounds`` to share
+        one evaluation."""
         n = q.shape[0]
         peak, k_el, turn = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n)
         prev = self._rx if self._rx is not None else self._no_rx
@@ -79,10 +81,11 @@ class ValidityMonitor:
                      peak, k_el, turn)
         return peak, k_el, turn
 
-    def first_invalid(self, q) -> int:
+    def first_invalid(self, q, bounds=None) -> int:
         """Index of the first of the states ``q (n_frames, n_dof)`` beyond
-        :data:`STRAIN_LIMIT`, ``n_frames`` if none (the bounds are not updated)."""
-        bad = np.flatnonzero(self._bounds(q)[0] > STRAIN_LIMIT)
+        :data:`STRAIN_LIMIT`, ``n_frames`` if none (the bounds are not updated);
+        ``bounds``: :meth:`bounds` of ``q``, if in hand."""
+        bad = np.flatnonzero((self.bounds(q) if bounds is None else bounds)[0] > STRAIN_LIMIT)
         return int(bad[0]) if bad.size else q.shape[0]
 
     def observe(self, state, step: int = 0) -> None:
@@ -90,14 +93,16 @@ class ValidityMonitor:
         :class:`~yarn_env.errors.ValidityError` beyond :data:`STRAIN_LIMIT`."""
         self.observe_frames(np.array([state.t]), state.q[None], state.v[None], step)
 
-    def observe_frames(self, t, q, v, step: int) -> None:
+    def observe_frames(self, t, q, v, step: int, bounds=None) -> None:
         """:meth:`observe` for consecutive accepted states ``t (n,)`` [s], ``q, v (n, n_dof)``,
         the first of them after accepted step ``step``; raises at the first state beyond
-        :data:`STRAIN_LIMIT`, the bounds updated up to it."""
+        :data:`STRAIN_LIMIT`, the bounds updated up to it. ``bounds``: :meth:`bounds` of
+        ``q`` (or of states that ``q`` begins), if in hand."""
         n = q.shape[0]
         if n == 0:
             return
-        peak, k_el, turn = self._bounds(q)
+        peak, k_el, turn = (self.bounds(q) if bounds is None
+                            else tuple(b[:n] for b in bounds))
         over = np.flatnonzero(peak > STRAIN_LIMIT)
         last = int(over[0]) if over.size else n - 1
         if self.check_steps and self._rx is not None:

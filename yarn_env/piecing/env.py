@@ -362,11 +362,13 @@ class YarnPiecingEnv(gym.Env):
         if n == 0:
             return False
         frames = np.matmul(self.sampler.W, rec.q[:n].reshape(n, -1, 3))   # (n, n_samples, 3)
-        stop = self.validity.first_invalid(rec.q[:n])
+        bounds = self.validity.bounds(rec.q[:n])
+        stop = self.validity.first_invalid(rec.q[:n], bounds)
         first = self.integrator.steps - n + 1
         hit = self.task.observe_substeps(frames[:stop], rec.t[:stop]) if stop else None
         last = n - 1 if hit is None and stop == n else (hit if hit is not None else stop)
-        self.validity.observe_frames(rec.t[:last + 1], rec.q[:last + 1], rec.v[:last + 1], first)
+        self.validity.observe_frames(rec.t[:last + 1], rec.q[:last + 1], rec.v[:last + 1], first,
+                                     bounds)
         self._points[...] = frames[last]
         if hit is None:
             return False
