@@ -134,6 +134,7 @@ def crossfit_go(model, vecnormalize, demos: dict, decider, env, folds: int = 5, 
     import copy
 
     from yarn_env.policy import PolicyAgent
+    from .episodes import run_episode
     from .runs import NormalizedPolicy
     n = len(demos["seeds"])
     fold = np.arange(n) % folds
@@ -146,14 +147,7 @@ def crossfit_go(model, vecnormalize, demos: dict, decider, env, folds: int = 5, 
         agent = PolicyAgent(NormalizedPolicy(model, vecnormalize, {"schedule": decider.to_dict()}),
                             env.control_dt, env.v_max)
         for i in np.flatnonzero(~keep):
-            obs, _ = env.reset(seed=int(demos["seeds"][i]))
-            agent.reset()
-            done = False
-            while not done:
-                a, _ = agent.predict(obs)
-                obs, _, te, tr, info = env.step(a)
-                done = te or tr
-            go[i] = bool(info.get("is_success"))
+            go[i] = run_episode(agent, env, int(demos["seeds"][i]))[0]["success"]
         model.policy.load_state_dict(saved)
     return go
 

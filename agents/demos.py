@@ -66,6 +66,33 @@ def collect_demos(scene: str | None, episodes: int, seed: int = 0,
     }
 
 
+def demos_out(ap: argparse.ArgumentParser, value: str, force: bool) -> Path:
+    """The ``--out`` path of a demonstrations command: an ``.npz`` file, not overwritten
+    unless ``force`` (``ap.error`` otherwise)."""
+    out = Path(value)
+    if out.suffix != ".npz":
+        ap.error(f"--out {value!r}: expected a file name ending in .npz")
+    if out.exists() and not force:
+        ap.error(f"--out {value!r} exists: pass --force to overwrite it")
+    return out
+
+
+def collect_and_save(prog: str, out: Path, collect, summary) -> int:
+    """Run ``collect()`` (the demonstrations' arrays), write them to ``out`` and print
+    ``summary(demos)`` with the wall time; 0, or 2 with the error on a bad scene or setting."""
+    from yarn_env.errors import YarnEnvError
+    start = time.perf_counter()
+    try:
+        demos = collect()
+    except (YarnEnvError, ValueError) as exc:
+        print(f"{prog}: error: {exc}", file=sys.stderr)
+        return 2
+    out.parent.mkdir(parents=True, exist_ok=True)
+    np.savez_compressed(out, **demos)
+    print(f"wrote {out}: {summary(demos)}, {time.perf_counter() - start:.1f} s")
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.demos", description=__doc__.split("\n\n")[0])
     ap.add_argument("--scene", default=None, help="scene file (default: the bundled piecing scene)")
@@ -86,26 +113,15 @@ def main(argv=None) -> int:
         ap.error(f"--iterations {args.iterations}: expected an integer >= 0")
     if args.elites > args.population:
         ap.error(f"--elites {args.elites}: expected at most --population ({args.population})")
-    out = Path(args.out)
-    if out.suffix != ".npz":
-        ap.error(f"--out {args.out!r}: expected a file name ending in .npz")
-    if out.exists() and not args.force:
-        ap.error(f"--out {args.out!r} exists: pass --force to overwrite it")
+    out = demos_out(ap, args.out, args.force)
     settings = PlannerSettings(population=args.population, elites=args.elites,
                                iterations=args.iterations)
-    from yarn_env.errors import YarnEnvError
-    start = time.perf_counter()
-    try:
-        demos = collect_demos(args.scene, args.episodes, args.seed, settings, args.workers,
-                              args.ray_address)
-    except (YarnEnvError, ValueError) as exc:
-        print(f"demos: error: {exc}", file=sys.stderr)
-        return 2
-    out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out, **demos)
-    print(f"wrote {out}: {args.episodes} episodes, {len(demos['actions'])} (observation, action) "
-          f"pairs, {demos['success'].mean():.0%} hooked, {time.perf_counter() - start:.1f} s")
-    return 0
+    return collect_and_save(
+        "demos", out,
+        lambda: collect_demos(args.scene, args.episodes, args.seed, settings, args.workers,
+                              args.ray_address),
+        lambda demos: f"{args.episodes} episodes, {len(demos['actions'])} (observation, action) "
+                      f"pairs, {demos['success'].mean():.0%} hooked")
 
 
 if __name__ == "__main__":

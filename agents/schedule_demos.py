@@ -37,10 +37,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
-from pathlib import Path
 
 import numpy as np
+
+from .demos import collect_and_save, demos_out
 
 DEMO_KEYS = ("seeds", "obs_first", "obs_second", "action_second", "success", "contact",
              "clearance_m", "base_success", "base_contact", "evaluations", "schedule")
@@ -182,24 +182,14 @@ def main(argv=None) -> int:
     ap.add_argument("--iterations", type=int, default=d.iterations)
     ap.add_argument("--batch", type=int, default=1, help="candidates played at once (vector env)")
     args = ap.parse_args(argv)
-    out = Path(args.out)
-    if out.suffix != ".npz":
-        ap.error(f"--out {args.out!r}: expected a file name ending in .npz")
-    if out.exists() and not args.force:
-        ap.error(f"--out {args.out!r} exists: pass --force to overwrite it")
-    from yarn_env.errors import YarnEnvError
-    start = time.perf_counter()
-    try:
-        settings = CEMSettings(population=args.population, elites=args.elites, iterations=args.iterations)
-        demos = collect(args.scene, args.episodes, args.seed, settings, args.batch)
-    except (YarnEnvError, ValueError) as exc:
-        print(f"schedule_demos: error: {exc}", file=sys.stderr)
-        return 2
-    out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out, **demos)
-    print(f"wrote {out}: {args.episodes} episodes, {demos['success'].mean():.0%} hooked by the plan, "
-          f"{demos['base_success'].mean():.0%} by Table 3 translated, {time.perf_counter() - start:.1f} s")
-    return 0
+    out = demos_out(ap, args.out, args.force)
+    return collect_and_save(
+        "schedule_demos", out,
+        lambda: collect(args.scene, args.episodes, args.seed,
+                        CEMSettings(population=args.population, elites=args.elites,
+                                    iterations=args.iterations), args.batch),
+        lambda demos: f"{args.episodes} episodes, {demos['success'].mean():.0%} hooked by the "
+                      f"plan, {demos['base_success'].mean():.0%} by Table 3 translated")
 
 
 if __name__ == "__main__":
