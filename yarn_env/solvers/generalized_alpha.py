@@ -35,10 +35,10 @@ band LU, as the reference the tests compare it with):
   at the last accepted state and follow the linearized strains of the corrections
   (:func:`~yarn_env.physics.fused.fused_iterate`). The converged step is the
   same; what changes is the path. A prediction stretches a turning yarn by the
-  square of its turn, and the stiff axial force of that stretch (20 N against 0.2 N
-  at the solution, measured on a random-action step of the piecing scene) made the
-  exact Newton matrix a poor model of the step: 4-5 corrections where the mixed one
-  needs 2;
+  square of its turn, and the stiff axial force of that stretch (12-292 N at the
+  prediction against 0.0015-0.17 N at the solution, ``benchmarks/newton_mip.py`` on
+  random-action steps of the piecing scene) made the exact Newton matrix a poor model
+  of the step: 4-5 corrections where the mixed one needs 2;
 - a correction beyond ``max_correction`` is shortened by a
   Levenberg-Marquardt shift of the Newton matrix;
 - the iteration has converged when a correction is at most ``newton_tol``
