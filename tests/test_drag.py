@@ -262,3 +262,55 @@ def test_no_drag_term_without_drag():
         "ends": {"start": "free", "end": "free"},
     })
     assert not any(t.name == "drag" for t in build_model(scene).terms)
+
+
+@pytest.mark.parametrize("model", ["paper", "crossflow"])
+def test_tangent_ratio_bounds_the_damping_against_the_mass(model):
+    """The velocity part of ``tangent_ratio`` bounds ``cv dQ/dv`` against the mass: the
+    largest singular value of ``L^-1 (cv C) L^-T`` (``M = L L^T`` on the free coordinates)
+    is at most the ratio (a Rayleigh quotient: the beam's mass is the centre line's plus its
+    section inertia), and within a factor 10 of it (the bound is not vacuous)."""
+    m, term = make_model(model, WIND, start="clamped", end="free")
+    M = m.mass.to_dense()
+    L = np.linalg.cholesky(M)
+    for seed in range(4):
+        q, v = random_state(m, np.random.default_rng(seed), speed=3.0)
+        _, Kv = term.element_jacobians(q, v)
+        cv = 1.3e-3
+        C = cv * assemble(m, Kv)[np.ix_(m.free, m.free)]
+        X = np.linalg.solve(L, np.linalg.solve(L, C.T).T)
+        sigma = np.linalg.norm(X, 2)
+        ratio = term.tangent_ratio(q, v, 0.0, cv)
+        assert sigma <= ratio * (1 + 1e-12)
+        assert ratio < 10 * sigma
+
+
+def test_newton_matrix_leaves_a_negligible_drag_tangent_out():
+    """Below ``tangent_tol`` a dynamic Newton matrix gets nothing from the drag, above it
+    (a 100x faster yarn) the exact Jacobian, the compiled sum as the term; a static matrix
+    (``cv = 0``) always gets it."""
+    m, term = make_model("paper", None, start="clamped", end="free")
+    q, v0 = random_state(m, np.random.default_rng(5), speed=0.5)
+    cq, cv = 1e-6, 1e-3
+    free = np.ix_(m.free, m.free)
+    for v, keep in ((v0, False), (100.0 * v0, True)):
+        assert (term.tangent_ratio(q, v, cq, cv) > term.tangent_tol) == keep
+        band = m.new_band()
+        band.zero()
+        term.add_jacobian(q, v, 0.0, cq, cv, band)
+        Kq, Kv = term.element_jacobians(q, v)
+        full = -(cq * assemble(m, Kq) + cv * assemble(m, Kv))[free]
+        if keep:
+            assert relerr(band.to_dense(), full) < 1e-13
+        else:
+            assert np.abs(full).max() > 0 and not band.to_dense().any()
+        fused, by_term = m.new_band(), m.new_band()
+        m.newton_matrix(fused, q, v, 0.0, 1.0, cq, cv)
+        by_term.copy_scaled_from(m.mass, 1.0)
+        for t in m.terms:
+            t.add_jacobian(q, v, 0.0, cq, cv, by_term)
+        assert relerr(fused.to_dense(), by_term.to_dense()) < 1e-13
+    band.zero()
+    term.add_jacobian(q, v0, 0.0, 0.37, 0.0, band)
+    Kq, _ = term.element_jacobians(q, v0)
+    assert relerr(band.to_dense(), -(0.37 * assemble(m, Kq))[free]) < 1e-13

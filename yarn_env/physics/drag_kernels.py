@@ -226,6 +226,71 @@ def drag_power(q, v, n_el, S, sx, w, paper, crossflow, wind):
 
 
 @njit(**INNER)
+def _frobenius(G):
+    s = 0.0
+    for i in range(3):
+        for j in range(3):
+            s += G[i, j] * G[i, j]
+    return math.sqrt(s)
+
+
+@njit(**INNER)
+def _drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu, slope):
+    """How much the drag's Jacobian moves a dynamic Newton matrix ``M + cv C + cq K``:
+    ``max_p (|cv| |dg/du| + |cq| |dg/da| slope) / mu`` over the points [-].
+
+    The velocity part bounds the generalized eigenvalues of ``cv dQ/dv`` against the
+    centre line's mass ``mu int S^T S dx`` (a Rayleigh quotient with the point's spectral
+    norm ``|dg/du|``; the beam's mass adds its section inertia on top, which only lowers
+    them); the position part is an estimate, ``slope`` [1/m] standing for ``|r_x| / |r|``
+    of a correction. The paper's law takes the closed bounds ``|dg/du| <= 2 c |a| |u|``,
+    ``|dg/da| <= c |u|^2``; the cross flow the Frobenius norms of its exact Jacobians."""
+    nk = S.shape[1]
+    stride = 3 * nk // 2
+    worst = 0.0
+    if paper is not None:
+        c = paper[0]
+        for e in range(n_el):
+            base = stride * e
+            for p in range(w.shape[0]):
+                a0 = a1 = a2 = 0.0
+                u0 = -wind[0]
+                u1 = -wind[1]
+                u2 = -wind[2]
+                for k in range(nk):
+                    j = base + 3 * k
+                    sk = S[p, k]
+                    xk = sx[p, k]
+                    a0 += xk * q[j]
+                    a1 += xk * q[j + 1]
+                    a2 += xk * q[j + 2]
+                    u0 += sk * v[j]
+                    u1 += sk * v[j + 1]
+                    u2 += sk * v[j + 2]
+                ua = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
+                aa = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+                worst = max(worst, c * ua * (2.0 * abs(cv) * aa + abs(cq) * ua * slope))
+    if crossflow is not None:
+        a = np.empty(3)
+        u = np.empty(3)
+        g = np.empty(3)
+        Gu = np.empty((3, 3))
+        Ga = np.empty((3, 3))
+        for e in range(n_el):
+            base = stride * e
+            for p in range(w.shape[0]):
+                _crossflow_point(q, v, base, S[p], sx[p], wind, crossflow, a, u, g, Gu, Ga)
+                worst = max(worst, abs(cv) * _frobenius(Gu) + abs(cq) * _frobenius(Ga) * slope)
+    return worst / mu
+
+
+@njit(cache=CACHE)
+def drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu, slope):
+    """:func:`_drag_tangent_ratio` for Python callers."""
+    return _drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu, slope)
+
+
+@njit(**INNER)
 def _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, free_index, ab, off):
     """Add ``-cq dQ/dq - cv dQ/dv`` on the free coordinates into band ``ab``.
 

@@ -68,6 +68,15 @@ from ..kernels import INNER
 from .base import ForceTerm
 
 EPS_VELOCITY = 1e-12   #: regularization of velocity norms [m/s]
+#: a dynamic Newton matrix leaves the drag's Jacobian out where it moves the matrix by less
+#: than this fraction of the inertia (:func:`~yarn_env.physics.drag_kernels.drag_tangent_ratio`):
+#: Newton then converges to the same step, its corrections contracting by about this factor
+#: more (a chord iteration)
+TANGENT_TOL = 0.01
+#: Gauss points per element: under the environment's random commands (15 control steps,
+#: paper_piecing, dt 2e-3 s) 3 points move the final nodes by 0.2 um from 6 points, 2 points
+#: by 7 um, against 78 um between dt 1e-3 and 2e-3 s
+POINTS = 3
 MODELS = ("paper", "crossflow")
 
 
@@ -80,7 +89,9 @@ def crossflow_cd(re):
 class DragData(NamedTuple):
     """The compiled part of :class:`DragTerm`: centre-line shape functions ``S`` and slopes
     ``sx`` ``(n_gp, n_shape)`` at the points, line weights ``w (n_gp,)`` [m], the parameters
-    of the model in use (``paper`` or ``crossflow``, the other None) and ``wind (3,)`` [m/s]."""
+    of the model in use (``paper`` or ``crossflow``, the other None), ``wind (3,)`` [m/s],
+    and the rule that leaves the Jacobian out: the mass per length ``mu`` [kg/m] (0: never),
+    the slope scale ``slope`` [1/m] and the tolerance ``tol`` [-] (:data:`TANGENT_TOL`)."""
 
     S: np.ndarray
     sx: np.ndarray
@@ -88,6 +99,9 @@ class DragData(NamedTuple):
     paper: Optional[np.ndarray]
     crossflow: Optional[np.ndarray]
     wind: np.ndarray
+    mu: float
+    slope: float
+    tol: float
 
 
 @njit(**INNER)
@@ -96,8 +110,18 @@ def _force(q, v, n_el, d, out):
 
 
 @njit(**INNER)
+def _negligible(q, v, n_el, d, cq, cv):
+    """True where a dynamic Newton matrix (``cv != 0``, unit mass coefficient) may leave the
+    drag's Jacobian out: it moves the matrix by at most ``d.tol`` of the inertia."""
+    if cv == 0.0 or d.mu <= 0.0:
+        return False
+    return dk._drag_tangent_ratio(q, v, n_el, d.S, d.sx, d.w, d.paper, d.crossflow, d.wind,
+                                  cq, cv, d.mu, d.slope) <= d.tol
+
+
+@njit(**INNER)
 def _matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
-    if cq != 0.0 or cv != 0.0:
+    if (cq != 0.0 or cv != 0.0) and not _negligible(q, v, n_el, d, cq, cv):
         dk._drag_add_jacobian(q, v, n_el, d.S, d.sx, d.w, d.paper, d.crossflow, d.wind, cq, cv,
                               free_index, ab, off)
 
@@ -125,7 +149,11 @@ class DragTerm(ForceTerm):
     wind : (3,) [m/s]
         Uniform air velocity.
     n_gp : int
-        Gauss points per element along the centre line.
+        Gauss points per element along the centre line (:data:`POINTS`).
+    linear_density : float [kg/m]
+        The yarn's mass per length: a dynamic Newton matrix leaves the drag's Jacobian out
+        where it is below ``tangent_tol`` of the inertia (0: always in).
+    tangent_tol : float [-]
     element : :class:`~yarn_env.physics.elements.ElementKind`
         Whose centre-line shape functions the drag is integrated with.
     """
@@ -136,8 +164,8 @@ class DragTerm(ForceTerm):
 
     def __init__(self, n_el: int, l: float, diameter: float, model: str = "paper",
                  C_r: float = 0.34, C_t: float = 0.01, air_density: float = 1.2,
-                 air_viscosity: float = 1.5e-5, wind=(0.0, 0.0, 0.0), n_gp: int = 4, *,
-                 element):
+                 air_viscosity: float = 1.5e-5, wind=(0.0, 0.0, 0.0), n_gp: int = POINTS, *,
+                 element, linear_density: float = 0.0, tangent_tol: float = TANGENT_TOL):
         if model not in MODELS:
             raise ValueError(f"drag model must be one of {sorted(MODELS)}, got {model!r}")
         self.n_el = int(n_el)
@@ -165,15 +193,33 @@ class DragTerm(ForceTerm):
         self.w = np.ascontiguousarray(wg * self.l)          # line weights [m]
         ne = 2 * self.node_dof
         self._ke = np.zeros((self.n_el, ne, ne))
+        self.linear_density = float(linear_density)
+        self.tangent_tol = float(tangent_tol)
+        # a correction's slope over its size: 1.5 / l for the Hermite functions' position
+        # part, with margin for the slope coordinates
+        self.slope = 6.0 / self.l
 
     def fused_data(self):
-        return DragData(self.S, self.sx, self.w, *self._laws, self.wind)
+        return DragData(self.S, self.sx, self.w, *self._laws, self.wind, self.linear_density,
+                        self.slope, self.tangent_tol)
+
+    def tangent_ratio(self, q, v, cq, cv) -> float:
+        """How much the drag's Jacobian moves the Newton matrix ``M + cv C + cq K``, as a
+        fraction of the inertia (:func:`~yarn_env.physics.drag_kernels.drag_tangent_ratio`;
+        inf without ``linear_density``)."""
+        if self.linear_density <= 0.0:
+            return np.inf
+        return float(dk.drag_tangent_ratio(q, v, self.n_el, self.S, self.sx, self.w, *self._laws,
+                                           self.wind, float(cq), float(cv), self.linear_density,
+                                           self.slope))
 
     def add_force(self, q, v, t, out):
         dk.drag_force(q, v, self.n_el, self.S, self.sx, self.w, *self._laws, self.wind, out)
 
     def add_jacobian(self, q, v, t, cq, cv, band):
         if cq == 0.0 and cv == 0.0:
+            return
+        if cv != 0.0 and self.tangent_ratio(q, v, cq, cv) <= self.tangent_tol:
             return
         dk.drag_add_jacobian(q, v, self.n_el, self.S, self.sx, self.w, *self._laws, self.wind,
                              float(cq), float(cv), band.free_index, band.ab, band.off)
@@ -211,7 +257,7 @@ def build_drag(spec, scene, n_el: int, l: float, element) -> DragTerm:
     on ``element`` (an :class:`~yarn_env.physics.elements.ElementKind`)."""
     return DragTerm(n_el, l, scene.yarn.diameter, spec.model, C_r=spec.C_r, C_t=spec.C_t,
                     air_density=spec.air_density, air_viscosity=spec.air_viscosity,
-                    wind=spec.wind, element=element)
+                    wind=spec.wind, element=element, linear_density=scene.yarn.linear_density)
 
 
 @dataclass(frozen=True)
