@@ -178,7 +178,9 @@ def test_paper_piecing_continuum_without_step_failures(drag):
 
 @pytest.mark.parametrize("viscosity", ["continuum", "axial", "relaxation"])
 def test_fused_evaluation_equals_the_sum_of_the_terms(viscosity, rng):
-    """The one-call force and Newton matrix equal the term-by-term sums bit for bit."""
+    """The one-call force and Newton matrix equal the term-by-term sums: bit for bit where
+    every term has its own part, to round-off where the cable's elastic and Kelvin-Voigt
+    terms are one joint part (``"continuum"``, ``"axial"``)."""
     from yarn_env.scene import load_scene
     sc = load_scene("scenes/paper_piecing.toml", [f'effects.viscosity.model="{viscosity}"',
                                                   'yarn.nu_LT=0.3', 'yarn.nu_TT=0.3'])
@@ -195,8 +197,12 @@ def test_fused_evaluation_equals_the_sum_of_the_terms(viscosity, rng):
     Qt = m.force(q, v, 0.0)
     bt = m.new_band()
     m.newton_matrix(bt, q, v, 0.0, 1.0, 2e-7, 8e-4)
-    np.testing.assert_array_equal(Qf, Qt)
-    np.testing.assert_array_equal(bf.ab, bt.ab)
+    if viscosity == "relaxation":
+        np.testing.assert_array_equal(Qf, Qt)
+        np.testing.assert_array_equal(bf.ab, bt.ab)
+    else:
+        assert np.abs(Qf - Qt).max() <= 1e-14 * np.abs(Qt).max()
+        assert np.abs(bf.ab - bt.ab).max() <= 1e-14 * np.abs(bt.ab).max()
 
 
 def test_the_relaxation_term_holds_no_run_data(rng):
@@ -220,3 +226,52 @@ def test_the_relaxation_term_holds_no_run_data(rng):
     f2 = m.force(q, v, 0.0, aux=a2)
     assert np.any(f1 != f2)
     np.testing.assert_array_equal(m.force(q, v, 0.0, aux=a1), f1)
+
+
+@pytest.mark.parametrize("bending", ["vector", "objective"])
+@pytest.mark.parametrize("viscosity", ["continuum", "axial"])
+def test_joint_viscoelastic_part_equals_the_two_terms(viscosity, bending, rng):
+    """The cable's elastic and Kelvin-Voigt terms are one compiled part (one pass over the
+    points); its force, its exact Newton matrix and the mixed integration point matrix
+    (axial forces linearized along a correction) equal the two terms' to round-off."""
+    from yarn_env.physics import cable_kernels as cb
+    from yarn_env.physics.kernels import scatter_elements
+    from yarn_env.scene import load_scene
+    sc = load_scene("scenes/paper_piecing.toml", [f'effects.viscosity.model="{viscosity}"',
+                                                  f'effects.viscosity.bending="{bending}"'])
+    m = build_model(sc)
+    names = [type(p).__name__ for p in m.fused.data()[1]]
+    assert names == ["CableViscoelasticData", "LoadData", "DragData"]
+    el, kv = (next(t for t in m.terms if t.name == n) for n in ("elastic", "viscosity"))
+    q = m.q0 + 1e-3 * rng.standard_normal(m.n_dof)
+    v = 0.3 * rng.standard_normal(m.n_dof)
+    dx = 1e-2 * rng.standard_normal(m.free.size)
+    cq, cv = 2e-7, 8e-4
+    fi = m.new_band().free_index
+    for mode in (0, 1, 2):
+        m.newton_iterate(q, v, dx, cq, cv, mode)
+        fused = m.new_band()
+        m.newton_matrix(fused, q, v, 0.0, 1.0, cq, cv)
+        # the two terms with their own axial iterates
+        ax = el.quad.ax[0]
+        nm_e, nm_v = np.full_like(el._nm, np.nan), np.full_like(kv._nm, np.nan)
+        cb.cable_axial_iterate(q, v, dx, fi, cq, cv, m.n_el, ax, el.EA, 0.0, mode, nm_e)
+        cb.cable_axial_iterate(q, v, dx, fi, cq, cv, m.n_el, ax, 0.0, kv.etaA, mode, nm_v)
+        ref = m.new_band()
+        ref.copy_scaled_from(m.mass, 1.0)
+        ke = np.zeros((m.n_el, 12, 12))
+        cb.cable_elastic_tangents(q, m.n_el, el.quad.ax, el.quad.bd, el.EA, el.EI, ke, nm_e)
+        scatter_elements(ke, ref.free_index, 6, cq, ref.ab, ref.off)
+        cb.cable_kv_tangents(q, v, m.n_el, kv.quad.ax, kv.quad.bd, kv.etaA, kv.etaI, cq, cv, ke,
+                             kv.delta2, nm_v)
+        scatter_elements(ke, ref.free_index, 6, 1.0, ref.ab, ref.off)
+        for t in m.terms:
+            if t not in (el, kv):
+                t.add_jacobian(q, v, 0.0, cq, cv, ref)
+        assert np.abs(fused.ab - ref.ab).max() <= 1e-14 * np.abs(ref.ab).max(), mode
+        if mode == 2:   # the linearized forces are not those at the state
+            exact = m.new_band()
+            m.newton_iterate(q, v, dx, cq, cv, 0)
+            m.newton_matrix(exact, q, v, 0.0, 1.0, cq, cv)
+            assert np.abs(exact.ab - fused.ab).max() > 1e-10 * np.abs(ref.ab).max()
+    m.newton_iterate(q, v, dx, cq, cv, 0)

@@ -18,8 +18,13 @@ compiled sums (:func:`fused_force`, :func:`fused_newton_matrix`,
 part picks its kernels, so a compiled sum holds the code of the model's terms
 only, in their order, and a new term joins it through its registry entry alone.
 
+Two terms that share their kinematics can be evaluated by one joint part
+(:func:`register_fusion`: the cable's elastic and Kelvin-Voigt terms, one pass over
+their points, :mod:`yarn_env.physics.viscoelastic_kernels`).
+
 Kernels and conventions are those of :mod:`yarn_env.physics.kernels`; the results
-are identical to the term-by-term sums (same kernels, same order).
+are identical to the term-by-term sums (same kernels, same order), to round-off where
+a joint part replaces two terms.
 """
 from __future__ import annotations
 
@@ -74,6 +79,19 @@ def register_slot(name: str, data: type, force, matrix=None, iterate=None) -> st
     SLOTS[name] = slot
     _BY_DATA[data] = slot
     return name
+
+
+#: ``{(first, second): combine}``: pairs of slots that one part evaluates together
+FUSIONS: dict[tuple[str, str], Callable] = {}
+
+
+def register_fusion(first: str, second: str, combine) -> None:
+    """Where a model has one term of slot ``first`` and one of slot ``second``, the compiled
+    sums evaluate both with one part, ``combine(first_term, second_term)`` (an instance of a
+    registered slot's data class, built once per model), in the first term's place: one
+    pass over the points where two terms share their kinematics. Its sums must equal the
+    two terms' to round-off (the additions come in another order)."""
+    FUSIONS[(first, second)] = combine
 
 
 def unregister_slot(name: str) -> None:
@@ -227,6 +245,14 @@ class FusedTerms:
         self.n_el = int(n_el)
         self._terms = tuple(terms)
         self._inputs = inputs
+        # the registered fusions present: {first term's index: (second's, the joint part)}
+        slots = [term.fused_slot for term in self._terms]
+        self._joint = {}
+        for (first, second), combine in FUSIONS.items():
+            if slots.count(first) == 1 and slots.count(second) == 1:
+                i, j = slots.index(first), slots.index(second)
+                self._joint[i] = (j, combine(self._terms[i], self._terms[j]))
+        self._absorbed = {j for j, _ in self._joint.values()}
         ne = 2 * node_dof
         self._ke_all = np.zeros((self.n_el, ne, ne))
         self._ke = np.zeros((ne, ne))
@@ -241,13 +267,21 @@ class FusedTerms:
 
     def data(self, parts: dict | None = None) -> tuple:
         """The kernels' ``data``: ``(n_el, parts)``, one part per term (its ``fused_data()``,
-        an instance of its slot's data class), in the model's order. ``parts``:
+        an instance of its slot's data class), in the model's order, two terms of a
+        :func:`register_fusion` pair as their joint part in the first one's place. ``parts``:
         ``{term index: part}`` of the terms with internal variables (default: at the
         internal variables named last, ``inputs``)."""
         if parts is None:
             parts = self._inputs.parts() if self._inputs is not None else {}
-        return (self.n_el, tuple(parts[i] if i in parts else term.fused_data()
-                                 for i, term in enumerate(self._terms)))
+        out = []
+        for i, term in enumerate(self._terms):
+            if i in parts:
+                out.append(parts[i])
+            elif i in self._joint:
+                out.append(self._joint[i][1])
+            elif i not in self._absorbed:
+                out.append(term.fused_data())
+        return (self.n_el, tuple(out))
 
     def force(self, q, v, out, parts: dict | None = None) -> None:
         terms_force(q, v, self.data(parts), out)

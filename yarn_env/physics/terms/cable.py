@@ -25,7 +25,8 @@ from numba import njit
 
 from .. import cable
 from .. import cable_kernels as cb
-from ..fused import register_slot
+from .. import viscoelastic_kernels as ve
+from ..fused import register_fusion, register_slot
 from ..kernels import INNER, _scatter_elements, scatter_elements
 from .base import ForceTerm
 
@@ -90,6 +91,52 @@ def _kv_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
 def _kv_iterate(q, v, dx, free_index, cq, cv, n_el, d, mode):
     cb._cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, d.ax[0], 0.0, d.etaA, mode,
                             d.nm)
+
+
+class CableViscoelasticData(NamedTuple):
+    """The joint compiled part of a :class:`CableElasticTerm` and a
+    :class:`CableKelvinVoigtTerm` (:mod:`yarn_env.physics.viscoelastic_kernels`): their
+    tables and constants, the Newton iteration's total axial forces ``nm (n_el, pa)`` [N]."""
+
+    ax: np.ndarray
+    bd: np.ndarray
+    EA: float
+    EI: float
+    etaA: float
+    etaI: float
+    delta2: float
+    nm: np.ndarray
+
+
+@njit(**INNER)
+def _ve_force(q, v, n_el, d, out):
+    ve._viscoelastic_force(q, v, n_el, d.ax, d.bd, d.EA, d.EI, d.etaA, d.etaI, d.delta2, out)
+
+
+@njit(**INNER)
+def _ve_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
+    ve._viscoelastic_tangents(q, v, n_el, d.ax, d.bd, d.EA, d.EI, d.etaA, d.etaI, d.delta2, cq,
+                              cv, ke_all, d.nm)
+    _scatter_elements(ke_all, free_index, ke.shape[0] // 2, 1.0, ab, off)
+
+
+@njit(**INNER)
+def _ve_iterate(q, v, dx, free_index, cq, cv, n_el, d, mode):
+    cb._cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, d.ax[0], d.EA, d.etaA, mode,
+                            d.nm)
+
+
+register_slot("cable_viscoelastic", CableViscoelasticData, _ve_force, _ve_matrix, _ve_iterate)
+
+
+def _joint_part(elastic, kv) -> CableViscoelasticData:
+    """The joint part of a model's cable elastic and Kelvin-Voigt terms (same quadrature)."""
+    tables = zip(elastic.quad.ax + elastic.quad.bd, kv.quad.ax + kv.quad.bd)
+    if not all(np.array_equal(x, y) for x, y in tables):
+        raise ValueError("the cable's elastic and viscous terms use different quadratures")
+    return CableViscoelasticData(elastic.quad.ax, elastic.quad.bd, elastic.EA, elastic.EI,
+                                 kv.etaA, kv.etaI, kv.delta2,
+                                 np.full((elastic.n_el, elastic.quad.axial_points), np.nan))
 
 
 def _section(diameter):
@@ -204,3 +251,6 @@ def build_cable_viscosity(spec, scene, n_el: int, l: float, element, axial_point
     delta2 = (cable.VECTOR_FORM if spec.bending == "vector"
               else cable.curvature_scale(scene.yarn.length) ** 2)
     return CableKelvinVoigtTerm(n_el, quad, spec.eta * A, etaI, spec.model, delta2)
+
+
+register_fusion("cable_elastic", "cable_kv", _joint_part)
