@@ -30,9 +30,9 @@ H = 1e-3
 
 def axial_force(model, q, v, system) -> float:
     """Largest |axial force| [N] (elastic + viscous) at ``q, v`` over the axial points."""
-    model.newton_iterate(q, v, system.x_coast, system.cq, system.cv, 1)
+    model.newton_iterate(q, v, system.x_coast, system.cq, system.cv, 1, **system.aux)
     total = sum(t._nm for t in model.terms if getattr(t, "_nm", None) is not None)
-    model.newton_iterate(q, v, system.x_coast, system.cq, system.cv, 0)
+    model.newton_iterate(q, v, system.x_coast, system.cq, system.cv, 0, **system.aux)
     return float(np.abs(total).max())
 
 
@@ -40,18 +40,18 @@ def newton(model, integ, system, state, x0, mixed: bool, n: int = 6) -> tuple[li
     """Corrections ``cq max |dx|`` of ``n`` dense Newton steps from ``x0``; the last iterate."""
     x = x0.copy()
     if mixed:
-        model.newton_iterate(state.q, state.v, x, system.cq, system.cv, 1)
+        model.newton_iterate(state.q, state.v, x, system.cq, system.cv, 1, **system.aux)
     sizes = []
     for _ in range(n):
         r = system.residual(x).copy()
+        integ._refresh(model, system, x, H)
         q, v = system.at(x)
-        integ._refresh(model, q, v, system.t, H)
         dx = np.linalg.solve(integ._band.to_dense(), r)
         sizes.append(system.cq * float(np.abs(dx).max()))
         if mixed:
-            model.newton_iterate(q, v, dx, system.cq, system.cv, 2)
+            model.newton_iterate(q, v, dx, system.cq, system.cv, 2, **system.aux)
         x = x - dx
-    model.newton_iterate(state.q, state.v, x, system.cq, system.cv, 0)
+    model.newton_iterate(state.q, state.v, x, system.cq, system.cv, 0, **system.aux)
     return sizes, x
 
 

@@ -78,7 +78,8 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
         t1 = state.t + h
         ramp_over = state.ramping and t1 >= state.drive_until - 1e-12 * max(1.0, abs(state.drive_until))
         return State(t1, q, v, x,
-                     model.end_step(q, state.aux) if model.aux_terms else state.aux, alg,
+                     model.advance_aux(state.q, state.aux, q, h) if model.aux_terms else state.aux,
+                     alg,
                      np.zeros(3) if ramp_over else state.drive_acc,
                      -np.inf if ramp_over else state.drive_until,
                      state.drive_target)
@@ -144,23 +145,28 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
         system = self._system(model, state, h, euler)
         mark = -h if euler else h   # the Newton matrices of the two schemes differ
         # the Newton matrices' axial forces start at the last accepted state
-        model.newton_iterate(state.q, state.v, system.x_coast, system.cq, system.cv, 1)
+        model.newton_iterate(state.q, state.v, system.x_coast, system.cq, system.cv, 1,
+                             **system.aux)
         try:
             x, it = self._newton(model, system, self._predict(model, system, state, h, euler),
                                  mark)
         finally:
-            model.newton_iterate(state.q, state.v, system.x_coast, system.cq, system.cv, 0)
+            model.newton_iterate(state.q, state.v, system.x_coast, system.cq, system.cv, 0,
+                                 **system.aux)
         q, v = system.at(x)
         return q, v, x, it
 
-    def _refresh(self, model, q, v, t, h):
-        """The Newton matrix at ``q, v`` for a step ``|h|`` (``h < 0``: backward Euler)."""
+    def _refresh(self, model, system, x, h):
+        """The Newton matrix at the iterate ``x`` of ``system`` for a step ``|h|``
+        (``h < 0``: backward Euler)."""
+        q, v = system.at(x)
         if h < 0:
-            model.newton_matrix(self._band, q, v, t, 1.0, h * h, -h)
+            model.newton_matrix(self._band, q, v, system.t, 1.0, h * h, -h, **system.aux)
         else:
             bp = self.beta * (1 - self.alpha_f) / (1 - self.alpha_m)
             gp = self.gamma * (1 - self.alpha_f) / (1 - self.alpha_m)
-            model.newton_matrix(self._band, q, v, t, 1.0, h * h * bp, h * gp)
+            model.newton_matrix(self._band, q, v, system.t, 1.0, h * h * bp, h * gp,
+                                **system.aux)
         if not self._band.factor():
             raise _StepFailed(np.inf)
         self._band_h = h
@@ -174,8 +180,7 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
         f = self._free
         hist = (af * state.acc - am * state.alg) / (1 - am)
         drift = (0.5 - b) * state.alg + b * hist
-        if model.aux_terms:
-            model.begin_step(state.q, state.aux, h)
+        aux = dict(aux=state.aux, q_n=state.q, h=h) if model.aux_terms else {}
         q = state.q.copy()
         v = state.v.copy()
         a_drive = model.advance_prescribed(state, q, v, h)
@@ -184,7 +189,7 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
                                v_base=state.v[f].copy(), cq=h * h, cv=h,
                                x_coast=np.zeros_like(state.acc),
                                inertia_p=model.M_fd @ a_drive if a_drive.any() else None,
-                               out=self._Q)
+                               out=self._Q, aux=aux)
         bp = b * (1 - af) / (1 - am)
         return _StepSystem(
             model, f, q, v, state.t + h,
@@ -192,7 +197,7 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
             v_base=state.v[f] + h * ((1 - g) * state.alg + g * hist),
             cq=h * h * bp, cv=h * g * (1 - af) / (1 - am),
             x_coast=drift * (-1.0 / bp),
-            inertia_p=model.M_fd @ a_drive if a_drive.any() else None, out=self._Q)
+            inertia_p=model.M_fd @ a_drive if a_drive.any() else None, out=self._Q, aux=aux)
 
     def _predict(self, model, system, state, h, euler=False) -> np.ndarray:
         """Start of Newton: the last acceleration where the motion is smooth,
@@ -213,7 +218,7 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
         x = system.x_coast if euler else self._start_value(system, state, h)
         mark = -h if euler else h
         if self._needs_refresh(mark):
-            self._refresh(model, *system.at(x), system.t, mark)
+            self._refresh(model, system, x, mark)
         return x
 
     def _start_value(self, system, state, h) -> np.ndarray:
@@ -252,13 +257,13 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
             limited = corr > self.max_correction
             if limited:
                 dx = self._limit(system, r, dx, corr)
-            model.newton_iterate(*system.at(x), dx, system.cq, system.cv, 2)
+            model.newton_iterate(*system.at(x), dx, system.cq, system.cv, 2, **system.aux)
             x = x - dx
             r = system.residual(x)
             if not limited:
                 dx_new, corr_new = self._correction(system, r)
             if limited or self._slow(corr_new, corr, self.max_iter - it):
-                self._refresh(model, *system.at(x), system.t, h)
+                self._refresh(model, system, x, h)
                 dx_new, corr_new = self._correction(system, r)
             dx, corr = dx_new, corr_new
         if self._converged(corr, prev):
@@ -325,14 +330,18 @@ class _StepSystem:
 
     ``q, v`` are full-size work arrays that hold the prescribed coordinates at
     the end of the step; ``cq`` [s^2] and ``cv`` [s] are ``h^2 beta'`` and
-    ``h gamma'``; ``x_coast`` is the ``x`` with ``q_{n+1} = q_n + h v_n``.
+    ``h gamma'``; ``x_coast`` is the ``x`` with ``q_{n+1} = q_n + h v_n``; ``aux`` the
+    internal variables of the step (``aux, q_n, h`` of ``Model.force``; empty for a model
+    without them).
     """
 
-    def __init__(self, model, free, q, v, t, q_base, v_base, cq, cv, x_coast, inertia_p, out):
+    def __init__(self, model, free, q, v, t, q_base, v_base, cq, cv, x_coast, inertia_p, out,
+                 aux):
         self.model, self.free, self.q, self.v, self.t = model, free, q, v, t
         self.q_base, self.v_base, self.cq, self.cv = q_base, v_base, cq, cv
         self.x_coast = x_coast
         self.inertia_p = inertia_p
+        self.aux = aux
         self._Q = out
         # views into q, v when the free coordinates are a slice (the usual case)
         self._views = (q[free], v[free]) if isinstance(free, slice) else None
@@ -353,7 +362,7 @@ class _StepSystem:
     def residual(self, x) -> np.ndarray:
         """``r(x)`` [N, N m] on the free coordinates."""
         q, v = self.at(x)
-        self.model.force(q, v, self.t, out=self._Q)
+        self.model.force(q, v, self.t, out=self._Q, **self.aux)
         r = self.model.mass.matvec(x) - self._Q[self.free]
         if self.inertia_p is not None:
             r += self.inertia_p

@@ -187,14 +187,14 @@ def test_fused_evaluation_equals_the_sum_of_the_terms(viscosity, rng):
     q = m.q0 + 1e-3 * rng.standard_normal(m.n_dof)
     v = 0.3 * rng.standard_normal(m.n_dof)
     state = m.initial_state()
-    m.begin_step(q, state.aux + 1e-4, 1e-3)
-    Qf = m.force(q, v, 0.0)
+    step = dict(aux=state.aux + 1e-4, q_n=q, h=1e-3)   # an implicit step's internal variables
+    Qf = m.force(q, v, 0.0, **step)
     bf = m.new_band()
-    m.newton_matrix(bf, q, v, 0.0, 1.0, 2e-7, 8e-4)
+    m.newton_matrix(bf, q, v, 0.0, 1.0, 2e-7, 8e-4, **step)
     object.__setattr__(m, "fused", None)
-    Qt = m.force(q, v, 0.0)
+    Qt = m.force(q, v, 0.0, **step)
     bt = m.new_band()
-    m.newton_matrix(bt, q, v, 0.0, 1.0, 2e-7, 8e-4)
+    m.newton_matrix(bt, q, v, 0.0, 1.0, 2e-7, 8e-4, **step)
     np.testing.assert_array_equal(Qf, Qt)
     np.testing.assert_array_equal(bf.ab, bt.ab)
 
@@ -220,3 +220,21 @@ def test_the_relaxation_term_holds_no_run_data(rng):
     f2 = m.force(q, v, 0.0, aux=a2)
     assert np.any(f1 != f2)
     np.testing.assert_array_equal(m.force(q, v, 0.0, aux=a1), f1)
+    # nothing stands in for the internal variables: without them an evaluation refuses
+    with pytest.raises(ValueError, match="aux="):
+        m.force(q, v, 0.0)
+    with pytest.raises(ValueError, match="aux="):
+        m.newton_matrix(m.new_band(), q, v, 0.0, 1.0, 1e-6, 1e-3)
+
+
+def test_static_equilibrium_refuses_internal_variables():
+    """A static equilibrium of a term with a history is not defined by the loads alone:
+    ``solve_static`` names the effect's model instead of guessing the viscous strains."""
+    from yarn_env.errors import SceneError
+    from yarn_env.scene import load_scene
+    from yarn_env.solvers.static import solve_static
+    sc = load_scene("scenes/cantilever.toml", ['model.element="beam"', "effects.viscosity.eta=1e6",
+                                               'effects.viscosity.model="relaxation"'])
+    with pytest.raises(SceneError, match="effects.viscosity.model") as err:
+        solve_static(sc)
+    assert err.value.value == "relaxation"

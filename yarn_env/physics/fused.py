@@ -218,34 +218,28 @@ class FusedTerms:
     ----------
     n_el : int; node_dof : int, coordinates per node
     terms : sequence of terms, each with a registered ``fused_slot``
-    inputs : :class:`~yarn_env.physics.model.StepInputs` or None, the internal variables
-        named last (the parts of the terms that have some, when :meth:`data` is not given
-        them)
     """
 
-    def __init__(self, n_el, node_dof, terms, inputs=None):
+    def __init__(self, n_el, node_dof, terms):
         self.n_el = int(n_el)
         self._terms = tuple(terms)
-        self._inputs = inputs
         ne = 2 * node_dof
         self._ke_all = np.zeros((self.n_el, ne, ne))
         self._ke = np.zeros((ne, ne))
 
     @classmethod
-    def build(cls, n_el: int, n_dof: int, node_dof: int, terms,
-              inputs=None) -> "FusedTerms | None":
+    def build(cls, n_el: int, n_dof: int, node_dof: int, terms) -> "FusedTerms | None":
         """The fused form of ``terms`` (``n_dof`` coordinates), or None if one has no slot."""
         if any(term.fused_slot not in SLOTS for term in terms):
             return None
-        return cls(n_el, node_dof, terms, inputs)
+        return cls(n_el, node_dof, terms)
 
     def data(self, parts: dict | None = None) -> tuple:
         """The kernels' ``data``: ``(n_el, parts)``, one part per term (its ``fused_data()``,
         an instance of its slot's data class), in the model's order. ``parts``:
-        ``{term index: part}`` of the terms with internal variables (default: at the
-        internal variables named last, ``inputs``)."""
-        if parts is None:
-            parts = self._inputs.parts() if self._inputs is not None else {}
+        ``{term index: part}`` of the terms with internal variables
+        (:meth:`~yarn_env.physics.model.Model.aux_parts`; none for a model without them)."""
+        parts = {} if parts is None else parts
         return (self.n_el, tuple(parts[i] if i in parts else term.fused_data()
                                  for i, term in enumerate(self._terms)))
 

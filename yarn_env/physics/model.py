@@ -60,35 +60,6 @@ class State:
         return self.drive_until > self.t
 
 
-@dataclass(eq=False)
-class StepInputs:
-    """The internal variables an integrator named for the evaluations that follow
-    (:meth:`Model.use_aux`, :meth:`Model.begin_step`): references to its state's arrays,
-    ``aux`` and, during an implicit step of size ``h`` [s], the step's start ``q``.
-
-    ``aux_terms``: ``(term index, term, slice of aux)`` of the terms with internal
-    variables (constant)."""
-
-    aux_terms: tuple = ()
-    aux: np.ndarray | None = None
-    q: np.ndarray | None = None
-    h: float | None = None
-
-    def parts_at(self, aux, q=None, h=None) -> dict:
-        """``{term index: compiled part}`` of the terms with internal variables at ``aux``
-        (during an implicit step ``h`` [s] from ``q`` when ``h`` is given)."""
-        return {i: term.part(aux[sl], q, h) for i, term, sl in self.aux_terms}
-
-    def parts(self) -> dict:
-        """:meth:`parts_at` the named internal variables."""
-        if not self.aux_terms:
-            return {}
-        if self.aux is None:
-            raise RuntimeError("the model has internal variables: pass aux (or name them "
-                               "with use_aux / begin_step first)")
-        return self.parts_at(self.aux, self.q, self.h)
-
-
 def section_frame(direction) -> np.ndarray:
     """Orthonormal frame ``[t, n1, n2]`` (columns) with ``t`` along ``direction``.
 
@@ -135,8 +106,8 @@ class Model:
     terms : tuple of ForceTerm
     fused : :class:`~yarn_env.physics.fused.FusedTerms` or None
         The same terms as one compiled call (None if a term has no compiled slot).
-    inputs : :class:`StepInputs`, the internal variables an integrator named last (its
-        state's, by reference); the terms hold none
+    aux_terms : tuple of ``(term, slice of State.aux)``, the terms with internal variables
+    aux_index : tuple of int, the index in ``terms`` of each of ``aux_terms``
     mass : BandMatrix of ``M_ff``, factorized
     M : (n_dof, n_dof) sparse full mass matrix
     """
@@ -160,7 +131,7 @@ class Model:
     aux_terms: tuple = ()
     M_fd: np.ndarray | None = None
     fused: object = None
-    inputs: StepInputs = field(default_factory=StepInputs, compare=False, repr=False)
+    aux_index: tuple = ()
 
     @property
     def node_dof(self) -> int:
@@ -177,21 +148,30 @@ class Model:
 
     # -- internal variables of terms (e.g. the viscous strain) ---------------
     # The internal variables live in ``State.aux`` only: the terms hold constants, and
-    # every evaluation that depends on them takes them as arguments (``aux`` with, during
-    # an implicit step of size ``h`` from ``q``, the step's start ``q`` and ``h``).
+    # every evaluation that depends on them takes them as arguments: ``aux`` (n_aux,) and,
+    # during an implicit step of size ``h`` [s], the step's start ``q_n`` (n_dof,). A
+    # model without such terms (``aux_terms`` empty) needs none of them.
     @property
     def n_aux(self) -> int:
         return sum(sl.stop - sl.start for _, sl in self.aux_terms)
 
-    def aux_parts(self, aux, q=None, h=None) -> dict:
+    def aux_parts(self, aux, q_n=None, h=None) -> dict:
         """``{term index: compiled part}`` of the terms with internal variables at ``aux``
-        (during an implicit step ``h`` [s] from ``q`` when ``h`` is given)."""
-        return self.inputs.parts_at(aux, q, h)
+        (during an implicit step ``h`` [s] from ``q_n`` when ``h`` is given); ``{}`` for a
+        model without them. Raises ValueError when the model has some and ``aux`` is None."""
+        if not self.aux_terms:
+            return {}
+        if aux is None:
+            names = [term.name for term, _ in self.aux_terms]
+            raise ValueError(f"the terms {names} have internal variables: pass aux= (the "
+                             f"state's aux, {self.n_aux} values), and q_n=, h= in an implicit step")
+        return {i: term.part(aux[sl], q_n, h)
+                for i, (term, sl) in zip(self.aux_index, self.aux_terms)}
 
-    def fused_data(self, aux, q=None, h=None) -> tuple:
+    def fused_data(self, aux=None, q_n=None, h=None) -> tuple:
         """The compiled sums' ``data`` at the internal variables ``aux`` (see
         :meth:`aux_parts`)."""
-        return self.fused.data(self.aux_parts(aux, q, h))
+        return self.fused.data(self.aux_parts(aux, q_n, h))
 
     def advance_aux(self, q_n, aux_n, q_new, h) -> np.ndarray:
         """The internal variables at the end of an accepted implicit step ``h`` [s] from
@@ -207,30 +187,13 @@ class Model:
             out[sl] = term.aux_rate(q, aux[sl])
         return out
 
-    # The integrators' calls of the step-by-step form: they name the internal variables
-    # of the evaluations that follow (``use_aux``: explicit, ``begin_step``: an implicit
-    # step), which :meth:`force`, :meth:`newton_matrix` and ``fused.data()`` read when
-    # not given ``aux``. The named inputs are the caller's state, kept by reference.
-    def use_aux(self, aux) -> None:
-        """The evaluations that follow are at the internal variables ``aux``."""
-        self.inputs.aux, self.inputs.q, self.inputs.h = aux, None, None
-
-    def begin_step(self, q, aux, h) -> None:
-        """The evaluations that follow are those of an implicit step ``h`` [s] from ``q``
-        with the internal variables ``aux``."""
-        self.inputs.aux, self.inputs.q, self.inputs.h = aux, q, h
-
-    def end_step(self, q_new, aux) -> np.ndarray:
-        """:meth:`advance_aux` of the step named by :meth:`begin_step`."""
-        return self.advance_aux(self.inputs.q, aux, q_new, self.inputs.h)
-
     # -- evaluation ---------------------------------------------------------
-    def force(self, q, v, t, out=None, load_factor=1.0, aux=None) -> np.ndarray:
-        """Sum of all terms ``Q (n_dof,)`` [N]; loads scaled by ``load_factor``; the
-        internal variables ``aux`` (default: those named by :meth:`use_aux` /
-        :meth:`begin_step`)."""
+    # ``aux, q_n, h``: the internal variables, as in :meth:`aux_parts`.
+    def force(self, q, v, t, out=None, load_factor=1.0, aux=None, q_n=None,
+              h=None) -> np.ndarray:
+        """Sum of all terms ``Q (n_dof,)`` [N]; loads scaled by ``load_factor``."""
         out = np.zeros(self.n_dof) if out is None else out
-        parts = self.inputs.parts() if aux is None else self.aux_parts(aux)
+        parts = self.aux_parts(aux, q_n, h)
         if load_factor == 1.0 and self.fused is not None:
             self.fused.force(q, v, out, parts)
             return out
@@ -246,21 +209,22 @@ class Model:
                 term.add_force(q, v, t, out, *extra)
         return out
 
-    def newton_iterate(self, q, v, dx, cq: float, cv: float, mode: int) -> None:
+    def newton_iterate(self, q, v, dx, cq: float, cv: float, mode: int, aux=None, q_n=None,
+                       h=None) -> None:
         """Set the stresses that the Newton matrices' geometric parts use
         (:func:`~yarn_env.physics.fused.fused_iterate`: ``mode`` 0 unset, 1 at ``q, v``,
         2 at ``q, v`` linearized along the correction ``-cq dx, -cv dx``)."""
         if self.fused is not None:
-            self.fused.iterate(q, v, dx, self.free_index, cq, cv, mode, self.inputs.parts())
+            self.fused.iterate(q, v, dx, self.free_index, cq, cv, mode,
+                               self.aux_parts(aux, q_n, h))
 
     def new_band(self) -> BandMatrix:
         return BandMatrix(self.free_index, self.half)
 
     def newton_matrix(self, band: BandMatrix, q, v, t, cm: float, cq: float, cv: float,
-                      aux=None) -> None:
-        """Fill ``band = cm M_ff + cq K_ff + cv C_ff`` (``K = -dQ/dq``, ``C = -dQ/dv``) at the
-        internal variables ``aux`` (default as in :meth:`force`)."""
-        parts = self.inputs.parts() if aux is None else self.aux_parts(aux)
+                      aux=None, q_n=None, h=None) -> None:
+        """Fill ``band = cm M_ff + cq K_ff + cv C_ff`` (``K = -dQ/dq``, ``C = -dQ/dv``)."""
+        parts = self.aux_parts(aux, q_n, h)
         if self.fused is not None:
             self.fused.newton_matrix(band, self.mass, q, v, cm, cq, cv, parts)
             return
@@ -311,9 +275,7 @@ class Model:
         """The straight yarn at rest (the gripper not yet moving), ``t = 0``."""
         aux = [term.initial_aux(self.q0) for term, _ in self.aux_terms]
         aux = np.concatenate(aux) if aux else np.zeros(0)
-        state = State(0.0, self.q0.copy(), np.zeros(self.n_dof), None, aux)
-        self.use_aux(state.aux)
-        return state
+        return State(0.0, self.q0.copy(), np.zeros(self.n_dof), None, aux)
 
     def set_drive_velocity(self, state: State, velocity, ramp: float = 0.0) -> None:
         """Command the gripper velocity (3,) [m/s] from the current time on.
@@ -427,10 +389,10 @@ def build_model(scene: Scene) -> Model:
             aux_terms.append((term, slice(start, start + size)))
             start += size
     from .fused import FusedTerms
-    inputs = StepInputs(tuple((terms.index(term), term, sl) for term, sl in aux_terms))
     return Model(scene=scene, element=element, n_el=n_el, n_nodes=n_nodes, n_dof=n_dof, l=l, q0=q0,
                  free=free, prescribed=prescribed, free_index=free_index,
                  drive=np.array(driven, dtype=np.int64), terms=tuple(terms), mass=mass,
                  M=M, M_fp=M_fp, half=half, aux_terms=tuple(aux_terms),
                  M_fd=(M[free][:, driven].toarray() if driven else np.zeros((free.size, 0))),
-                 fused=FusedTerms.build(n_el, n_dof, s, terms, inputs), inputs=inputs)
+                 fused=FusedTerms.build(n_el, n_dof, s, terms),
+                 aux_index=tuple(terms.index(term) for term, _ in aux_terms))

@@ -27,7 +27,7 @@ def _rates(model, state):
     differences of :meth:`Model.force` (a one-off cost of ``2 n_free`` evaluations)."""
     f = model.free
     q, v = state.q.copy(), state.v.copy()
-    Q0 = model.force(q, v, state.t)[f].copy()
+    Q0 = model.force(q, v, state.t, aux=state.aux)[f].copy()
     Q = np.empty(model.n_dof)
     n = f.size
     dq, dv = np.empty((n, n)), np.empty((n, n))
@@ -36,7 +36,7 @@ def _rates(model, state):
             h = 1e-7 * max(1.0, abs(x[i]))
             old = x[i]
             x[i] = old + h
-            model.force(q, v, state.t, out=Q)
+            model.force(q, v, state.t, out=Q, aux=state.aux)
             x[i] = old
             out[:, j] = (Q[f] - Q0) / h
     return dq, dv
@@ -103,7 +103,7 @@ class RK45(Integrator):
             Q = np.empty(model.n_dof)
             start = time.perf_counter()
             for _ in range(5):
-                model.force(state.q, state.v, state.t, out=Q)
+                model.force(state.q, state.v, state.t, out=Q, aux=state.aux)
             per_step = 7 * (time.perf_counter() - start) / 5   # 6-7 evaluations a step
             raise SimulationError(
                 f"rk45: the stiffest mode of this model (|lambda| = {lam:.2g} 1/s) holds the "
@@ -154,11 +154,10 @@ class RK45(Integrator):
                 q[model.drive] = qd0 + (t - t0) * vd0 + 0.5 * (t - t0) ** 2 * a_d
                 v[model.drive] = vd0 + (t - t0) * a_d
             dy = np.empty_like(y)
+            aux = y[2 * nf:]
             if na:
-                aux = y[2 * nf:]
-                model.use_aux(aux)
                 dy[2 * nf:] = model.aux_rate(q, aux)
-            model.force(q, v, t, out=Q)
+            model.force(q, v, t, out=Q, aux=aux)
             dy[:nf] = y[nf:2 * nf]
             rhs_f = Q[f] if inertia_p is None else Q[f] - inertia_p
             dy[nf:2 * nf] = model.mass.solve(rhs_f)
@@ -183,7 +182,6 @@ class RK45(Integrator):
         state.q[f] = y[:nf]
         state.v[f] = y[nf:2 * nf]
         state.aux = y[2 * nf:].copy()
-        model.use_aux(state.aux)
         state.q[p] = q_p0 + (t_target - t0) * v_p
         if ramp:
             dt_ = t_target - t0

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ConvergenceError
+from ..errors import ConvergenceError, SceneError
 from ..physics.model import Model, build_model
 from ..scene import Scene
 
@@ -76,10 +76,16 @@ def solve_static(scene: Scene, model: Model | None = None) -> StaticResult:
     model = build_model(scene) if model is None else model
     support = support_text(scene)
     if support.startswith("no support"):
-        from ..errors import SceneError
         raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
                          "an end that holds the yarn (pinned, clamped or gripper) for a static "
                          "equilibrium", support)
+    if model.aux_terms:
+        term = model.aux_terms[0][0]
+        effect = dict(scene.effects.specs).get(term.name)
+        raise SceneError(f"effects.{term.name}.model", getattr(effect, "model", None),
+                         "a model without internal variables for a static equilibrium",
+                         "the equilibrium of a term with internal variables depends on its "
+                         "history: simulate the scene instead")
     spec = scene.static
     band = model.new_band()
     q = model.q0.copy()
