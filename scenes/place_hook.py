@@ -29,29 +29,37 @@ import sys
 import numpy as np
 
 
+def control_commands(scene, control_dt: float):
+    """The scene's schedule as the environment plays it: at every control step of
+    ``control_dt`` [s] the velocity of the phase in force, over the scene's ramp
+    (``(time [s], velocity (3,) [m/s], ramp [s])`` each); and the schedule's end [s]."""
+    commands, t = [], 0.0
+    for phase in scene.gripper.schedule:
+        for _ in range(round(phase.duration / control_dt)):
+            commands.append((t, phase.velocity, scene.gripper.ramp))
+            t += control_dt
+    return commands, t
+
+
 def table3_motion(scene):
     """Centre-line samples ``(n_t, n_s, 3)`` [m] at every accepted sub-step and their times."""
     from yarn_env.solvers import make_integrator
     from yarn_env.physics.model import build_model
     from yarn_env.piecing.env import EnvSettings
+    from yarn_env.simulate import run_commands
     model = build_model(scene)
     integ = make_integrator(scene.solver)
     state = model.initial_state()
     integ.prepare(model, state)
-    dt = EnvSettings.from_table(scene.raw.get("env")).control_dt
+    control_dt = EnvSettings.from_table(scene.raw.get("env")).control_dt
+    commands, t_end = control_commands(scene, control_dt)
     times, lines = [0.0], [model.centreline(state.q, 16)]
 
     def record(s):
         times.append(s.t)
         lines.append(model.centreline(s.q, 16))
 
-    t = 0.0
-    for velocity, duration in ((p.velocity, p.duration) for p in scene.gripper.schedule):
-        for _ in range(round(duration / dt)):
-            model.set_drive_velocity(state, velocity, scene.gripper.ramp)
-            t += dt
-            integ.advance(model, state, t, record)
-            state.t = t
+    run_commands(model, integ, state, commands, t_end, record)
     return np.array(times), np.array(lines)
 
 

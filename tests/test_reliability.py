@@ -224,6 +224,32 @@ def test_ramped_velocity_is_the_sharp_one_averaged_over_the_ramp():
     assert [float(v[0]) for _, v, _ in cmds][:3] == pytest.approx([0.5, 0.5, 0.0], abs=1e-12)
 
 
+def test_run_commands_gives_each_command_at_its_time():
+    """The run loop (``simulate.run_commands``, which ``drive_to`` and
+    ``scenes/place_hook.py`` use) stops at every command time, stop and ``t_end``, and
+    gives each command there: the gripper moves 1 m/s x 10 ms along x, then 2 m/s x 10 ms
+    along y, then stands; a command at ``t_end`` is not given."""
+    import numpy as np
+
+    from yarn_env.physics.model import build_model
+    from yarn_env.scene import load_scene
+    from yarn_env.simulate import run_commands
+    from yarn_env.solvers import make_integrator
+    scene = load_scene(PIECING)
+    model, integ = build_model(scene), make_integrator(scene.solver)
+    state = model.initial_state()
+    integ.prepare(model, state)
+    commands = [(0.0, (1.0, 0.0, 0.0), 0.0), (0.01, (0.0, 2.0, 0.0), 0.0),
+                (0.02, (0.0, 0.0, 0.0), 0.0), (0.025, (5.0, 0.0, 0.0), 0.0)]
+    events = []
+    run_commands(model, integ, state, commands, 0.025, on_event=lambda s: events.append(s.t),
+                 stops=[0.005])
+    assert events == [0.005, 0.01, 0.02, 0.025]
+    d = state.q[model.drive] - model.q0[model.drive]
+    assert np.allclose(d, [0.01, 0.02, 0.0], rtol=0.0, atol=1e-12)
+    assert np.all(state.v[model.drive] == 0.0)
+
+
 # ----------------------------------------------------------------------------
 # [random] ranges checked at load, hook pose bounded, rewards finite
 # ----------------------------------------------------------------------------

@@ -52,37 +52,55 @@ class Trajectory:
     validity: dict = field(default_factory=dict)
 
 
-def event_times(scene: Scene, t_end: float) -> list[float]:
-    """Sorted gripper command times and report times in ``(0, t_end]``."""
-    ev = set(t for t, _, _ in scene.gripper.commands() if 0.0 < t < t_end)
-    ev.update(t for t in scene.run.report_times if 0.0 < t < t_end)
+def stop_times(commands, stops, t_end: float) -> list[float]:
+    """Sorted times of the gripper ``commands`` (``(time, velocity, ramp)``) and of the
+    other ``stops`` (times [s]) in ``(0, t_end)``, then ``t_end``."""
+    ev = set(t for t, _, _ in commands if 0.0 < t < t_end)
+    ev.update(t for t in stops if 0.0 < t < t_end)
     ev.add(t_end)
     return sorted(ev)
 
 
-def _command_at(scene: Scene, t: float):
-    for t_c, v, ramp in scene.gripper.commands():
+def event_times(scene: Scene, t_end: float) -> list[float]:
+    """Sorted gripper command times and report times in ``(0, t_end]``."""
+    return stop_times(scene.gripper.commands(), scene.run.report_times, t_end)
+
+
+def _command_at(commands, t: float):
+    for t_c, v, ramp in commands:
         if abs(t_c - t) <= 1e-12:
             return v, ramp
     return None
 
 
-def drive_to(model: Model, integrator, scene: Scene, state: State, t_end: float, on_step=None,
-             on_event=None) -> None:
-    """Advance ``state`` to ``t_end`` following the scene's gripper schedule."""
-    cmd = _command_at(scene, state.t)
+def run_commands(model: Model, integrator, state: State, commands, t_end: float, on_step=None,
+                 on_event=None, stops=()) -> None:
+    """Advance ``state`` to ``t_end`` [s], giving the gripper each of ``commands``
+    (``(time [s], velocity (3,) [m/s], ramp [s])``, the arguments of
+    :meth:`~yarn_env.physics.model.Model.set_drive_velocity`) at its time; a command at
+    ``t_end`` or later is not given. ``on_event(state)`` after each command time, each
+    of ``stops`` (times [s]) and ``t_end``; ``on_step(state)`` after every accepted step."""
+    cmd = _command_at(commands, state.t)
     if cmd is not None:
         model.set_drive_velocity(state, *cmd)
-    for t_ev in event_times(scene, t_end):
+    for t_ev in stop_times(commands, stops, t_end):
         if t_ev <= state.t:
             continue
         integrator.advance(model, state, t_ev, on_step)
         state.t = t_ev
         if on_event is not None:
             on_event(state)
-        cmd = _command_at(scene, t_ev)
+        cmd = _command_at(commands, t_ev)
         if cmd is not None and t_ev < t_end:
             model.set_drive_velocity(state, *cmd)
+
+
+def drive_to(model: Model, integrator, scene: Scene, state: State, t_end: float, on_step=None,
+             on_event=None) -> None:
+    """Advance ``state`` to ``t_end`` following the scene's gripper schedule
+    (:meth:`~yarn_env.scene.GripperSpec.commands`), stopping at its report times."""
+    run_commands(model, integrator, state, scene.gripper.commands(), t_end, on_step, on_event,
+                 scene.run.report_times)
 
 
 def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: float | None = None,
