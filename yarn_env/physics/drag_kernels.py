@@ -57,12 +57,12 @@ def _point_state(q, v, base, Sg, sxg, wind, a, u):
 
 
 @njit(**INNER)
-def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
+def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga, jac):
     """The paper's drag at a point of the element at ``base`` (shape functions
     ``Sg (8,)``, x-derivatives ``sxg (8,)``): the tangent ``a = r_x`` and the
     relative velocity ``u = r_dot - wind`` into ``a, u (3,)``, then
-    ``g = -c |a x u| u``, ``Gu = dg/du`` and ``Ga = dg/da`` into ``g (3,)``,
-    ``Gu, Ga (3, 3)``.
+    ``g = -c |a x u| u`` into ``g (3,)`` and, if ``jac``, ``Gu = dg/du`` and
+    ``Ga = dg/da`` into ``Gu, Ga (3, 3)``.
 
     Returns the power ``-g . u >= 0`` [W/m]."""
     _point_state(q, v, base, Sg, sxg, wind, a, u)
@@ -75,6 +75,8 @@ def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
     uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
     for i in range(3):
         g[i] = -c * m * u[i]
+    if not jac:
+        return c * m * uu
     # dm/du = (p x a) / m,  dm/da = (u x p) / m
     du0 = (p1 * a[2] - p2 * a[1]) / m
     du1 = (p2 * a[0] - p0 * a[2]) / m
@@ -95,7 +97,7 @@ def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
 
 
 @njit(**INNER)
-def _crossflow_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
+def _crossflow_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga, jac):
     """Normal cylinder drag plus tangential skin friction (see the module docstring)
     at a point; arguments as for :func:`_paper_point`.
 
@@ -135,6 +137,9 @@ def _crossflow_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
     g[0] = s * G0
     g[1] = s * G1
     g[2] = s * G2
+    power = s * (cn * h * unn + ct * tau * utt)
+    if not jac:
+        return power
     un = (un0, un1, un2)
     ut = (ut0, ut1, ut2)
     G = (G0, G1, G2)
@@ -155,7 +160,7 @@ def _crossflow_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga):
             dG = (cn * h * Dt + cn * hp * un[i] * rn * un[j]
                   - ct * tau * Dt - ct * ut[i] * rt * un[j])
             Ga[i, j] = G[i] * a[j] / s + s * dG
-    return s * (cn * h * unn + ct * tau * utt)
+    return power
 
 
 @njit(**INNER)
@@ -173,9 +178,9 @@ def _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
         for p in range(w.shape[0]):
             Sg = S[p]
             if paper is not None:
-                _paper_point(q, v, base, Sg, sx[p], wind, paper, a, u, g, Gu, Ga)
+                _paper_point(q, v, base, Sg, sx[p], wind, paper, a, u, g, Gu, Ga, False)
             if crossflow is not None:
-                _crossflow_point(q, v, base, Sg, sx[p], wind, crossflow, a, u, g, Gu, Ga)
+                _crossflow_point(q, v, base, Sg, sx[p], wind, crossflow, a, u, g, Gu, Ga, False)
             for k in range(nk):
                 wk = w[p] * Sg[k]
                 for i in range(3):
@@ -209,9 +214,10 @@ def drag_power(q, v, n_el, S, sx, w, paper, crossflow, wind):
             Sg = S[p]
             pu = 0.0
             if paper is not None:
-                pu = _paper_point(q, v, base, Sg, sx[p], wind, paper, a, u, g, Gu, Ga)
+                pu = _paper_point(q, v, base, Sg, sx[p], wind, paper, a, u, g, Gu, Ga, False)
             if crossflow is not None:
-                pu = _crossflow_point(q, v, base, Sg, sx[p], wind, crossflow, a, u, g, Gu, Ga)
+                pu = _crossflow_point(q, v, base, Sg, sx[p], wind, crossflow, a, u, g, Gu, Ga,
+                                      False)
             if still:
                 total += w[p] * pu
             else:
@@ -279,7 +285,7 @@ def _drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu
         for e in range(n_el):
             base = stride * e
             for p in range(w.shape[0]):
-                _crossflow_point(q, v, base, S[p], sx[p], wind, crossflow, a, u, g, Gu, Ga)
+                _crossflow_point(q, v, base, S[p], sx[p], wind, crossflow, a, u, g, Gu, Ga, True)
                 worst = max(worst, abs(cv) * _frobenius(Gu) + abs(cq) * _frobenius(Ga) * slope)
     return worst / mu
 
@@ -312,9 +318,9 @@ def _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, fre
             Sg = S[p]
             sxg = sx[p]
             if paper is not None:
-                _paper_point(q, v, base, Sg, sxg, wind, paper, a, u, g, Gu, Ga)
+                _paper_point(q, v, base, Sg, sxg, wind, paper, a, u, g, Gu, Ga, True)
             if crossflow is not None:
-                _crossflow_point(q, v, base, Sg, sxg, wind, crossflow, a, u, g, Gu, Ga)
+                _crossflow_point(q, v, base, Sg, sxg, wind, crossflow, a, u, g, Gu, Ga, True)
             wp = w[p]
             # M[l] = cv S_l Gu + cq sx_l Ga  (3x3 per block l)
             for l in range(nk):
