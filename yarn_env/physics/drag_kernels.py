@@ -57,6 +57,31 @@ def _point_state(q, v, base, Sg, sxg, wind, a, u):
 
 
 @njit(**INNER)
+def _point_au(q, v, base, Sg, sxg, wind):
+    """:func:`_point_state` as six scalars ``(a_x, a_y, a_z, u_x, u_y, u_z)`` (kept in
+    registers: no scratch arrays that the compiler must assume may alias ``q, v, out``)."""
+    a0 = a1 = a2 = u0 = u1 = u2 = 0.0
+    for k in range(Sg.shape[0]):
+        j = base + 3 * k
+        a0 += sxg[k] * q[j]
+        a1 += sxg[k] * q[j + 1]
+        a2 += sxg[k] * q[j + 2]
+        u0 += Sg[k] * v[j]
+        u1 += Sg[k] * v[j + 1]
+        u2 += Sg[k] * v[j + 2]
+    return a0, a1, a2, u0 - wind[0], u1 - wind[1], u2 - wind[2]
+
+
+@njit(**INNER)
+def _paper_m(a0, a1, a2, u0, u1, u2, eps):
+    """``(m, p)`` of the paper's law: ``p = a x u`` and ``m = sqrt(|p|^2 + eps^2)``."""
+    p0 = a1 * u2 - a2 * u1
+    p1 = a2 * u0 - a0 * u2
+    p2 = a0 * u1 - a1 * u0
+    return math.sqrt(p0 * p0 + p1 * p1 + p2 * p2 + eps * eps), p0, p1, p2
+
+
+@njit(**INNER)
 def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga, jac):
     """The paper's drag at a point of the element at ``base`` (shape functions
     ``Sg (8,)``, x-derivatives ``sxg (8,)``): the tangent ``a = r_x`` and the
@@ -67,11 +92,7 @@ def _paper_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga, jac):
     Returns the power ``-g . u >= 0`` [W/m]."""
     _point_state(q, v, base, Sg, sxg, wind, a, u)
     c = par[0]
-    eps = par[3]
-    p0 = a[1] * u[2] - a[2] * u[1]
-    p1 = a[2] * u[0] - a[0] * u[2]
-    p2 = a[0] * u[1] - a[1] * u[0]
-    m = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2 + eps * eps)
+    m, p0, p1, p2 = _paper_m(a[0], a[1], a[2], u[0], u[1], u[2], par[3])
     uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
     for i in range(3):
         g[i] = -c * m * u[i]
@@ -166,25 +187,39 @@ def _crossflow_point(q, v, base, Sg, sxg, wind, par, a, u, g, Gu, Ga, jac):
 @njit(**INNER)
 def _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
     """Add the drag generalized force ``Q (n_dof,)`` [N] into ``out``."""
-    a = np.empty(3)
-    u = np.empty(3)
-    g = np.empty(3)
-    Gu = np.empty((3, 3))
-    Ga = np.empty((3, 3))
     nk = S.shape[1]
     stride = 3 * nk // 2
-    for e in range(n_el):
-        base = stride * e
-        for p in range(w.shape[0]):
-            Sg = S[p]
-            if paper is not None:
-                _paper_point(q, v, base, Sg, sx[p], wind, paper, a, u, g, Gu, Ga, False)
-            if crossflow is not None:
+    if paper is not None:   # in scalars: three times faster than through the point arrays
+        c = paper[0]
+        for e in range(n_el):
+            base = stride * e
+            for p in range(w.shape[0]):
+                a0, a1, a2, u0, u1, u2 = _point_au(q, v, base, S[p], sx[p], wind)
+                m = _paper_m(a0, a1, a2, u0, u1, u2, paper[3])[0]
+                g0 = -c * m * u0
+                g1 = -c * m * u1
+                g2 = -c * m * u2
+                for k in range(nk):
+                    wk = w[p] * S[p, k]
+                    j = base + 3 * k
+                    out[j] += wk * g0
+                    out[j + 1] += wk * g1
+                    out[j + 2] += wk * g2
+    if crossflow is not None:
+        a = np.empty(3)
+        u = np.empty(3)
+        g = np.empty(3)
+        Gu = np.empty((3, 3))
+        Ga = np.empty((3, 3))
+        for e in range(n_el):
+            base = stride * e
+            for p in range(w.shape[0]):
+                Sg = S[p]
                 _crossflow_point(q, v, base, Sg, sx[p], wind, crossflow, a, u, g, Gu, Ga, False)
-            for k in range(nk):
-                wk = w[p] * Sg[k]
-                for i in range(3):
-                    out[base + 3 * k + i] += wk * g[i]
+                for k in range(nk):
+                    wk = w[p] * Sg[k]
+                    for i in range(3):
+                        out[base + 3 * k + i] += wk * g[i]
 
 
 @njit(cache=CACHE)
@@ -259,20 +294,7 @@ def _drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu
         for e in range(n_el):
             base = stride * e
             for p in range(w.shape[0]):
-                a0 = a1 = a2 = 0.0
-                u0 = -wind[0]
-                u1 = -wind[1]
-                u2 = -wind[2]
-                for k in range(nk):
-                    j = base + 3 * k
-                    sk = S[p, k]
-                    xk = sx[p, k]
-                    a0 += xk * q[j]
-                    a1 += xk * q[j + 1]
-                    a2 += xk * q[j + 2]
-                    u0 += sk * v[j]
-                    u1 += sk * v[j + 1]
-                    u2 += sk * v[j + 2]
+                a0, a1, a2, u0, u1, u2 = _point_au(q, v, base, S[p], sx[p], wind)
                 ua = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
                 aa = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
                 worst = max(worst, c * ua * (2.0 * abs(cv) * aa + abs(cq) * ua * slope))
