@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..physics.model import build_model
+from ..simulate import run_commands
 from ..solvers import make_integrator
 from .task import CentrelineSampler
 
@@ -56,7 +57,6 @@ def substep_frames(scene, velocities, control_dt: float = 0.01,
         frames.append(sampler(s.q))
         times.append(s.t)
 
-    for k, vel in enumerate(v):
-        model.set_drive_velocity(state, vel, scene.gripper.ramp)
-        integrator.advance(model, state, (k + 1) * control_dt, record)
+    commands = [(k * control_dt, vel, scene.gripper.ramp) for k, vel in enumerate(v)]
+    run_commands(model, integrator, state, commands, len(v) * control_dt, record)
     return np.array(frames), np.array(times)
