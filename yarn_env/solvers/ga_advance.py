@@ -117,9 +117,8 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     """One step of size ``h`` from the state ``st`` into ``wk``'s ``qn, vn, x, alg``
     (backward Euler while the step grows after a jump and is below ``start_euler dt``);
     returns the Newton corrections (0: failed)."""
-    free, prescribed, drive, free_index, mass_ab, moff, M_fd = sysm
-    ab, kl, ku, fac, ke_all, ke = lin
-    work, Q, qn, vn, x, alg_new, inertia, stats = wk
+    free, prescribed, drive, free_index, M_fd = sysm[0], sysm[1], sysm[2], sysm[3], sysm[6]
+    work, qn, vn, x, alg_new, inertia, stats = wk[0], wk[2], wk[3], wk[4], wk[5], wk[6], wk[7]
     q, v, acc, alg, acc_prev, drive_acc, drive_target, v_drive = st
     am, af, g, b = cfg[C_AM], cfg[C_AF], cfg[C_GAMMA], cfg[C_BETA]
     t = clk[K_T]
@@ -164,10 +163,9 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     # mixed integration point Newton: the Newton matrices' geometric parts start from the
     # stresses of the last accepted state, not of the prediction
     fused_iterate(q, v, x, free_index, cq, cv, data, 1)
-    it = ga_newton(x, free, qn, vn, work[4], work[5], cq, cv,
-                   inertia, mass_ab, moff, data, ab, kl, ku, free_index, fac, work, ke_all, ke,
-                   Q, refresh, int(cfg[C_MAX_ITER]), cfg[C_TOL], cfg[C_MAX_CORR], cfg[C_THETA],
-                   cfg[C_LM_MU0], int(cfg[C_LM_TRIES]), stats)
+    settings = (int(cfg[C_MAX_ITER]), cfg[C_TOL], cfg[C_MAX_CORR], cfg[C_THETA], cfg[C_LM_MU0],
+                int(cfg[C_LM_TRIES]))
+    it = ga_newton(cq, cv, refresh, settings, sysm, lin, wk, data)
     fused_iterate(q, v, x, free_index, cq, cv, data, 0)
     made = int(stats[0])
     if made:

@@ -61,32 +61,39 @@ def _converged(corr, prev, tol):
 
 
 @njit(cache=CACHE, inline="always")
-def ga_newton(x, free, q, v, q_base, v_base, cq, cv, inertia, mass_ab, moff, data,
-              ab, kl, ku, free_index, fac, work, ke_all, ke, Q,
-              refresh_first, max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries, stats):
+def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
     """Newton on the step's acceleration ``x (n_free,)`` in place.
 
     Parameters
     ----------
-    x : (n_free,) in: the prediction; out: the solution [m/s^2, 1/s^2]
-    q, v : (n_dof,) work arrays holding the prescribed coordinates at the end
-        of the step; out: the state at the solution
-    q_base, v_base, cq, cv : ``q = q_base + cq x``, ``v = v_base + cv x`` on the
-        free coordinates; ``cq = h^2 beta'`` [s^2], ``cv = h gamma'`` [s]
-    inertia : (n_free,) drive inertia ``M_fd a_drive`` [N] (zeros without a ramp)
-    data : :meth:`FusedTerms.data`
-    ab : (2 kl + ku + 1, n_free) the Newton matrix (LAPACK band layout, rebuilt here)
-    fac : the factorization of ``ab`` (:class:`~yarn_env.linalg.block_lu.Factors`); valid on
-        entry unless ``refresh_first``
-    work : (>= 4, n_free) scratch (rows 0-3); Q : (n_dof,) scratch
+    cq, cv : ``q = q_base + cq x``, ``v = v_base + cv x`` on the free coordinates;
+        ``cq = h^2 beta'`` [s^2], ``cv = h gamma'`` [s]
     refresh_first : bool
-        Build and factorize the Newton matrix at the prediction first.
-    stats : (2,) out: factorizations made, last correction [m, -]
+        Build and factorize the Newton matrix at the prediction first; else the
+        factorization in ``lin`` is used.
+    settings : ``(max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries)`` (the
+        :class:`~yarn_env.solvers.generalized_alpha.GeneralizedAlpha` attributes)
+    sysm, lin, wk : the structs of :mod:`~yarn_env.solvers.ga_advance`: the model's
+        constant arrays ``(free, prescribed, drive, free_index, mass_ab, moff, M_fd)``; the
+        Newton matrix ``ab`` (LAPACK band layout, rebuilt here), ``kl, ku``, its factors
+        ``fac`` (:class:`~yarn_env.linalg.block_lu.Factors`) and the element-matrix scratch
+        ``ke_all, ke``; the work arrays ``(work, Q, q, v, x, alg_new, inertia, stats)``:
+        ``work (6, n_free)`` rows 0-3 scratch and rows 4-5 ``q_base, v_base``, ``Q (n_dof,)``
+        scratch, ``q, v (n_dof,)`` holding the prescribed coordinates at the end of the step
+        (out: the state at the solution), ``x`` the prediction (out: the solution) [m/s^2,
+        1/s^2], ``inertia (n_free,)`` the drive inertia ``M_fd a_drive`` [N] (zeros without
+        a ramp), ``stats (2,)`` out: factorizations made, last correction [m, -]
+    data : :meth:`~yarn_env.physics.fused.FusedTerms.data`
 
     Returns the number of corrections (>= 1), or 0 if the iteration failed
     (a matrix the block LU refuses, a non-finite correction, or no convergence in
     ``max_iter``).
     """
+    free, free_index, mass_ab, moff = sysm[0], sysm[3], sysm[4], sysm[5]
+    ab, kl, ku, fac, ke_all, ke = lin
+    work, Q, q, v, x, inertia, stats = wk[0], wk[1], wk[2], wk[3], wk[4], wk[6], wk[7]
+    q_base, v_base = work[4], work[5]
+    max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries = settings
     r, dx, dxn, diag = work[0], work[1], work[2], work[3]
     nf = 0
     stats[0] = 0.0
