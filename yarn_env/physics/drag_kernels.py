@@ -43,6 +43,12 @@ from .kernels import CACHE, INNER, scatter_band
 
 
 @njit(**INNER)
+def _scratch():
+    """The point kernels' work arrays ``a, u, g (3,)``, ``Gu, Ga (3, 3)``."""
+    return np.empty(3), np.empty(3), np.empty(3), np.empty((3, 3)), np.empty((3, 3))
+
+
+@njit(**INNER)
 def _point_state(q, v, base, Sg, sxg, wind, a, u):
     """Tangent ``a = r_x`` and relative velocity ``u = r_dot - wind`` (3,) at a point."""
     for i in range(3):
@@ -206,11 +212,7 @@ def _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
                     out[j + 1] += wk * g1
                     out[j + 2] += wk * g2
     if crossflow is not None:
-        a = np.empty(3)
-        u = np.empty(3)
-        g = np.empty(3)
-        Gu = np.empty((3, 3))
-        Ga = np.empty((3, 3))
+        a, u, g, Gu, Ga = _scratch()
         for e in range(n_el):
             base = stride * e
             for p in range(w.shape[0]):
@@ -234,11 +236,7 @@ def drag_power(q, v, n_el, S, sx, w, paper, crossflow, wind):
 
     In still air it is summed as ``sum_p w_p (-g . u)`` with ``-g . u`` in its
     closed, non-negative form; in wind as ``sum_p w_p (-g . r_dot)``."""
-    a = np.empty(3)
-    u = np.empty(3)
-    g = np.empty(3)
-    Gu = np.empty((3, 3))
-    Ga = np.empty((3, 3))
+    a, u, g, Gu, Ga = _scratch()
     still = wind[0] == 0.0 and wind[1] == 0.0 and wind[2] == 0.0
     total = 0.0
     nk = S.shape[1]
@@ -299,11 +297,7 @@ def _drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu
                 aa = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
                 worst = max(worst, c * ua * (2.0 * abs(cv) * aa + abs(cq) * ua * slope))
     if crossflow is not None:
-        a = np.empty(3)
-        u = np.empty(3)
-        g = np.empty(3)
-        Gu = np.empty((3, 3))
-        Ga = np.empty((3, 3))
+        a, u, g, Gu, Ga = _scratch()
         for e in range(n_el):
             base = stride * e
             for p in range(w.shape[0]):
@@ -324,11 +318,7 @@ def _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, fre
 
     Element by element: ``ke (3 n_k, 3 n_k) = cq dQ_e/dq_e + cv dQ_e/dv_e``, then
     ``-ke`` into the band."""
-    a = np.empty(3)
-    u = np.empty(3)
-    g = np.empty(3)
-    Gu = np.empty((3, 3))
-    Ga = np.empty((3, 3))
+    a, u, g, Gu, Ga = _scratch()
     nk = S.shape[1]
     stride = 3 * nk // 2
     M = np.empty((nk, 3, 3))
