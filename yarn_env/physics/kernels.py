@@ -24,7 +24,7 @@ compiled again, with all it calls, into each function that calls it. The
 kernels that compiled code calls (a leading underscore) are therefore built
 without a Python entry point (:data:`INNER`), and the term classes call thin
 wrappers of them (``elastic_force`` for ``_elastic_force``, ...); small
-helpers used together are one function.
+helpers used together are one function, or are inlined (:data:`INLINE`).
 """
 from __future__ import annotations
 
@@ -35,6 +35,11 @@ CACHE = True
 #: options of the functions that only compiled code calls: no Python entry point
 #: (calling one from Python crashes the interpreter)
 INNER = {"cache": CACHE, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+#: options of a helper that takes or returns many floats in tuples: inlined into its
+#: caller's code before compilation, so that the tuples stay in registers and its loops
+#: over fixed ranges unroll (see :mod:`yarn_env.physics.cable_point_kernels`); each
+#: inlined call is compiled again, so only where LLVM would not inline the helper itself
+INLINE = dict(INNER, inline="always")
 
 
 @njit(**INNER)

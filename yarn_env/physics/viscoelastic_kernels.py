@@ -10,16 +10,20 @@ the section forces are summed,
 and each element's matrix ``cq K + cv C`` is scattered once. The arithmetic is that of
 :func:`~yarn_env.physics.cable_kernels.cable_elastic_force`,
 :func:`~yarn_env.physics.cable_kernels.cable_kv_force` and their tangents (same point
-kernels); the sums equal the two terms' to round-off, not bit for bit (the additions
-come in another order). Conventions of :mod:`yarn_env.physics.cable_kernels`.
+kernels, :mod:`~yarn_env.physics.cable_point_kernels`); the sums equal the two terms' to
+round-off, not bit for bit (the additions come in another order). Conventions of
+:mod:`yarn_env.physics.cable_kernels`.
 """
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
-from .cable_kernels import (_add_hessian, _add_jtj, _axial_geometric, _bend_point, _bend_rate,
-                            _bend_weight, _gather, _scatter3, _scatter6, _smoothing)
+from .cable_kernels import _axial_geometric, _smoothing
+from .cable_point_kernels import (_add_columns, _bend_geometry, _bend_weight, _curvature_rate,
+                                  _dot3, _gather3, _hessian_terms, _jacobian_rate, _jt,
+                                  _kv_columns, _lincomb3, _matrix_blocks, _outer_diag,
+                                  _scale3, _scale_columns, _scatter3, _scatter6,
+                                  _scatter_axial_force, _scatter_bend_force)
 from .kernels import CACHE, INNER
 
 
@@ -31,53 +35,24 @@ def _viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, out):
     sxb, sxxb, wb = bd
     if d2 < 0.0:
         d2 = _smoothing(wb, n_el)
-    a = np.empty(3)
-    b = np.empty(3)
-    a_dot = np.empty(3)
-    b_dot = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    kd = np.empty(3)
-    wk = np.empty(3)
-    z = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    f = np.empty(6)
     for e in range(n_el):
         base = 6 * e
         for p in range(wa.shape[0]):
-            sxg = sxa[p]
-            _gather(q, base, sxg, a)
-            _gather(v, base, sxg, a_dot)
-            eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-            epsd = a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2]
-            t = wa[p] * (EA * eps + etaA * epsd)
-            for k in range(4):
-                tk = t * sxg[k]
-                for i in range(3):
-                    out[base + 3 * k + i] -= tk * a[i]
+            a = _gather3(q, base, sxa[p])
+            eps = 0.5 * (_dot3(a, a) - 1.0)
+            epsd = _dot3(a, _gather3(v, base, sxa[p]))
+            _scatter_axial_force(out, base, sxa[p], wa[p] * (EA * eps + etaA * epsd), a)
         if EI == 0.0 and etaI == 0.0:
             continue
         for p in range(wb.shape[0]):
             sxg = sxb[p]
             sxxg = sxxb[p]
-            _gather(q, base, sxg, a)
-            _gather(q, base, sxxg, b)
-            _bend_point(a, b, c, kap, g, P, J)
-            for i in range(3):
-                z[i] = EI * kap[i]
+            phi, c, kap, g, P, J = _bend_geometry(_gather3(q, base, sxg), _gather3(q, base, sxxg))
+            z = _scale3(kap, EI)
             if etaI != 0.0:
-                _gather(v, base, sxg, a_dot)
-                _gather(v, base, sxxg, b_dot)
-                _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk)
-                for i in range(3):
-                    z[i] += etaI * wk[i]
-            for m in range(6):
-                f[m] = wb[p] * (J[0, m] * z[0] + J[1, m] * z[1] + J[2, m] * z[2])
-            for k in range(4):
-                for i in range(3):
-                    out[base + 3 * k + i] -= sxg[k] * f[i] + sxxg[k] * f[3 + i]
+                kd = _curvature_rate(J, _gather3(v, base, sxg), _gather3(v, base, sxxg))
+                z = _lincomb3(z, 1.0, _bend_weight(kap, kd, d2)[2], etaI)
+            _scatter_bend_force(out, base, sxg, sxxg, _jt(J, z, wb[p]))
 
 
 @njit(**INNER)
@@ -89,72 +64,40 @@ def _viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, cq, cv, k
     sxb, sxxb, wb = bd
     if d2 < 0.0:
         d2 = _smoothing(wb, n_el)
-    a = np.empty(3)
-    b = np.empty(3)
-    a_dot = np.empty(3)
-    b_dot = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    kd = np.empty(3)
-    wk = np.empty(3)
-    z = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    dJ = np.empty((3, 6))
-    K = np.empty((3, 6))
-    jk = np.empty(6)
-    jkd = np.empty(6)
-    djk = np.empty(6)
-    G = np.empty((6, 6))
-    T = np.empty((3, 3))
+    cqEA = cq * EA
+    cqEI = cq * EI
     for e in range(n_el):
         base = 6 * e
         ke = ke_all[e]
         ke[:, :] = 0.0
         for p in range(wa.shape[0]):
-            _gather(q, base, sxa[p], a)
-            _gather(v, base, sxa[p], a_dot)
-            eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-            epsd = a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2]
-            w = wa[p]
-            n = w * cq * _axial_geometric(nm, e, p, EA * eps + etaA * epsd)
-            for i in range(3):
-                for j in range(3):
-                    T[i, j] = w * a[i] * (cq * EA * a[j] + etaA * (cq * a_dot[j] + cv * a[j]))
-                T[i, i] += n
-            _scatter3(T, sxa[p], False, ke)
+            a = _gather3(q, base, sxa[p])
+            a_dot = _gather3(v, base, sxa[p])
+            eps = 0.5 * (_dot3(a, a) - 1.0)
+            n = wa[p] * cq * _axial_geometric(nm, e, p, EA * eps + etaA * _dot3(a, a_dot))
+            # d(eps)/dq (cq EA a + etaA (cq a_dot + cv a))^T + N d2(eps)/dq2
+            r = _lincomb3(a, cqEA, _lincomb3(a_dot, cq, a, cv), etaA)
+            _scatter3(_outer_diag(_scale3(a, wa[p]), r, n), sxa[p], False, ke)
         if EI == 0.0 and etaI == 0.0:
             continue
         for p in range(wb.shape[0]):
-            _gather(q, base, sxb[p], a)
-            _gather(q, base, sxxb[p], b)
-            phi = _bend_point(a, b, c, kap, g, P, J)
-            for i in range(3):
-                z[i] = cq * EI * kap[i]
-                for m in range(6):
-                    K[i, m] = cq * EI * J[i, m]
+            sxg = sxb[p]
+            sxxg = sxxb[p]
+            a = _gather3(q, base, sxg)
+            b = _gather3(q, base, sxxg)
+            phi, c, kap, g, P, J = _bend_geometry(a, b)
+            z = _scale3(kap, cqEI)
+            K = _scale_columns(J, cqEI)
             if etaI != 0.0:
-                _gather(v, base, sxb[p], a_dot)
-                _gather(v, base, sxxb[p], b_dot)
-                s, kk = _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk)
-                _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd)
-                for m in range(6):
-                    jk[m] = J[0, m] * kap[0] + J[1, m] * kap[1] + J[2, m] * kap[2]
-                    jkd[m] = J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2]
-                    djk[m] = dJ[0, m] * kap[0] + dJ[1, m] * kap[1] + dJ[2, m] * kap[2]
-                # the Kelvin-Voigt rows of cable_kv_tangents
-                for i in range(3):
-                    z[i] += cq * etaI * wk[i]
-                    for m in range(6):
-                        K[i, m] += etaI * (cv * (d2 * J[i, m] + kap[i] * jk[m])
-                                           + cq * (d2 * dJ[i, m] + kap[i] * djk[m]
-                                                   + kk * J[i, m] + kap[i] * jkd[m]
-                                                   - 2.0 * wk[i] * jk[m])) / s
-            G[:, :] = 0.0
-            _add_jtj(J, K, wb[p], G)
-            _add_hessian(a, b, c, phi, g, P, z, wb[p], G)
-            _scatter6(G, sxb[p], sxxb[p], False, ke)
+                a_dot = _gather3(v, base, sxg)
+                b_dot = _gather3(v, base, sxxg)
+                kd = _curvature_rate(J, a_dot, b_dot)
+                s, kk, wk = _bend_weight(kap, kd, d2)
+                dJ = _jacobian_rate(a, b, c, phi, g, P, a_dot, b_dot)
+                z = _lincomb3(z, 1.0, wk, cq * etaI)
+                K = _add_columns(K, _kv_columns(J, dJ, kap, kd, wk, kk, d2, cq, cv, etaI, s))
+            G = _matrix_blocks(J, K, wb[p], phi, g, P, _hessian_terms(a, b, c, z), wb[p])
+            _scatter6(G, sxg, sxxg, False, ke)
 
 
 @njit(cache=CACHE)
