@@ -12,8 +12,8 @@ At a point, with ``a = r'`` and ``b = r''`` (3,), everything is computed in the
 six coordinates ``y = (a, b)``: ``eps = (a.a - 1) / 2``, ``k = (a x b) phi`` with
 ``phi = |a|^-3``, its Jacobian ``J = dk/dy (3, 6)`` and ``sum_i z_i d2k_i/dy2``
 for a given ``z (3,)``; a 6 x 6 matrix in ``y`` maps to the element's 12
-coordinates through ``dy/de_k = (sx[k] I, sxx[k] I)``. The loops are written
-out on small work arrays allocated once per call. The functions with a
+coordinates through ``dy/de_k = (sx[k] I, sxx[k] I)``. The point quantities are
+those of :mod:`yarn_env.physics.cable_point_kernels` (in scalars). The functions with a
 leading underscore have no Python entry point (compiled callers only; see
 :data:`yarn_env.physics.kernels.INNER`); the public ones are thin wrappers of them.
 """
@@ -22,127 +22,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .cable_point_kernels import (_bend_geometry, _bend_weight, _cross3, _curvature_rate, _dot3,
+                                  _gather3, _hessian_terms, _jacobian_rate, _jt, _kv_columns,
+                                  _lincomb3, _matrix_blocks, _outer_diag, _scale3, _scatter3,
+                                  _scatter6, _scatter_axial_force, _scatter_bend_force)
 from .kernels import CACHE, INNER
 
 
-# ---------------------------------------------------------- point kernels
-
-@njit(**INNER)
-def _gather(q, base, s, out):
-    """``out (3,) = sum_k s[k] e_k`` for the element at ``base``."""
-    for a in range(3):
-        out[a] = (s[0] * q[base + a] + s[1] * q[base + 3 + a]
-                  + s[2] * q[base + 6 + a] + s[3] * q[base + 9 + a])
-
-
-@njit(**INNER)
-def _cross(u, v, out):
-    out[0] = u[1] * v[2] - u[2] * v[1]
-    out[1] = u[2] * v[0] - u[0] * v[2]
-    out[2] = u[0] * v[1] - u[1] * v[0]
-
-
-@njit(**INNER)
-def _bend_point(a, b, c, kap, g, P, J):
-    """Curvature at a point from ``a = r'``, ``b = r''`` (3,).
-
-    Writes ``c = a x b``, ``kap = c phi`` with ``phi = |a|^-3``, ``g = dphi/da``,
-    ``P (3, 3) = d2phi/da2`` and ``J (3, 6) = dk/d(a, b)``; returns ``phi``.
-    """
-    s = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-    phi = 1.0 / (s * np.sqrt(s))
-    _cross(a, b, c)
-    t = -3.0 * phi / s
-    u = 15.0 * phi / (s * s)
-    for i in range(3):
-        kap[i] = c[i] * phi
-        g[i] = t * a[i]
-        for m in range(3):
-            P[i, m] = u * a[i] * a[m]
-        P[i, i] += t
-    # dc/da = -[b]x, dc/db = [a]x
-    J[0, 0] = 0.0
-    J[0, 1] = phi * b[2]
-    J[0, 2] = -phi * b[1]
-    J[1, 0] = -phi * b[2]
-    J[1, 1] = 0.0
-    J[1, 2] = phi * b[0]
-    J[2, 0] = phi * b[1]
-    J[2, 1] = -phi * b[0]
-    J[2, 2] = 0.0
-    J[0, 3] = 0.0
-    J[0, 4] = -phi * a[2]
-    J[0, 5] = phi * a[1]
-    J[1, 3] = phi * a[2]
-    J[1, 4] = 0.0
-    J[1, 5] = -phi * a[0]
-    J[2, 3] = -phi * a[1]
-    J[2, 4] = phi * a[0]
-    J[2, 5] = 0.0
-    for i in range(3):
-        for m in range(3):
-            J[i, m] += c[i] * g[m]
-    return phi
-
-
-@njit(**INNER)
-def _add_hessian(a, b, c, phi, g, P, z, scale, G):
-    """``G (6, 6) += scale sum_i z_i d2k_i/d(a, b)^2`` (the ``bb`` block is zero)."""
-    ua0 = b[1] * z[2] - b[2] * z[1]          # b x z
-    ua1 = b[2] * z[0] - b[0] * z[2]
-    ua2 = b[0] * z[1] - b[1] * z[0]
-    ub0 = z[1] * a[2] - z[2] * a[1]          # z x a
-    ub1 = z[2] * a[0] - z[0] * a[2]
-    ub2 = z[0] * a[1] - z[1] * a[0]
-    zc = z[0] * c[0] + z[1] * c[1] + z[2] * c[2]
-    ua = (ua0, ua1, ua2)
-    ub = (ub0, ub1, ub2)
-    # -phi [z]x: the part of the ab block from d2c/dadb
-    zx = ((0.0, z[2], -z[1]), (-z[2], 0.0, z[0]), (z[1], -z[0], 0.0))
-    for m in range(3):
-        for n in range(3):
-            G[m, n] += scale * (ua[m] * g[n] + g[m] * ua[n] + zc * P[m, n])
-            h = scale * (g[m] * ub[n] + phi * zx[m][n])
-            G[m, 3 + n] += h
-            G[3 + n, m] += h
-
-
-@njit(**INNER)
-def _add_jtj(J, K, scale, G):
-    """``G (6, 6) += scale J^T K`` for ``J, K (3, 6)``."""
-    for m in range(6):
-        for n in range(6):
-            G[m, n] += scale * (J[0, m] * K[0, n] + J[1, m] * K[1, n] + J[2, m] * K[2, n])
-
-
-@njit(**INNER)
-def _scatter6(G, sxg, sxxg, upper, ke):
-    """``ke (12, 12) += sum_{p,q} d_p[k] d_q[m] G[3p:, 3q:]`` with ``d = (sx, sxx)``:
-    a matrix in ``(r', r'')`` mapped to the element's coordinates (only the
-    blocks ``k <= m`` if ``upper``: see :func:`_mirror`)."""
-    for k in range(4):
-        for m in range(k if upper else 0, 4):
-            c00 = sxg[k] * sxg[m]
-            c01 = sxg[k] * sxxg[m]
-            c10 = sxxg[k] * sxg[m]
-            c11 = sxxg[k] * sxxg[m]
-            for i in range(3):
-                for j in range(3):
-                    ke[3 * k + i, 3 * m + j] += (c00 * G[i, j] + c01 * G[i, 3 + j]
-                                                 + c10 * G[3 + i, j] + c11 * G[3 + i, 3 + j])
-
-
-@njit(**INNER)
-def _scatter3(T, sxg, upper, ke):
-    """``ke (12, 12) += sx[k] sx[m] T (3, 3)`` in every block ``(k, m)`` (only
-    ``k <= m`` if ``upper``)."""
-    for k in range(4):
-        for m in range(k if upper else 0, 4):
-            ckm = sxg[k] * sxg[m]
-            for i in range(3):
-                for j in range(3):
-                    ke[3 * k + i, 3 * m + j] += ckm * T[i, j]
-
+# -------------------------------------------------------- element kernels
 
 @njit(**INNER)
 def _mirror(ke):
@@ -154,28 +41,22 @@ def _mirror(ke):
                     ke[3 * k + i, 3 * m + j] = ke[3 * m + j, 3 * k + i]
 
 
-# -------------------------------------------------------- element kernels
-
 @njit(**INNER)
 def _cable_elastic_energy(q, n_el, ax, bd, EA, EI):
     sxa, wa = ax
     sxb, sxxb, wb = bd
-    a = np.empty(3)
-    b = np.empty(3)
-    c = np.empty(3)
     U = 0.0
     for e in range(n_el):
         base = 6 * e
         for p in range(wa.shape[0]):
-            _gather(q, base, sxa[p], a)
-            eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
+            a = _gather3(q, base, sxa[p])
+            eps = 0.5 * (_dot3(a, a) - 1.0)
             U += 0.5 * EA * wa[p] * eps * eps
         for p in range(wb.shape[0]):
-            _gather(q, base, sxb[p], a)
-            _gather(q, base, sxxb[p], b)
-            _cross(a, b, c)
-            s = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-            U += 0.5 * EI * wb[p] * (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]) / (s * s * s)
+            a = _gather3(q, base, sxb[p])
+            c = _cross3(a, _gather3(q, base, sxxb[p]))
+            s = _dot3(a, a)
+            U += 0.5 * EI * wb[p] * _dot3(c, c) / (s * s * s)
     return U
 
 
@@ -183,39 +64,19 @@ def _cable_elastic_energy(q, n_el, ax, bd, EA, EI):
 def _cable_elastic_force(q, n_el, ax, bd, EA, EI, out):
     sxa, wa = ax
     sxb, sxxb, wb = bd
-    a = np.empty(3)
-    b = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    f = np.empty(6)
     for e in range(n_el):
         base = 6 * e
         for p in range(wa.shape[0]):
-            sxg = sxa[p]
-            _gather(q, base, sxg, a)
-            eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-            t = EA * wa[p] * eps
-            for k in range(4):
-                tk = t * sxg[k]
-                for i in range(3):
-                    out[base + 3 * k + i] -= tk * a[i]
+            a = _gather3(q, base, sxa[p])
+            eps = 0.5 * (_dot3(a, a) - 1.0)
+            _scatter_axial_force(out, base, sxa[p], EA * wa[p] * eps, a)
         if EI == 0.0:
             continue
         for p in range(wb.shape[0]):
             sxg = sxb[p]
             sxxg = sxxb[p]
-            _gather(q, base, sxg, a)
-            _gather(q, base, sxxg, b)
-            _bend_point(a, b, c, kap, g, P, J)
-            t = EI * wb[p]
-            for m in range(6):
-                f[m] = t * (J[0, m] * kap[0] + J[1, m] * kap[1] + J[2, m] * kap[2])
-            for k in range(4):
-                for i in range(3):
-                    out[base + 3 * k + i] -= sxg[k] * f[i] + sxxg[k] * f[3 + i]
+            phi, c, kap, g, P, J = _bend_geometry(_gather3(q, base, sxg), _gather3(q, base, sxxg))
+            _scatter_bend_force(out, base, sxg, sxxg, _jt(J, kap, EI * wb[p]))
 
 
 @njit(**INNER)
@@ -242,8 +103,6 @@ def _cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, n
     coordinates, ``free_index (n_dof,)`` their positions, -1 if prescribed):
     ``N + cE a.da + cV (a_dot.da + a.da_dot)``.
     """
-    a = np.empty(3)
-    ad = np.empty(3)
     for e in range(n_el):
         base = 6 * e
         for p in range(sx.shape[0]):
@@ -251,10 +110,9 @@ def _cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, n
                 nm[e, p] = np.nan
                 continue
             sxg = sx[p]
-            _gather(q, base, sxg, a)
-            _gather(v, base, sxg, ad)
-            n = (cE * 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-                 + cV * (a[0] * ad[0] + a[1] * ad[1] + a[2] * ad[2]))
+            a = _gather3(q, base, sxg)
+            ad = _gather3(v, base, sxg)
+            n = cE * 0.5 * (_dot3(a, a) - 1.0) + cV * _dot3(a, ad)
             if mode == 2:
                 for k in range(4):
                     for i in range(3):
@@ -269,78 +127,23 @@ def _cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, n
 def _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm):
     sxa, wa = ax
     sxb, sxxb, wb = bd
-    a = np.empty(3)
-    b = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    G = np.empty((6, 6))
-    T = np.empty((3, 3))
     for e in range(n_el):
         base = 6 * e
         ke = ke_all[e]
         ke[:, :] = 0.0
         for p in range(wa.shape[0]):
-            _gather(q, base, sxa[p], a)
-            eps = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
-            t = EA * wa[p]
+            a = _gather3(q, base, sxa[p])
+            eps = 0.5 * (_dot3(a, a) - 1.0)
             n = wa[p] * _axial_geometric(nm, e, p, EA * eps)
-            for i in range(3):
-                for j in range(3):
-                    T[i, j] = t * a[i] * a[j]
-                T[i, i] += n
-            _scatter3(T, sxa[p], True, ke)
+            _scatter3(_outer_diag(_scale3(a, EA * wa[p]), a, n), sxa[p], True, ke)
         for p in range(wb.shape[0] if EI != 0.0 else 0):
-            _gather(q, base, sxb[p], a)
-            _gather(q, base, sxxb[p], b)
-            phi = _bend_point(a, b, c, kap, g, P, J)
+            a = _gather3(q, base, sxb[p])
+            b = _gather3(q, base, sxxb[p])
+            phi, c, kap, g, P, J = _bend_geometry(a, b)
             t = EI * wb[p]
-            G[:, :] = 0.0
-            _add_jtj(J, J, t, G)
-            _add_hessian(a, b, c, phi, g, P, kap, t, G)
+            G = _matrix_blocks(J, J, t, phi, g, P, _hessian_terms(a, b, c, kap), t)
             _scatter6(G, sxb[p], sxxb[p], True, ke)
         _mirror(ke)
-
-
-@njit(**INNER)
-def _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd):
-    """Rates at a bending point: ``kd (3,) = dk/dt`` and ``dJ (3, 6) = dJ/dt`` for
-    ``(a, b)`` moving at ``(a_dot, b_dot) = (r'_dot, r''_dot)``."""
-    gad = g[0] * a_dot[0] + g[1] * a_dot[1] + g[2] * a_dot[2]
-    cd0 = a_dot[1] * b[2] - a_dot[2] * b[1] + a[1] * b_dot[2] - a[2] * b_dot[1]
-    cd1 = a_dot[2] * b[0] - a_dot[0] * b[2] + a[2] * b_dot[0] - a[0] * b_dot[2]
-    cd2 = a_dot[0] * b[1] - a_dot[1] * b[0] + a[0] * b_dot[1] - a[1] * b_dot[0]
-    cd = (cd0, cd1, cd2)
-    for i in range(3):
-        kd[i] = 0.0
-        for m in range(3):
-            kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
-    # d(-[b]x phi)/dt and d([a]x phi)/dt
-    dJ[0, 0] = 0.0
-    dJ[0, 1] = phi * b_dot[2] + gad * b[2]
-    dJ[0, 2] = -phi * b_dot[1] - gad * b[1]
-    dJ[1, 0] = -phi * b_dot[2] - gad * b[2]
-    dJ[1, 1] = 0.0
-    dJ[1, 2] = phi * b_dot[0] + gad * b[0]
-    dJ[2, 0] = phi * b_dot[1] + gad * b[1]
-    dJ[2, 1] = -phi * b_dot[0] - gad * b[0]
-    dJ[2, 2] = 0.0
-    dJ[0, 3] = 0.0
-    dJ[0, 4] = -phi * a_dot[2] - gad * a[2]
-    dJ[0, 5] = phi * a_dot[1] + gad * a[1]
-    dJ[1, 3] = phi * a_dot[2] + gad * a[2]
-    dJ[1, 4] = 0.0
-    dJ[1, 5] = -phi * a_dot[0] - gad * a[0]
-    dJ[2, 3] = -phi * a_dot[1] - gad * a[1]
-    dJ[2, 4] = phi * a_dot[0] + gad * a[0]
-    dJ[2, 5] = 0.0
-    # d(c g^T)/dt = c_dot g^T + c (P a_dot)^T
-    for m in range(3):
-        pm = P[m, 0] * a_dot[0] + P[m, 1] * a_dot[1] + P[m, 2] * a_dot[2]
-        for i in range(3):
-            dJ[i, m] += cd[i] * g[m] + c[i] * pm
 
 
 #: Curvature scale of the Kelvin-Voigt bending term, relative to the yarn:
@@ -374,68 +177,24 @@ def _smoothing(wb, n_el):
 
 
 @njit(**INNER)
-def _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk):
-    """The damped curvature rate at a bending point: writes ``kd (3,) = k_dot`` and
-    ``wk (3,) = W k_dot`` with ``W = (delta^2 I + k k^T) / s``; returns
-    ``(s, k . k_dot)`` with ``s = |k|^2 + delta^2``."""
-    s = kap[0] * kap[0] + kap[1] * kap[1] + kap[2] * kap[2] + d2
-    kk = 0.0
-    for i in range(3):
-        kd[i] = 0.0
-        for m in range(3):
-            kd[i] += J[i, m] * a_dot[m] + J[i, 3 + m] * b_dot[m]
-        kk += kap[i] * kd[i]
-    for i in range(3):
-        wk[i] = (d2 * kd[i] + kap[i] * kk) / s
-    return s, kk
-
-
-@njit(**INNER)
 def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, d2, out):
     sxa, wa = ax
     sxb, sxxb, wb = bd
     if d2 < 0.0:
         d2 = _smoothing(wb, n_el)
-    a = np.empty(3)
-    b = np.empty(3)
-    a_dot = np.empty(3)
-    b_dot = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    kd = np.empty(3)
-    wk = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    f = np.empty(6)
     for e in range(n_el):
         base = 6 * e
-        if etaA != 0.0:
-            for p in range(wa.shape[0]):
-                sxg = sxa[p]
-                _gather(q, base, sxg, a)
-                _gather(v, base, sxg, a_dot)
-                t = etaA * wa[p] * (a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2])
-                for k in range(4):
-                    tk = t * sxg[k]
-                    for i in range(3):
-                        out[base + 3 * k + i] -= tk * a[i]
-        if etaI != 0.0:
-            for p in range(wb.shape[0]):
-                sxg = sxb[p]
-                sxxg = sxxb[p]
-                _gather(q, base, sxg, a)
-                _gather(q, base, sxxg, b)
-                _gather(v, base, sxg, a_dot)
-                _gather(v, base, sxxg, b_dot)
-                _bend_point(a, b, c, kap, g, P, J)
-                _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk)
-                t = etaI * wb[p]
-                for m in range(6):
-                    f[m] = t * (J[0, m] * wk[0] + J[1, m] * wk[1] + J[2, m] * wk[2])
-                for k in range(4):
-                    for i in range(3):
-                        out[base + 3 * k + i] -= sxg[k] * f[i] + sxxg[k] * f[3 + i]
+        for p in range(wa.shape[0] if etaA != 0.0 else 0):
+            a = _gather3(q, base, sxa[p])
+            t = etaA * wa[p] * _dot3(a, _gather3(v, base, sxa[p]))
+            _scatter_axial_force(out, base, sxa[p], t, a)
+        for p in range(wb.shape[0] if etaI != 0.0 else 0):
+            sxg = sxb[p]
+            sxxg = sxxb[p]
+            phi, c, kap, g, P, J = _bend_geometry(_gather3(q, base, sxg), _gather3(q, base, sxxg))
+            kd = _curvature_rate(J, _gather3(v, base, sxg), _gather3(v, base, sxxg))
+            wk = _bend_weight(kap, kd, d2)[2]
+            _scatter_bend_force(out, base, sxg, sxxg, _jt(J, wk, etaI * wb[p]))
 
 
 @njit(**INNER)
@@ -444,74 +203,41 @@ def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all, nm):
     sxb, sxxb, wb = bd
     if d2 < 0.0:
         d2 = _smoothing(wb, n_el)
-    a = np.empty(3)
-    b = np.empty(3)
-    a_dot = np.empty(3)
-    b_dot = np.empty(3)
-    c = np.empty(3)
-    kap = np.empty(3)
-    kd = np.empty(3)
-    wk = np.empty(3)
-    g = np.empty(3)
-    P = np.empty((3, 3))
-    J = np.empty((3, 6))
-    dJ = np.empty((3, 6))
-    K = np.empty((3, 6))
-    jk = np.empty(6)
-    jkd = np.empty(6)
-    djk = np.empty(6)
-    G = np.empty((6, 6))
-    T = np.empty((3, 3))
     for e in range(n_el):
         base = 6 * e
         ke = ke_all[e]
         ke[:, :] = 0.0
-        if etaA != 0.0:
-            for p in range(wa.shape[0]):
-                _gather(q, base, sxa[p], a)
-                _gather(v, base, sxa[p], a_dot)
-                epsd = a[0] * a_dot[0] + a[1] * a_dot[1] + a[2] * a_dot[2]
-                t = etaA * wa[p]
-                n = wa[p] * cq * _axial_geometric(nm, e, p, etaA * epsd)
-                for i in range(3):
-                    for j in range(3):
-                        T[i, j] = t * a[i] * (cq * a_dot[j] + cv * a[j])
-                    T[i, i] += n
-                _scatter3(T, sxa[p], False, ke)
-        if etaI != 0.0:
-            for p in range(wb.shape[0]):
-                _gather(q, base, sxb[p], a)
-                _gather(q, base, sxxb[p], b)
-                _gather(v, base, sxb[p], a_dot)
-                _gather(v, base, sxxb[p], b_dot)
-                phi = _bend_point(a, b, c, kap, g, P, J)
-                s, kk = _bend_weight(J, kap, a_dot, b_dot, d2, kd, wk)
-                _bend_rate(a, b, c, phi, g, P, J, a_dot, b_dot, dJ, kd)
-                for m in range(6):
-                    jk[m] = J[0, m] * kap[0] + J[1, m] * kap[1] + J[2, m] * kap[2]
-                    jkd[m] = J[0, m] * kd[0] + J[1, m] * kd[1] + J[2, m] * kd[2]
-                    djk[m] = dJ[0, m] * kap[0] + dJ[1, m] * kap[1] + dJ[2, m] * kap[2]
-                # f = J^T W k_dot:  -dQ/dv = J^T W J;  -dQ/dq = sum_i (W k_dot)_i
-                # d2k_i/dy2 + J^T (W dJ + (dW/dy) k_dot), the last two rows K below
-                for i in range(3):
-                    for m in range(6):
-                        K[i, m] = (cv * (d2 * J[i, m] + kap[i] * jk[m])
-                                   + cq * (d2 * dJ[i, m] + kap[i] * djk[m] + kk * J[i, m]
-                                           + kap[i] * jkd[m] - 2.0 * wk[i] * jk[m])) / s
-                t = etaI * wb[p]
-                G[:, :] = 0.0
-                _add_jtj(J, K, t, G)
-                _add_hessian(a, b, c, phi, g, P, wk, t * cq, G)
-                _scatter6(G, sxb[p], sxxb[p], False, ke)
+        for p in range(wa.shape[0] if etaA != 0.0 else 0):
+            a = _gather3(q, base, sxa[p])
+            a_dot = _gather3(v, base, sxa[p])
+            n = wa[p] * cq * _axial_geometric(nm, e, p, etaA * _dot3(a, a_dot))
+            r = _lincomb3(a_dot, cq, a, cv)
+            _scatter3(_outer_diag(_scale3(a, etaA * wa[p]), r, n), sxa[p], False, ke)
+        for p in range(wb.shape[0] if etaI != 0.0 else 0):
+            sxg = sxb[p]
+            sxxg = sxxb[p]
+            a = _gather3(q, base, sxg)
+            b = _gather3(q, base, sxxg)
+            a_dot = _gather3(v, base, sxg)
+            b_dot = _gather3(v, base, sxxg)
+            phi, c, kap, g, P, J = _bend_geometry(a, b)
+            kd = _curvature_rate(J, a_dot, b_dot)
+            s, kk, wk = _bend_weight(kap, kd, d2)
+            dJ = _jacobian_rate(a, b, c, phi, g, P, a_dot, b_dot)
+            # f = J^T W k_dot:  -dQ/dv = J^T W J;  -dQ/dq = sum_i (W k_dot)_i
+            # d2k_i/dy2 + J^T (W dJ + (dW/dy) k_dot)
+            K = _kv_columns(J, dJ, kap, kd, wk, kk, d2, cq, cv, 1.0, s)
+            t = etaI * wb[p]
+            G = _matrix_blocks(J, K, t, phi, g, P, _hessian_terms(a, b, c, wk), t * cq)
+            _scatter6(G, sxg, sxxg, False, ke)
 
 
 @njit(**INNER)
 def _cable_axial_strain(q, n_el, sx, out):
-    a = np.empty(3)
     for e in range(n_el):
         for p in range(sx.shape[0]):
-            _gather(q, 6 * e, sx[p], a)
-            out[e, p] = 0.5 * (a[0] * a[0] + a[1] * a[1] + a[2] * a[2] - 1.0)
+            a = _gather3(q, 6 * e, sx[p])
+            out[e, p] = 0.5 * (_dot3(a, a) - 1.0)
 
 
 # ------------------------------------------------- entry points for Python
