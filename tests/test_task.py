@@ -11,6 +11,7 @@ from yarn_env.piecing.hook import HookSpec, build_hook
 from yarn_env.physics.model import build_model
 from yarn_env.piecing.task import (TERM_NAMES, CentrelineSampler, PiecingTask, RewardWeights,
                            nearest_surface_point, point_polyline_distance)
+from yarn_env.piecing.eye import eye_crossing
 from tests.conftest import make_scene
 
 # default pigtail at the origin, normal +z: 1.8 mm wire, 8 mm eye, 3 mm gap at 180 deg
@@ -52,6 +53,37 @@ def test_point_polyline_distance_against_dense_sampling(rng):
     d = point_polyline_distance(c, pts)
     assert d <= brute + 1e-12
     assert d >= brute - 1e-3 * np.abs(pts).max()  # dense sampling step
+
+
+def test_eye_kernels_equal_their_numpy_forms(hook, rng):
+    """The compiled crossing and distance are the numpy expressions they stand for
+    (``yarn_env.piecing.eye``), on random polylines around the eye, some through it."""
+    crossings = 0
+    for k in range(300):
+        n = (2, 3, 9, 33, 65)[k % 5]
+        pts = rng.standard_normal((n, 3)).cumsum(axis=0) * 10.0 ** rng.uniform(-3.5, -2) \
+            - 0.003 * rng.standard_normal(3)
+        h = pts @ hook.eye.normal   # the eye centre is the origin
+        seg = np.flatnonzero((h[:-1] > 0) != (h[1:] > 0))
+        x = pts[seg] + (h[seg] / (h[seg] - h[seg + 1]))[:, None] * (pts[seg + 1] - pts[seg])
+        rad = np.linalg.norm(x, axis=1)
+        inside = np.flatnonzero(rad < R_IN - R_YARN)
+        got = eye_crossing(hook, pts, R_YARN)
+        assert (got is None) == (inside.size == 0)
+        if got is not None:
+            crossings += 1
+            j = inside[0]
+            assert got.segment == seg[j] and got.radial_distance == pytest.approx(rad[j], rel=1e-14)
+            np.testing.assert_allclose(got.point, x[j], rtol=0, atol=1e-17)
+        c = 0.002 * rng.standard_normal(3)
+        d, w = np.diff(pts, axis=0), c - pts[:-1]
+        s = np.clip(np.einsum("ij,ij->i", w, d) / np.einsum("ij,ij->i", d, d), 0.0, 1.0)
+        ref = np.linalg.norm(w - s[:, None] * d, axis=1).min()
+        assert point_polyline_distance(c, pts) == pytest.approx(ref, rel=1e-14)
+    assert crossings > 20
+    assert math.isnan(point_polyline_distance([np.nan, 0, 0], pts))
+    with pytest.raises(ValueError, match=r"\(n, 3\) with n >= 2"):
+        point_polyline_distance(c, pts[:1])
 
 
 def test_yarn_through_the_centre_is_hooked(hook):

@@ -428,7 +428,7 @@ class YarnPiecingEnv(gym.Env):
             info["reason"] = reason
             return self._last_obs.copy(), 0.0, False, True, info
 
-        status = self.task.evaluate(self._points, state.t)
+        status = self.task._evaluate(self._points, state.t)
         terms = self.task.reward_terms(status, a)
         reward = sum(terms.values())
         obs = self._observation()

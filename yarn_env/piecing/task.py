@@ -65,7 +65,9 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .contact import ContactChecker, EyeCrossing, eye_crossing
+from .contact import ContactChecker, EyeCrossing
+from .contact_parts import _polyline
+from .eye import _eye_crossing, _polyline_distance, point_polyline_distance
 from ..errors import SceneError, unknown_key_error
 from .hook import Hook
 
@@ -188,18 +190,6 @@ class StepStatus:
         return self.crossing is not None
 
 
-def point_polyline_distance(c: np.ndarray, pts: np.ndarray) -> float:
-    """Distance [m] from point ``c (3,)`` to the polyline through ``pts (n, 3)``."""
-    a = pts[:-1]
-    d = pts[1:] - a
-    w = c - a
-    dd = np.einsum("ij,ij->i", d, d)
-    s = np.einsum("ij,ij->i", w, d) / np.maximum(dd, 1e-300)
-    np.clip(s, 0.0, 1.0, out=s)
-    diff = w - s[:, None] * d
-    return float(np.sqrt(np.einsum("ij,ij->i", diff, diff).min()))
-
-
 def nearest_surface_point(mesh, a: np.ndarray, b: np.ndarray, samples: int = 17) -> np.ndarray:
     """Point ``(3,)`` [m] of the surface of ``mesh`` nearest to the segment ``a -> b``.
 
@@ -250,6 +240,7 @@ class PiecingTask:
         self.weights = RewardWeights() if weights is None else weights
         self.success_min_time = float(success_min_time)
         self.checker = ContactChecker(hook, self.yarn_radius)
+        self._centre = np.array(hook.eye.centre, dtype=np.float64)   # a writable copy: one kernel type
         self.parts = tuple(self.checker.part_names)
         self._prev: np.ndarray | None = None
         self.reset_episode(None)
@@ -344,14 +335,18 @@ class PiecingTask:
     # ------------------------------------------------------------------
     def evaluate(self, points: np.ndarray, t: float) -> StepStatus:
         """Close a control step at ``t`` [s] with the yarn at ``points (n_samples, 3)`` [m]."""
-        crossing = eye_crossing(self.hook, points, self.yarn_radius)
+        return self._evaluate(np.ascontiguousarray(_polyline("points", points)), t)
+
+    def _evaluate(self, points: np.ndarray, t: float) -> StepStatus:
+        """:meth:`evaluate` of checked ``points``: float64, C-contiguous, finite."""
+        crossing = _eye_crossing(self.hook, points, self.yarn_radius)
         success = (self.contact is None and crossing is not None
                    and t >= self.success_min_time - 1e-9 and not self.succeeded)
         if success:
             self.succeeded = True
         status = StepStatus(
             t=float(t), crossing=crossing,
-            eye_distance=point_polyline_distance(self.hook.eye.centre, points),
+            eye_distance=_polyline_distance(self._centre, points),
             step_clearance=MappingProxyType(dict(self._step_clear)),
             new_contact=self._new_contact, success=success)
         self._step_clear = {p: math.inf for p in self.parts}
