@@ -336,39 +336,48 @@ class ContactChecker:
             raise ContactInputError(
                 f"frames: got an array of shape {xs.shape}; expected (K + 1, n, 3) with K >= 1, n >= 2"
             )
+        checked, hit, first, clear = self._scan(xs, stop_at_contact)
+        row = checked - 1 if hit < 0 else hit
+        low = clear[:checked].min(axis=0).tolist()
+        return FramesReport(None if hit < 0 else hit, checked, self._report(first[row], clear[row]),
+                            MappingProxyType(dict(zip(self._names, low))))
+
+    def _scan(self, xs: np.ndarray, stop_at_contact: bool) -> tuple[int, int, np.ndarray, np.ndarray]:
+        """:meth:`check_frames` of frames ``xs (K + 1, n, 3)`` of checked shape, as arrays.
+
+        Returns ``(checked, hit, first, clear)``: the intervals checked, the first in
+        which a part was touched (-1: none), and per interval and part the first yarn
+        capsule in contact (-1: none) and the clearance [m], ``first, clear (K, P)``
+        (views of buffers that the next call may overwrite). Raises
+        :class:`ContactInputError` when a frame is not finite.
+        """
         if self._kernel is not None:
             first, clear, checked, hit = self._kernel.run(xs, stop_at_contact)
-            if checked >= 0:
-                row = checked - 1 if hit < 0 else hit
-                low = clear[:checked].min(axis=0).tolist()
-                return FramesReport(None if hit < 0 else hit, checked,
-                                    self._report(first[row], clear[row]),
-                                    MappingProxyType(dict(zip(self._names, low))))
-            bad = -1 - checked
         else:
             finite = np.isfinite(xs).all(axis=(1, 2))
+            checked = -1 - int(np.argmin(finite))
             if finite.all():
-                return self._frames_fcl(xs, stop_at_contact)
-            bad = int(np.argmin(finite))
-        raise ContactInputError(
-            f"frames: frame {bad} contains non-finite values; expected finite coordinates [m]"
-        )
+                checked, hit, first, clear = self._scan_fcl(xs, stop_at_contact)
+        if checked < 0:
+            raise ContactInputError(
+                f"frames: frame {-1 - checked} contains non-finite values; expected finite coordinates [m]"
+            )
+        return checked, hit, first, clear
 
-    def _frames_fcl(self, xs: np.ndarray, stop_at_contact: bool) -> FramesReport:
-        """The python-fcl path of :meth:`check_frames` (finite frames of checked shape)."""
-        low = dict.fromkeys(self._names, math.inf)
-        first_hit: tuple[int, ContactReport] | None = None
-        for k in range(xs.shape[0] - 1):
+    def _scan_fcl(self, xs: np.ndarray, stop_at_contact: bool) -> tuple[int, int, np.ndarray, np.ndarray]:
+        """The python-fcl path of :meth:`_scan` (finite frames)."""
+        first = np.full((xs.shape[0] - 1, len(self._names)), -1, dtype=np.int64)
+        clear = np.empty(first.shape)
+        hit = -1
+        for k in range(first.shape[0]):
             report = self._check_fcl(xs[k], xs[k + 1])
-            for name, c in report.min_clearance.items():
-                low[name] = min(low[name], c)
-            if report.any_contact and first_hit is None:
-                first_hit = (k, report)
+            clear[k] = list(report.min_clearance.values())
+            first[k] = [-1 if i is None else i for i in report.first_sample.values()]
+            if report.any_contact and hit < 0:
+                hit = k
                 if stop_at_contact:
-                    break
-        if first_hit is None:
-            return FramesReport(None, k + 1, report, MappingProxyType(low))
-        return FramesReport(first_hit[0], k + 1, first_hit[1], MappingProxyType(low))
+                    return k + 1, hit, first, clear
+        return first.shape[0], hit, first, clear
 
     def _report(self, first: np.ndarray, clear: np.ndarray) -> ContactReport:
         """A :class:`ContactReport` from a kernel's per-part rows ``first, clear (P,)``."""

@@ -300,6 +300,8 @@ class YarnPiecingEnv(gym.Env):
         self.validity = ValidityMonitor(self.model.n_nodes, self.model.l, self.integrator.reports_every_step)
         self._points = np.empty((self.sampler.n_samples, 3))
         self._record = StepRecord(RECORD_CAPACITY, self.model.n_dof)
+        # the samples before the recorded sub-steps and at each of them
+        self._frames = np.empty((RECORD_CAPACITY + 1, self.sampler.n_samples, 3))
 
     # ------------------------------------------------------------------
     # the one place that uses self.np_random
@@ -361,15 +363,17 @@ class YarnPiecingEnv(gym.Env):
         n = rec.n
         if n == 0:
             return False
-        frames = np.matmul(self.sampler.W, rec.q[:n].reshape(n, -1, 3))   # (n, n_samples, 3)
+        frames = self._frames[:n + 1]   # (n + 1, n_samples, 3): the samples before, then at each
+        frames[0] = self._points
+        np.matmul(self.sampler.W, rec.q[:n].reshape(n, -1, 3), out=frames[1:])
         bounds = self.validity.bounds(rec.q[:n])
         stop = self.validity.first_invalid(rec.q[:n], bounds)
         first = self.integrator.steps - n + 1
-        hit = self.task.observe_substeps(frames[:stop], rec.t[:stop]) if stop else None
+        hit = self.task._observe_frames(frames[:stop + 1], rec.t[:stop]) if stop else None
         last = n - 1 if hit is None and stop == n else (hit if hit is not None else stop)
         self.validity.observe_frames(rec.t[:last + 1], rec.q[:last + 1], rec.v[:last + 1], first,
                                      bounds)
-        self._points[...] = frames[last]
+        self._points[...] = frames[last + 1]
         if hit is None:
             return False
         state = self.state

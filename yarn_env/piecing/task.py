@@ -297,39 +297,44 @@ class PiecingTask:
                              f"(k, {self._prev.shape[0]}, 3) and (k,) with k >= 1")
         if xs.shape[0] == 0:
             raise ValueError("frames: got no sub-step; expected k >= 1 frames")
-        result = self.checker.check_frames(np.concatenate((self._prev[None], xs)),
-                                           stop_at_contact=self.contact is None)
-        last = result.checked - 1
-        self._prev[...] = xs[last]
-        self._clearances(result.min_clearance)
-        if result.first_contact is not None and self._record_contact(result.report, ts[last]):
-            return last
+        return self._observe_frames(np.concatenate((self._prev[None], xs)), ts)
+
+    def _observe_frames(self, frames: np.ndarray, times: np.ndarray) -> int | None:
+        """:meth:`observe_substeps` of ``frames (k + 1, n_samples, 3)`` [m] float64 whose
+        first is the previous sub-step's samples (``self._prev``), at ``times (k,)`` [s]."""
+        checked, hit, first, clear = self.checker._scan(frames, self.contact is None)
+        self._prev[...] = frames[checked]
+        self._clearances(clear[:checked].min(axis=0).tolist())
+        if hit >= 0 and self._record_contact(first[hit].tolist(), times[checked - 1]):
+            return checked - 1
         return None
 
     def _record(self, report, t: float) -> bool:
-        self._clearances(report.min_clearance)
-        return self._record_contact(report, t)
+        self._clearances(report.min_clearance.values())
+        return self._record_contact(report.first_sample.values(), t)
 
-    def _clearances(self, clearance: Mapping[str, float]) -> None:
-        """Lower the running clearances to ``clearance`` (part -> [m]) where smaller."""
+    def _clearances(self, clearance) -> None:
+        """Lower the running clearances to ``clearance`` (per part, in ``parts`` order, [m])
+        where smaller."""
         mc, sc = self.min_clearance, self._step_clear
-        for p, c in clearance.items():
+        for p, c in zip(self.parts, clearance):
             if c < mc[p]:
                 mc[p] = c
             if c < sc[p]:
                 sc[p] = c
 
-    def _record_contact(self, report, t: float) -> bool:
-        """Record the episode's first contact from ``report`` at ``t`` [s]; True when it is new."""
-        mc, sc = self.min_clearance, self._step_clear
-        if report.any_contact and self.contact is None:
-            part = next(p for p in self.parts if report.contact[p])
-            i = report.first_sample[part]
-            point = nearest_surface_point(self.hook.parts[part], self._prev[i], self._prev[i + 1])
-            self.contact = {"part": part, "t": float(t), "point": point.tolist()}
-            self._new_contact = True
-            mc[part] = sc[part] = 0.0
-            return True
+    def _record_contact(self, first, t: float) -> bool:
+        """Record the episode's first contact at ``t`` [s] from ``first`` (per part, in ``parts``
+        order: the first yarn capsule in contact, or None or -1); True when it is new."""
+        if self.contact is not None:
+            return False
+        for part, i in zip(self.parts, first):
+            if i is not None and i >= 0:
+                point = nearest_surface_point(self.hook.parts[part], self._prev[i], self._prev[i + 1])
+                self.contact = {"part": part, "t": float(t), "point": point.tolist()}
+                self._new_contact = True
+                self.min_clearance[part] = self._step_clear[part] = 0.0
+                return True
         return False
 
     # ------------------------------------------------------------------
