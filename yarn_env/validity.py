@@ -75,10 +75,13 @@ class ValidityMonitor:
         what :meth:`first_invalid` and :meth:`observe_frames` take as ``bounds`` to share
         one evaluation."""
         n = q.shape[0]
-        peak, k_el, turn = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n)
+        out = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n)
+        return self._bounds_into(np.ascontiguousarray(q, dtype=np.float64), *out)
+
+    def _bounds_into(self, q, peak, k_el, turn) -> tuple:
+        """:meth:`bounds` of ``q (n, n_dof)`` float64 C-contiguous into ``peak, k_el, turn (n,)``."""
         prev = self._rx if self._rx is not None else self._no_rx
-        frame_bounds(np.ascontiguousarray(q, dtype=np.float64), self.n_nodes, self.l, prev,
-                     peak, k_el, turn)
+        frame_bounds(q, self.n_nodes, self.l, prev, peak, k_el, turn)
         return peak, k_el, turn
 
     def first_invalid(self, q, bounds=None) -> int:
@@ -101,20 +104,24 @@ class ValidityMonitor:
         n = q.shape[0]
         if n == 0:
             return
-        peak, k_el, turn = (self.bounds(q) if bounds is None
-                            else tuple(b[:n] for b in bounds))
-        over = np.flatnonzero(peak > STRAIN_LIMIT)
-        last = int(over[0]) if over.size else n - 1
+        bounds = self.bounds(q) if bounds is None else bounds
+        over = np.flatnonzero(bounds[0][:n] > STRAIN_LIMIT)
+        self._observe(t, q, v, step, int(over[0]) if over.size else n - 1, *bounds)
+
+    def _observe(self, t, q, v, step: int, last: int, peak, k_el, turn) -> None:
+        """:meth:`observe_frames` of the states ``0 .. last`` of ``t, q, v`` with their
+        :meth:`bounds` ``peak, k_el, turn`` (at least ``last + 1`` long), none before
+        ``last`` beyond :data:`STRAIN_LIMIT`."""
         if self.check_steps and self._rx is not None:
-            k = int(np.argmax(turn[:last + 1]))
+            k = int(turn[:last + 1].argmax())
             if turn[k] > self.max_turn:
                 self.max_turn, self.turn_t = float(turn[k]), float(t[k])
-        self._rx = q[last].reshape(self.n_nodes, -1)[:, 3:6].copy()
-        k = int(np.argmax(peak[:last + 1]))
+        self._rx = self._gradients(q[last]).copy()
+        k = int(peak[:last + 1].argmax())
         if peak[k] > self.max_strain:
             where = f"element {k_el[k]}"
             self.max_strain, self.strain_t, self.strain_node = float(peak[k]), float(t[k]), where
-        if over.size:
+        if peak[last] > STRAIN_LIMIT:
             raise ValidityError(f"axial strain at {self.strain_node}", self.max_strain,
                                 STRAIN_LIMIT, t[last], step + last, q[last], v[last])
 

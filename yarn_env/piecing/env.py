@@ -302,6 +302,9 @@ class YarnPiecingEnv(gym.Env):
         self._record = StepRecord(RECORD_CAPACITY, self.model.n_dof)
         # the samples before the recorded sub-steps and at each of them
         self._frames = np.empty((RECORD_CAPACITY + 1, self.sampler.n_samples, 3))
+        # the validity bounds of the recorded sub-steps (ValidityMonitor.bounds)
+        self._bounds = (np.empty(RECORD_CAPACITY), np.empty(RECORD_CAPACITY, dtype=np.int64),
+                        np.empty(RECORD_CAPACITY))
 
     # ------------------------------------------------------------------
     # the one place that uses self.np_random
@@ -366,13 +369,12 @@ class YarnPiecingEnv(gym.Env):
         frames = self._frames[:n + 1]   # (n + 1, n_samples, 3): the samples before, then at each
         frames[0] = self._points
         np.matmul(self.sampler.W, rec.q[:n].reshape(n, -1, 3), out=frames[1:])
-        bounds = self.validity.bounds(rec.q[:n])
+        peak, k_el, turn = self._bounds
+        bounds = self.validity._bounds_into(rec.q[:n], peak[:n], k_el[:n], turn[:n])
         stop = self.validity.first_invalid(rec.q[:n], bounds)
-        first = self.integrator.steps - n + 1
         hit = self.task._observe_frames(frames[:stop + 1], rec.t[:stop]) if stop else None
         last = n - 1 if hit is None and stop == n else (hit if hit is not None else stop)
-        self.validity.observe_frames(rec.t[:last + 1], rec.q[:last + 1], rec.v[:last + 1], first,
-                                     bounds)
+        self.validity._observe(rec.t, rec.q, rec.v, self.integrator.steps - n + 1, last, *bounds)
         self._points[...] = frames[last + 1]
         if hit is None:
             return False
