@@ -266,3 +266,31 @@ def test_a_term_without_a_compiled_slot_is_refused():
     assert m.fused is None
     with pytest.raises(ValueError, match="Custom"):
         GeneralizedAlpha().prepare(m, m.initial_state())
+
+
+def test_settings_changed_between_advances_take_effect(modal_cantilever):
+    """The compiled step control reads the attributes of every advance: a step halved
+    after a first advance doubles the steps of the next one, and the state is that of
+    an integrator that had the new step for that advance from its start."""
+    m, v0 = modal_cantilever
+    runs = []
+    for switch in (True, False):
+        ga = GeneralizedAlpha(dt=1e-3, jacobian_reuse=1)
+        s = m.initial_state()
+        s.v[:] = v0
+        ga.prepare(m, s)
+        ga.advance(m, s, 0.004)
+        assert ga.steps == 4
+        if switch:
+            ga.dt = 5e-4
+            ga.advance(m, s, 0.008)
+            assert ga.steps == 4 + 8
+            ga.dt = 1e-3
+            ga.advance(m, s, 0.010)
+            assert ga.steps == 4 + 8 + 2
+        else:
+            ga.advance(m, s, 0.010)
+            assert ga.steps == 4 + 6
+        runs.append(s.q.copy())
+    # the halved steps changed the motion (by the step's error, not by more)
+    assert 0 < np.abs(runs[0] - runs[1]).max() < 1e-4

@@ -70,6 +70,7 @@ see every step (``on_step``) or the model has terms with internal variables
 from __future__ import annotations
 
 import logging
+from operator import attrgetter
 
 import numpy as np
 
@@ -79,6 +80,18 @@ from . import ga_advance as ga
 from .base import MAX_GRADIENT, MAX_SPEED, Integrator, blow_up_quantity
 
 log = logging.getLogger(__name__)
+
+#: the attributes in the ``cfg`` struct of :mod:`~yarn_env.solvers.ga_advance` and their places
+_CFG = ((ga.C_DT, "dt"), (ga.C_AM, "alpha_m"), (ga.C_AF, "alpha_f"), (ga.C_GAMMA, "gamma"),
+        (ga.C_BETA, "beta"), (ga.C_TOL, "newton_tol"), (ga.C_MAX_CORR, "max_correction"),
+        (ga.C_THETA, "theta_refresh"), (ga.C_LM_MU0, "lm_mu0"), (ga.C_PREDICT, "predict_ratio"),
+        (ga.C_JUMP_TOL, "jump_tol"), (ga.C_MAX_ITER, "max_iter"), (ga.C_REUSE, "jacobian_reuse"),
+        (ga.C_MAX_CUTS, "max_cuts"), (ga.C_LM_TRIES, "lm_tries"), (ga.C_GROW_AFTER, "grow_after"),
+        (ga.C_START_H, "start_h"), (ga.C_START_GROW, "start_grow"), (ga.C_START_BE, "start_euler"))
+_cfg_values = attrgetter(*(name for _, name in _CFG))
+#: the state's arrays that the compiled step control updates in place
+_STATE_ARRAYS = ("q", "v", "acc", "alg", "drive_acc", "drive_target")
+_F8 = np.dtype(np.float64)
 
 
 class GeneralizedAlpha(Integrator):
@@ -154,6 +167,7 @@ class GeneralizedAlpha(Integrator):
         self.start_grow = 2.0
         self.start_euler = 0.5
         self._model = None
+        self._cfg_key = None
         self.reset()
 
     def reset(self):
@@ -165,21 +179,17 @@ class GeneralizedAlpha(Integrator):
         self._clk[ga.K_BAND_H] = np.nan   # no Jacobian in hand
 
     def _settings(self, model) -> np.ndarray:
-        """The ``cfg`` struct of :mod:`~yarn_env.solvers.ga_advance` from the attributes."""
-        cfg = np.empty(ga.N_CFG)
-        for i, value in ((ga.C_DT, self.dt), (ga.C_AM, self.alpha_m), (ga.C_AF, self.alpha_f),
-                         (ga.C_GAMMA, self.gamma), (ga.C_BETA, self.beta),
-                         (ga.C_TOL, self.newton_tol), (ga.C_MAX_CORR, self.max_correction),
-                         (ga.C_THETA, self.theta_refresh), (ga.C_LM_MU0, self.lm_mu0),
-                         (ga.C_PREDICT, self.predict_ratio), (ga.C_JUMP_TOL, self.jump_tol),
-                         (ga.C_L, model.l), (ga.C_MAX_SPEED, MAX_SPEED),
-                         (ga.C_MAX_GRAD, MAX_GRADIENT), (ga.C_MAX_ITER, self.max_iter),
-                         (ga.C_REUSE, self.jacobian_reuse), (ga.C_MAX_CUTS, self.max_cuts),
-                         (ga.C_LM_TRIES, self.lm_tries), (ga.C_GROW_AFTER, self.grow_after),
-                         (ga.C_START_H, self.start_h), (ga.C_START_GROW, self.start_grow),
-                         (ga.C_START_BE, self.start_euler)):
-            cfg[i] = value
-        return cfg
+        """The ``cfg`` struct of :mod:`~yarn_env.solvers.ga_advance` from the attributes
+        (built again when one of them, the model's element length or a blow-up bound has
+        changed value since the last call)."""
+        key = (_cfg_values(self), model.l, MAX_SPEED, MAX_GRADIENT)
+        if key != self._cfg_key:
+            cfg = np.empty(ga.N_CFG)
+            for (i, _), value in zip(_CFG, key[0]):
+                cfg[i] = value
+            cfg[ga.C_L], cfg[ga.C_MAX_SPEED], cfg[ga.C_MAX_GRAD] = key[1:]
+            self._cfg, self._cfg_key = cfg, key
+        return self._cfg
 
     # ------------------------------------------------------------------
     def releases_gil(self, model) -> bool:
@@ -231,9 +241,9 @@ class GeneralizedAlpha(Integrator):
         (call again to go on). Returns True when ``t_target`` is reached.
         """
         self._start(model, state)
-        for name in ("q", "v", "acc", "alg", "drive_acc", "drive_target"):
+        for name in _STATE_ARRAYS:
             a = getattr(state, name)
-            if a.dtype != np.float64 or not a.flags.c_contiguous or not a.flags.writeable:
+            if a.dtype is not _F8 or not (flags := a.flags).c_contiguous or not flags.writeable:
                 setattr(state, name, np.array(a, dtype=np.float64))
         clk, cnt = self._clk, self._cnt
         cfg = self._settings(model)
