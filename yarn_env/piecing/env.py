@@ -398,10 +398,11 @@ class YarnPiecingEnv(gym.Env):
         a = np.asarray(action, dtype=np.float64)
         if a.shape != (3,):
             raise ValueError(f"action of shape {a.shape}: expected (3,), the gripper velocity / v_max")
-        if np.isnan(a).any():
+        x, y, z = a.tolist()
+        if x != x or y != y or z != z:
             raise ValueError(f"action {a.tolist()} contains NaN: expected numbers in [-1, 1] "
                              "(the gripper velocity / v_max)")
-        return np.clip(a, -1.0, 1.0)
+        return np.array((min(max(x, -1.0), 1.0), min(max(y, -1.0), 1.0), min(max(z, -1.0), 1.0)))
 
     def _apply_action(self, a: np.ndarray) -> float:
         """Set the gripper velocity ``v_max * a`` [m/s] (over ``ramp``); returns the
@@ -439,7 +440,7 @@ class YarnPiecingEnv(gym.Env):
         reward = sum(terms.values())
         obs = self._observation()
         bad = [k for k, v in terms.items() if not math.isfinite(v)]
-        if bad or not np.all(np.isfinite(obs)):  # never hand a NaN or inf to the agent
+        if bad or not np.isfinite(obs).all():  # never hand a NaN or inf to the agent
             self._done = True
             info = self._info(None, {name: 0.0 for name in TERM_NAMES})
             what = ", ".join(f"reward term {k} = {terms[k]!r}" for k in bad) or "observation"
@@ -477,8 +478,8 @@ class YarnPiecingEnv(gym.Env):
         if self.observe_time:
             obs[i] = self.state.t / self.max_episode_time
             i += 1
-        np.clip(obs, self._obs_low, self._obs_high, out=obs)
-        return obs
+        # np.clip(obs, low, high), without its wrapper: a NaN stays NaN
+        return np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)
 
     def _info(self, status: StepStatus | None, terms: dict) -> dict:
         task = self.task

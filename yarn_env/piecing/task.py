@@ -352,7 +352,7 @@ class PiecingTask:
         status = StepStatus(
             t=float(t), crossing=crossing,
             eye_distance=_polyline_distance(self._centre, points),
-            step_clearance=MappingProxyType(dict(self._step_clear)),
+            step_clearance=MappingProxyType(self._step_clear),   # the task makes a new one
             new_contact=self._new_contact, success=success)
         self._step_clear = {p: math.inf for p in self.parts}
         self._new_contact = False
