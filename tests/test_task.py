@@ -156,6 +156,22 @@ def test_nearest_surface_point_of_a_box():
     np.testing.assert_allclose(p, [0.1, 0.2, 0.5], atol=1e-12)
 
 
+def test_nearest_surface_point_equals_the_search_over_all_triangles(hook, rng):
+    """The pairs it leaves out cannot hold the nearest point: the same point as every
+    sample against every triangle, on segments near and across both parts."""
+    from trimesh.triangles import closest_point
+
+    for k in range(40):
+        mesh, line = hook.parts[("eye", "arm")[k % 2]], hook.centrelines[("eye", "arm")[k % 2]]
+        a = line[rng.integers(len(line))] + rng.standard_normal(3) * 10.0 ** rng.uniform(-4, -2)
+        b = a + rng.standard_normal(3) * 10.0 ** rng.uniform(-4, -1.8)
+        pts = a + np.linspace(0.0, 1.0, 17)[:, None] * (b - a)
+        queries = np.repeat(pts, len(mesh.triangles), axis=0)
+        near = closest_point(np.tile(mesh.triangles, (17, 1, 1)), queries)
+        best = near[np.argmin(((near - queries) ** 2).sum(axis=1))]
+        np.testing.assert_allclose(nearest_surface_point(mesh, a, b), best, rtol=0, atol=1e-15)
+
+
 def test_yarn_near_the_rim_is_not_in_the_eye(hook):
     """Inside the rim but closer to it than one yarn radius: not hooked (margin)."""
     task = PiecingTask(hook, R_YARN)

@@ -64,6 +64,7 @@ from types import MappingProxyType
 from typing import Any, Mapping
 
 import numpy as np
+from scipy.spatial.distance import cdist
 
 from .contact import ContactChecker, EyeCrossing
 from .contact_parts import _polyline
@@ -196,14 +197,24 @@ def nearest_surface_point(mesh, a: np.ndarray, b: np.ndarray, samples: int = 17)
     The segment (``a, b``: (3,) [m]) is sampled at ``samples`` evenly spaced
     points; the result is the closest surface point (on the triangles of the
     ``trimesh.Trimesh`` ``mesh``) of the sample nearest to the surface.
+
+    Only the (sample, triangle) pairs that can hold it are evaluated: a triangle lies
+    within ``r`` of its centroid ``c``, so ``|p - c| - r`` bounds the distance of sample
+    ``p`` from below and ``|p - c| + r`` from above; a pair whose lower bound exceeds the
+    least upper bound (with a margin far above round-off) is farther than the nearest.
     """
     from trimesh.triangles import closest_point
 
     tri = np.asarray(mesh.triangles)
     s = np.linspace(0.0, 1.0, samples)[:, None]
     pts = np.asarray(a, dtype=float) + s * (np.asarray(b, dtype=float) - a)
-    queries = np.repeat(pts, len(tri), axis=0)
-    near = closest_point(np.tile(tri, (samples, 1, 1)), queries)
+    centre = tri.mean(axis=1)
+    r = np.sqrt(((tri - centre[:, None]) ** 2).sum(axis=2)).max(axis=1)
+    dc = cdist(pts, centre)
+    far = dc - r > (dc + r).min() * (1.0 + 1e-6) + 1e-12    # False where not a number
+    ss, jj = np.nonzero(~far)                               # in sample-major order
+    queries = pts[ss]
+    near = closest_point(tri[jj], queries)
     diff = near - queries
     return near[int(np.argmin(np.einsum("ij,ij->i", diff, diff)))]
 
