@@ -1,9 +1,10 @@
 """Where a yarn polyline passes through the hook's eye, and how far it is from the eye's centre
 (the geometry of the success test and of the progress reward).
 
-Both run as small compiled loops (:func:`_crossing`, :func:`_polyline_distance`); their
-arithmetic is done in the order of the numpy expressions they stand for (noted at each
-sum), so they give the numbers of those expressions bit for bit.
+Both run as small compiled loops (:func:`_crossing`, :func:`_polyline_distance`) on
+the heights above the eye plane that numpy's ``(pts - centre) @ normal`` gives; each sum
+of three terms is added in the order numpy's expression for it adds them (noted there:
+on x86-64 that gives the numbers of the numpy expressions bit for bit).
 """
 
 from __future__ import annotations
