@@ -88,8 +88,9 @@ class ValidityMonitor:
         """Index of the first of the states ``q (n_frames, n_dof)`` beyond
         :data:`STRAIN_LIMIT`, ``n_frames`` if none (the bounds are not updated);
         ``bounds``: :meth:`bounds` of ``q``, if in hand."""
-        bad = np.flatnonzero((self.bounds(q) if bounds is None else bounds)[0] > STRAIN_LIMIT)
-        return int(bad[0]) if bad.size else q.shape[0]
+        over = (self.bounds(q) if bounds is None else bounds)[0] > STRAIN_LIMIT
+        k = int(over.argmax()) if over.size else 0   # the first True, if any
+        return k if over.size and over[k] else q.shape[0]
 
     def observe(self, state, step: int = 0) -> None:
         """Update the bounds with an accepted ``state``; raise

@@ -298,10 +298,10 @@ class YarnPiecingEnv(gym.Env):
                                 self.settings.success_min_time)
         self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
         self.validity = ValidityMonitor(self.model.n_nodes, self.model.l, self.integrator.reports_every_step)
-        self._points = np.empty((self.sampler.n_samples, 3))
         self._record = StepRecord(RECORD_CAPACITY, self.model.n_dof)
-        # the samples before the recorded sub-steps and at each of them
+        # the samples of the current state (row 0, ``_points``) and of the recorded sub-steps
         self._frames = np.empty((RECORD_CAPACITY + 1, self.sampler.n_samples, 3))
+        self._points = self._frames[0]
         # the validity bounds of the recorded sub-steps (ValidityMonitor.bounds)
         self._bounds = (np.empty(RECORD_CAPACITY), np.empty(RECORD_CAPACITY, dtype=np.int64),
                         np.empty(RECORD_CAPACITY))
@@ -367,7 +367,6 @@ class YarnPiecingEnv(gym.Env):
         if n == 0:
             return False
         frames = self._frames[:n + 1]   # (n + 1, n_samples, 3): the samples before, then at each
-        frames[0] = self._points
         np.matmul(self.sampler.W, rec.q[:n].reshape(n, -1, 3), out=frames[1:])
         peak, k_el, turn = self._bounds
         bounds = self.validity._bounds_into(rec.q[:n], peak[:n], k_el[:n], turn[:n])
@@ -466,10 +465,10 @@ class YarnPiecingEnv(gym.Env):
         s = self.model.node_dof
         q = self.state.q.reshape(n, s)
         obs = np.empty(self._obs_low.shape, dtype=np.float32)
-        obs[: 3 * n] = q[:, :3].ravel()
+        obs[: 3 * n].reshape(n, 3)[...] = q[:, :3]
         i = 3 * n
         if self.observe_velocities:
-            obs[i: i + 3 * n] = self.state.v.reshape(n, s)[:, :3].ravel()
+            obs[i: i + 3 * n].reshape(n, 3)[...] = self.state.v.reshape(n, s)[:, :3]
             i += 3 * n
         if self.observe_hook:
             obs[i: i + 3] = self.hook.eye.centre
