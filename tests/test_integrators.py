@@ -294,3 +294,29 @@ def test_settings_changed_between_advances_take_effect(modal_cantilever):
         runs.append(s.q.copy())
     # the halved steps changed the motion (by the step's error, not by more)
     assert 0 < np.abs(runs[0] - runs[1]).max() < 1e-4
+
+
+def test_a_full_record_pauses_the_advance_at_its_last_step(modal_cantilever):
+    """An advance stops when its StepRecord is full (returns False) and goes on from there
+    when called again: the recorded steps are those that on_step sees, bit for bit."""
+    from yarn_env.solvers.base import StepRecord
+
+    m, v0 = modal_cantilever
+    seen = []
+    _run(m, v0, GeneralizedAlpha(dt=1e-3), 0.008, on_step=lambda s: seen.append((s.t, s.q.copy())))
+    ga, rec = GeneralizedAlpha(dt=1e-3), StepRecord(3, m.n_dof)
+    s = m.initial_state()
+    s.v[:] = v0
+    ga.prepare(m, s)
+    got, calls = [], []
+    while True:
+        rec.clear()
+        done = ga.advance(m, s, 0.008, record=rec)
+        calls.append((done, rec.n, ga.steps, s.t))
+        got += [(rec.t[i], rec.q[i].copy()) for i in range(rec.n)]
+        if done:
+            break
+    assert [c[:3] for c in calls] == [(False, 3, 3), (False, 3, 6), (True, 2, 8)]
+    assert calls[0][3] == seen[2][0] and calls[1][3] == seen[5][0]
+    assert len(got) == len(seen) == 8
+    assert all(t == u and q.tobytes() == p.tobytes() for (t, q), (u, p) in zip(got, seen))

@@ -278,25 +278,24 @@ class GeneralizedAlpha(Integrator):
                     quantity, value = blow_up_quantity(self._wk[2], self._wk[3], model.node_dof)
                     raise BlowUpError(quantity, value, clk[ga.K_T], int(cnt[ga.N_STEPS]),
                                       state.q, state.v)
-                if cnt[ga.N_STEPS] > steps:
-                    self._sync(state, record)
+                if cnt[ga.N_STEPS] > steps and (aux or on_step is not None):
+                    self._sync(state, record)   # (without them, once at the end)
                     if aux:
                         state.aux = model.advance_aux(q_n, state.aux, state.q, h)
                     if on_step is not None:
                         on_step(state)
                 if code == ga.DONE:
                     return True
-                if record is not None and record.n == record.capacity:
+                if record is not None and cnt[ga.N_REC] == record.capacity:
                     return False
         finally:
             self._sync(state, record)
 
     def _sync(self, state, record):
         """Copy the compiled controller's time, ramp end and counters to ``state`` and ``self``."""
-        clk, cnt = self._clk, self._cnt
-        state.t = float(clk[ga.K_T])
-        state.drive_until = float(clk[ga.K_DRIVE_UNTIL])
-        self.steps, self.rejected = int(cnt[ga.N_STEPS]), int(cnt[ga.N_REJECTED])
-        self.newton_iterations, self.factorizations = int(cnt[ga.N_NEWTON]), int(cnt[ga.N_FACT])
+        clk, cnt = self._clk.tolist(), self._cnt.tolist()   # as Python floats and ints
+        state.t, state.drive_until = clk[ga.K_T], clk[ga.K_DRIVE_UNTIL]
+        self.steps, self.rejected = cnt[ga.N_STEPS], cnt[ga.N_REJECTED]
+        self.newton_iterations, self.factorizations = cnt[ga.N_NEWTON], cnt[ga.N_FACT]
         if record is not None:
-            record.n = int(cnt[ga.N_REC])
+            record.n = cnt[ga.N_REC]
