@@ -76,13 +76,14 @@ class ValidityMonitor:
         one evaluation."""
         n = q.shape[0]
         out = np.empty(n), np.empty(n, dtype=np.int64), np.empty(n)
-        return self._bounds_into(np.ascontiguousarray(q, dtype=np.float64), *out)
+        self._bounds_into(np.ascontiguousarray(q, dtype=np.float64), *out)
+        return out
 
-    def _bounds_into(self, q, peak, k_el, turn) -> tuple:
-        """:meth:`bounds` of ``q (n, n_dof)`` float64 C-contiguous into ``peak, k_el, turn (n,)``."""
+    def _bounds_into(self, q, peak, k_el, turn) -> int:
+        """:meth:`bounds` of ``q (n, n_dof)`` float64 C-contiguous into ``peak, k_el, turn (n,)``;
+        returns :meth:`first_invalid`."""
         prev = self._rx if self._rx is not None else self._no_rx
-        frame_bounds(q, self.n_nodes, self.l, prev, peak, k_el, turn)
-        return peak, k_el, turn
+        return frame_bounds(q, self.n_nodes, self.l, prev, STRAIN_LIMIT, peak, k_el, turn)
 
     def first_invalid(self, q, bounds=None) -> int:
         """Index of the first of the states ``q (n_frames, n_dof)`` beyond

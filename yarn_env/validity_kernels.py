@@ -10,8 +10,9 @@ from .physics.kernels import CACHE
 
 
 @njit(cache=CACHE, nogil=True)
-def frame_bounds(q, n_nodes, l, rx_prev, peak, k_el, turn):
-    """Chord stretch and gradient turn of the states ``q (n, n_dof)``.
+def frame_bounds(q, n_nodes, l, rx_prev, limit, peak, k_el, turn):
+    """Chord stretch and gradient turn of the states ``q (n, n_dof)``; returns the index of
+    the first state whose stretch is beyond ``limit`` [-] (``n``: none).
 
     Parameters
     ----------
@@ -19,6 +20,7 @@ def frame_bounds(q, n_nodes, l, rx_prev, peak, k_el, turn):
         its position coordinates 0-2 and its axial gradient ``r_x`` coordinates 3-5
     l : float [m] element length
     rx_prev : (n_nodes, 3) ``r_x`` of the state before the first (not read when empty)
+    limit : float [-] the stretch of the returned index
     peak : (n,) out: the largest chord stretch ``|r_{i+1} - r_i| / l - 1`` [-] of each state
     k_el : (n,) int64 out: its element
     turn : (n,) out: ``max_i |r_x,i - r_x,i(previous state)|`` [rad] (0 without ``rx_prev``)
@@ -26,6 +28,7 @@ def frame_bounds(q, n_nodes, l, rx_prev, peak, k_el, turn):
     n = q.shape[0]
     s = q.shape[1] // n_nodes
     have_prev = rx_prev.shape[0] == n_nodes
+    first = n
     for f in range(n):
         best, where = -np.inf, 0
         for e in range(n_nodes - 1):
@@ -37,6 +40,8 @@ def frame_bounds(q, n_nodes, l, rx_prev, peak, k_el, turn):
             if stretch > best:
                 best, where = stretch, e
         peak[f], k_el[f] = best, where
+        if first == n and best > limit:
+            first = f
         t = 0.0
         if f > 0 or have_prev:
             for i in range(n_nodes):
@@ -48,3 +53,4 @@ def frame_bounds(q, n_nodes, l, rx_prev, peak, k_el, turn):
                     d2 += d * d
                 t = max(t, math.sqrt(d2))
         turn[f] = t
+    return first

@@ -369,8 +369,8 @@ class YarnPiecingEnv(gym.Env):
         frames = self._frames[:n + 1]   # (n + 1, n_samples, 3): the samples before, then at each
         np.matmul(self.sampler.W, rec.q[:n].reshape(n, -1, 3), out=frames[1:])
         peak, k_el, turn = self._bounds
-        bounds = self.validity._bounds_into(rec.q[:n], peak[:n], k_el[:n], turn[:n])
-        stop = self.validity.first_invalid(rec.q[:n], bounds)
+        bounds = peak[:n], k_el[:n], turn[:n]
+        stop = self.validity._bounds_into(rec.q[:n], *bounds)   # the first invalid sub-step
         hit = self.task._observe_frames(frames[:stop + 1], rec.t[:stop]) if stop else None
         last = n - 1 if hit is None and stop == n else (hit if hit is not None else stop)
         self.validity._observe(rec.t, rec.q, rec.v, self.integrator.steps - n + 1, last, *bounds)
