@@ -286,8 +286,8 @@ class PiecingTask:
     def observe_substeps(self, frames: np.ndarray, times: np.ndarray) -> int | None:
         """:meth:`observe_substep` for each of ``frames (k, n_samples, 3)`` [m] at ``times (k,)`` [s].
 
-        One :meth:`~yarn_env.piecing.contact.ContactChecker.check_frames` call
-        over the previous sub-step and the ``k`` new ones. The task ends in
+        One :meth:`~yarn_env.piecing.contact.ContactChecker.check_frames` check
+        (in its form as arrays) over the previous sub-step and the ``k`` new ones. The task ends in
         the state that calling :meth:`observe_substep` on each frame in turn
         gives, stopping after the first call that returns True: the frames
         after a first contact are not observed (the caller stops the physics
