@@ -191,9 +191,11 @@ def _wait_for_checkpoint(proc: subprocess.Popen, out: Path, steps: int, timeout:
 def test_ctrl_c_saves_and_resume_adds_the_steps(tmp_path):
     run = tmp_path / "run"
     proc = _start(run, "--eval-freq", "100000")
-    _wait_for_checkpoint(proc, run, 32)
+    # past the first episode's end (40 steps) and reset, so that the interrupt does not land in
+    # a first-use numba compilation of the child, which can take longer than the timeout
+    _wait_for_checkpoint(proc, run, 96)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=180)
     assert proc.returncode == 130, err[-2000:]
     assert "interrupted at" in err and "Traceback" not in err
     cfg = _config(run)
