@@ -174,7 +174,10 @@ def test_curve_draws_the_baselines_as_horizontal_lines(tmp_path, capsys):
 def _start(out: Path, *extra: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "agents.train", *TINY, "--steps", "100000", "--checkpoint-freq", "32",
            "--out", str(out), *extra]
-    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # the child starts with SIGINT at its default, whatever an earlier test left in this process
+    # (an ignored signal stays ignored across exec, and Python then installs no Ctrl-C handler)
+    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_for_checkpoint(proc: subprocess.Popen, out: Path, steps: int, timeout: float = 120.0) -> None:
