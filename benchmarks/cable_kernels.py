@@ -8,7 +8,7 @@ Prints a table: microseconds per call from Python (the fastest of 7 rounds of N 
 after a warm-up that compiles) of each kernel for 4, 8, 16 and 32 elements of the
 Case 1 yarn at a deformed state (the default quadrature): the elastic and Kelvin-Voigt
 terms' kernels, and the two terms' joint force and Newton matrices
-(:mod:`yarn_env.physics.viscoelastic_kernels`, the ones a model with both evaluates).
+(``cable_kernels.viscoelastic_force`` / ``_tangents``, the ones a model with both evaluates).
 """
 import argparse
 import sys
@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from yarn_env.physics import cable as cb
-from yarn_env.physics import viscoelastic_kernels as ve
+from yarn_env.physics import cable_kernels as ve
 
 L, D, E, RHO, ETA = 0.32, 0.00092, 1.03e8, 6.142e-4, 3.7e8   # scenes/paper_drop.toml
 

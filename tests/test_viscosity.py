@@ -94,7 +94,7 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
     fused kernels are compiled with the present terms' parts only, and no term calls them."""
     import numba
 
-    import yarn_env.physics.cable_kernels as cb
+    import yarn_env.physics.cable_kernels as ve  # the cable kernels of the viscosity
     import yarn_env.physics.drag_kernels as dk
     import yarn_env.physics.fused as fused
     import yarn_env.physics.kernels as k
@@ -102,9 +102,9 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
     def boom(*a, **kw):
         raise AssertionError("kernel of an absent effect was called")
 
-    for name in ("cable_kv_force", "cable_kv_tangents"):
-        monkeypatch.setattr(cb, name, boom)
-        monkeypatch.setattr(cb, "_" + name, boom)
+    for name in ("cable_kv_force", "cable_kv_tangents", "_viscoelastic_force",
+                 "_viscoelastic_tangents"):
+        monkeypatch.setattr(ve, name, boom)
 
     for name in ("kv_force", "kv_jacobian", "fibre_force", "fibre_tangent"):
         monkeypatch.setattr(k, name, boom)

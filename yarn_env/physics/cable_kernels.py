@@ -16,16 +16,32 @@ coordinates through ``dy/de_k = (sx[k] I, sxx[k] I)``. The point quantities are
 those of :mod:`yarn_env.physics.cable_point_kernels` (in scalars). The functions with a
 leading underscore have no Python entry point (compiled callers only; see
 :data:`yarn_env.physics.kernels.INNER`); the public ones are thin wrappers of them.
+
+The elastic and Kelvin-Voigt terms share one pass over the points
+(:func:`_viscoelastic_force`, :func:`_viscoelastic_tangents`): at each point the strain,
+the curvature, its Jacobian and their rates are computed once, the section forces are
+summed,
+
+    N = EA eps + etaA eps_dot,        m = EI k + etaI W k_dot,
+
+and each element's matrix ``cq K + cv C`` is written once. Where a model has both (the
+cable with the ``"continuum"`` or ``"axial"`` viscosity) the compiled sums call it with all
+four coefficients (:func:`yarn_env.physics.fused.register_fusion`); the Kelvin-Voigt term
+alone (:func:`cable_kv_force`, :func:`cable_kv_tangents`) is the pass with ``EA = EI = 0``,
+the elastic tangent (:func:`cable_elastic_tangents`) the pass with ``etaA = etaI = 0``
+(symmetric: the upper blocks mirrored). The joint sums equal the two terms' to round-off,
+not bit for bit (the additions come in another order).
 """
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from .cable_point_kernels import (_bend_geometry, _bend_weight, _cross3, _curvature_rate, _dot3,
-                                  _gather3, _hessian_terms, _jacobian_rate, _jt, _kv_columns,
-                                  _lincomb3, _matrix_blocks, _outer_diag, _scale3, _scatter3,
-                                  _scatter6, _scatter_axial_force, _scatter_bend_force)
+from .cable_point_kernels import (_add_columns, _bend_geometry, _bend_weight, _cross3,
+                                  _curvature_rate, _dot3, _gather3, _hessian_terms,
+                                  _jacobian_rate, _jt, _kv_columns, _lincomb3, _matrix_blocks,
+                                  _outer_diag, _scale3, _scale_columns, _scatter3, _scatter6,
+                                  _scatter_axial_force, _scatter_bend_force)
 from .kernels import CACHE, INNER
 
 
@@ -123,29 +139,6 @@ def _cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, n
             nm[e, p] = n
 
 
-@njit(**INNER)
-def _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm):
-    sxa, wa = ax
-    sxb, sxxb, wb = bd
-    for e in range(n_el):
-        base = 6 * e
-        ke = ke_all[e]
-        ke[:, :] = 0.0
-        for p in range(wa.shape[0]):
-            a = _gather3(q, base, sxa[p])
-            eps = 0.5 * (_dot3(a, a) - 1.0)
-            n = wa[p] * _axial_geometric(nm, e, p, EA * eps)
-            _scatter3(_outer_diag(_scale3(a, EA * wa[p]), a, n), sxa[p], True, ke)
-        for p in range(wb.shape[0] if EI != 0.0 else 0):
-            a = _gather3(q, base, sxb[p])
-            b = _gather3(q, base, sxxb[p])
-            phi, c, kap, g, P, J = _bend_geometry(a, b)
-            t = EI * wb[p]
-            G = _matrix_blocks(J, J, t, phi, g, P, _hessian_terms(a, b, c, kap), t)
-            _scatter6(G, sxb[p], sxxb[p], True, ke)
-        _mirror(ke)
-
-
 #: Curvature scale of the Kelvin-Voigt bending term, relative to the yarn:
 #: ``delta = CURVATURE_SMOOTHING / L`` [1/m] (``L = n_el l`` the yarn's length), a
 #: property of the yarn, not of the mesh (0.25 1/m, a 4 m radius, for the 0.32 m paper
@@ -177,59 +170,85 @@ def _smoothing(wb, n_el):
 
 
 @njit(**INNER)
-def _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, d2, out):
+def _viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, out):
+    """Add the elastic and Kelvin-Voigt forces ``Q (n_dof,)`` [N, N m] into ``out``
+    (``d2`` as in :func:`cable_kv_force`; a zero coefficient pair skips its loop's
+    terms: ``EI = etaI = 0`` the bending points)."""
     sxa, wa = ax
     sxb, sxxb, wb = bd
     if d2 < 0.0:
         d2 = _smoothing(wb, n_el)
     for e in range(n_el):
         base = 6 * e
-        for p in range(wa.shape[0] if etaA != 0.0 else 0):
+        for p in range(wa.shape[0]):
             a = _gather3(q, base, sxa[p])
-            t = etaA * wa[p] * _dot3(a, _gather3(v, base, sxa[p]))
-            _scatter_axial_force(out, base, sxa[p], t, a)
-        for p in range(wb.shape[0] if etaI != 0.0 else 0):
+            eps = 0.5 * (_dot3(a, a) - 1.0)
+            epsd = _dot3(a, _gather3(v, base, sxa[p]))
+            _scatter_axial_force(out, base, sxa[p], wa[p] * (EA * eps + etaA * epsd), a)
+        if EI == 0.0 and etaI == 0.0:
+            continue
+        for p in range(wb.shape[0]):
             sxg = sxb[p]
             sxxg = sxxb[p]
             phi, c, kap, g, P, J = _bend_geometry(_gather3(q, base, sxg), _gather3(q, base, sxxg))
-            kd = _curvature_rate(J, _gather3(v, base, sxg), _gather3(v, base, sxxg))
-            wk = _bend_weight(kap, kd, d2)[2]
-            _scatter_bend_force(out, base, sxg, sxxg, _jt(J, wk, etaI * wb[p]))
+            z = _scale3(kap, EI)
+            if etaI != 0.0:
+                kd = _curvature_rate(J, _gather3(v, base, sxg), _gather3(v, base, sxxg))
+                z = _lincomb3(z, 1.0, _bend_weight(kap, kd, d2)[2], etaI)
+            _scatter_bend_force(out, base, sxg, sxxg, _jt(J, z, wb[p]))
 
 
 @njit(**INNER)
-def _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all, nm):
+def _viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, cq, cv, ke_all, nm):
+    """``ke_all (n_el, 12, 12) = cq (-dQ_e/dq_e) + cv (-dQ_e/dv_e)`` of
+    :func:`_viscoelastic_force`; the geometric part's axial force ``N`` from ``nm (n_el,
+    pa)`` [N] where set (the mixed integration point Newton, as the two terms'). With
+    ``etaA = etaI = 0`` (the elastic term alone) the matrix is symmetric: only the blocks
+    ``k <= m`` are computed, the others mirrored."""
     sxa, wa = ax
     sxb, sxxb, wb = bd
     if d2 < 0.0:
         d2 = _smoothing(wb, n_el)
+    cqEA = cq * EA
+    cqEI = cq * EI
+    sym = etaA == 0.0 and etaI == 0.0
     for e in range(n_el):
         base = 6 * e
         ke = ke_all[e]
         ke[:, :] = 0.0
-        for p in range(wa.shape[0] if etaA != 0.0 else 0):
+        for p in range(wa.shape[0]):
             a = _gather3(q, base, sxa[p])
             a_dot = _gather3(v, base, sxa[p])
-            n = wa[p] * cq * _axial_geometric(nm, e, p, etaA * _dot3(a, a_dot))
-            r = _lincomb3(a_dot, cq, a, cv)
-            _scatter3(_outer_diag(_scale3(a, etaA * wa[p]), r, n), sxa[p], False, ke)
-        for p in range(wb.shape[0] if etaI != 0.0 else 0):
+            eps = 0.5 * (_dot3(a, a) - 1.0)
+            n = wa[p] * cq * _axial_geometric(nm, e, p, EA * eps + etaA * _dot3(a, a_dot))
+            # d(eps)/dq (cq EA a + etaA (cq a_dot + cv a))^T + N d2(eps)/dq2
+            r = _lincomb3(a, cqEA, _lincomb3(a_dot, cq, a, cv), etaA)
+            _scatter3(_outer_diag(_scale3(a, wa[p]), r, n), sxa[p], sym, ke)
+        for p in range(wb.shape[0] if EI != 0.0 or etaI != 0.0 else 0):
             sxg = sxb[p]
             sxxg = sxxb[p]
             a = _gather3(q, base, sxg)
             b = _gather3(q, base, sxxg)
-            a_dot = _gather3(v, base, sxg)
-            b_dot = _gather3(v, base, sxxg)
             phi, c, kap, g, P, J = _bend_geometry(a, b)
-            kd = _curvature_rate(J, a_dot, b_dot)
-            s, kk, wk = _bend_weight(kap, kd, d2)
-            dJ = _jacobian_rate(a, b, c, phi, g, P, a_dot, b_dot)
-            # f = J^T W k_dot:  -dQ/dv = J^T W J;  -dQ/dq = sum_i (W k_dot)_i
-            # d2k_i/dy2 + J^T (W dJ + (dW/dy) k_dot)
-            K = _kv_columns(J, dJ, kap, kd, wk, kk, d2, cq, cv, 1.0, s)
-            t = etaI * wb[p]
-            G = _matrix_blocks(J, K, t, phi, g, P, _hessian_terms(a, b, c, wk), t * cq)
-            _scatter6(G, sxg, sxxg, False, ke)
+            z = _scale3(kap, cqEI)
+            K = _scale_columns(J, cqEI)
+            if etaI != 0.0:
+                a_dot = _gather3(v, base, sxg)
+                b_dot = _gather3(v, base, sxxg)
+                kd = _curvature_rate(J, a_dot, b_dot)
+                s, kk, wk = _bend_weight(kap, kd, d2)
+                dJ = _jacobian_rate(a, b, c, phi, g, P, a_dot, b_dot)
+                z = _lincomb3(z, 1.0, wk, cq * etaI)
+                K = _add_columns(K, _kv_columns(J, dJ, kap, kd, wk, kk, d2, cq, cv, etaI, s))
+            G = _matrix_blocks(J, K, wb[p], phi, g, P, _hessian_terms(a, b, c, z), wb[p])
+            _scatter6(G, sxg, sxxg, sym, ke)
+        if sym:
+            _mirror(ke)
+
+
+@njit(**INNER)
+def _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm):
+    _viscoelastic_tangents(q, q, n_el, ax, bd, EA, EI, 0.0, 0.0, 1.0, 1.0, 0.0, ke_all, nm)
 
 
 @njit(**INNER)
@@ -276,6 +295,18 @@ def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm=None):
 
 
 @njit(cache=CACHE)
+def viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, out):
+    """:func:`_viscoelastic_force` for Python callers."""
+    _viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, out)
+
+
+@njit(cache=CACHE)
+def viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, cq, cv, ke_all, nm):
+    """:func:`_viscoelastic_tangents` for Python callers."""
+    _viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, cq, cv, ke_all, nm)
+
+
+@njit(cache=CACHE)
 def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out, d2=-1.0):
     """Kelvin-Voigt damping of the strains, added into ``out (n_dof,)`` [N, N m]::
 
@@ -290,22 +321,22 @@ def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out, d2=-1.0):
     where ``|k| < delta``. A rigid spin ``w`` (``k_dot = w x k``) dissipates
     ``etaI delta^2 |w x k|^2 / (|k|^2 + delta^2)``: nothing to the order
     ``(delta / |k|)^2`` where the cable is bent, and no more than ``etaI delta^2 |w|^2``
-    anywhere. ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; a zero
-    coefficient skips its loop.
+    anywhere. ``v (n_dof,)`` [m/s, 1/s]; ``etaA`` [N s], ``etaI`` [N m^2 s]; with
+    ``etaI = 0`` the bending loop is skipped. :func:`_viscoelastic_force` with ``EA = EI = 0``.
     """
-    _cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, d2, out)
+    _viscoelastic_force(q, v, n_el, ax, bd, 0.0, 0.0, etaA, etaI, d2, out)
 
 
 @njit(cache=CACHE)
 def _kv_tangents_entry(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2, nm):
-    _cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, d2, cq, cv, ke_all, nm)
+    _viscoelastic_tangents(q, v, n_el, ax, bd, 0.0, 0.0, etaA, etaI, d2, cq, cv, ke_all, nm)
 
 
 def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2=-1.0, nm=None):
     """``ke_all (n_el, 12, 12) = cq (-dQ_e/dq_e) + cv (-dQ_e/dv_e)`` of
     :func:`cable_kv_force`, exact (the ``dq`` part holds the second derivatives
     of ``eps`` and ``k`` contracted with the rates; it is not symmetric); ``nm`` as in
-    :func:`cable_elastic_tangents`, the viscous axial forces ``etaA eps_dot``."""
+    :func:`~yarn_env.physics.cable_kernels.cable_elastic_tangents`, the viscous axial forces ``etaA eps_dot``."""
     _kv_tangents_entry(q, v, n_el, ax, bd, etaA, etaI, float(cq), float(cv), ke_all, float(d2),
                        _EXACT if nm is None else nm)
 

@@ -20,7 +20,7 @@ only, in their order, and a new term joins it through its registry entry alone.
 
 Two terms that share their kinematics can be evaluated by one joint part
 (:func:`register_fusion`: the cable's elastic and Kelvin-Voigt terms, one pass over
-their points, :mod:`yarn_env.physics.viscoelastic_kernels`).
+their points, :func:`yarn_env.physics.cable_kernels._viscoelastic_force`).
 
 Kernels and conventions are those of :mod:`yarn_env.physics.kernels`; the results
 are identical to the term-by-term sums (same kernels, same order), to round-off where

@@ -25,7 +25,6 @@ from numba import njit
 
 from .. import cable
 from .. import cable_kernels as cb
-from .. import viscoelastic_kernels as ve
 from ..fused import register_fusion, register_slot
 from ..kernels import INNER, _scatter_elements, scatter_elements
 from .base import ForceTerm
@@ -77,13 +76,13 @@ class CableKelvinVoigtData(NamedTuple):
 
 @njit(**INNER)
 def _kv_force(q, v, n_el, d, out):
-    cb._cable_kv_force(q, v, n_el, d.ax, d.bd, d.etaA, d.etaI, d.delta2, out)
+    cb._viscoelastic_force(q, v, n_el, d.ax, d.bd, 0.0, 0.0, d.etaA, d.etaI, d.delta2, out)
 
 
 @njit(**INNER)
 def _kv_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
-    cb._cable_kv_tangents(q, v, n_el, d.ax, d.bd, d.etaA, d.etaI, d.delta2, cq, cv, ke_all,
-                          d.nm)
+    cb._viscoelastic_tangents(q, v, n_el, d.ax, d.bd, 0.0, 0.0, d.etaA, d.etaI, d.delta2, cq, cv,
+                              ke_all, d.nm)
     _scatter_elements(ke_all, free_index, ke.shape[0] // 2, 1.0, ab, off)
 
 
@@ -95,7 +94,7 @@ def _kv_iterate(q, v, dx, free_index, cq, cv, n_el, d, mode):
 
 class CableViscoelasticData(NamedTuple):
     """The joint compiled part of a :class:`CableElasticTerm` and a
-    :class:`CableKelvinVoigtTerm` (:mod:`yarn_env.physics.viscoelastic_kernels`): their
+    :class:`CableKelvinVoigtTerm` (:func:`~yarn_env.physics.cable_kernels._viscoelastic_force`): their
     tables and constants, the Newton iteration's total axial forces ``nm (n_el, pa)`` [N]."""
 
     ax: np.ndarray
@@ -110,12 +109,12 @@ class CableViscoelasticData(NamedTuple):
 
 @njit(**INNER)
 def _ve_force(q, v, n_el, d, out):
-    ve._viscoelastic_force(q, v, n_el, d.ax, d.bd, d.EA, d.EI, d.etaA, d.etaI, d.delta2, out)
+    cb._viscoelastic_force(q, v, n_el, d.ax, d.bd, d.EA, d.EI, d.etaA, d.etaI, d.delta2, out)
 
 
 @njit(**INNER)
 def _ve_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
-    ve._viscoelastic_tangents(q, v, n_el, d.ax, d.bd, d.EA, d.EI, d.etaA, d.etaI, d.delta2, cq,
+    cb._viscoelastic_tangents(q, v, n_el, d.ax, d.bd, d.EA, d.EI, d.etaA, d.etaI, d.delta2, cq,
                               cv, ke_all, d.nm)
     _scatter_elements(ke_all, free_index, ke.shape[0] // 2, 1.0, ab, off)
 
