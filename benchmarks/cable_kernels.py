@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from yarn_env.physics import cable as cb
-from yarn_env.physics import cable_kernels as ve
+from yarn_env.physics import cable_kernels as ck
 
 L, D, E, RHO, ETA = 0.32, 0.00092, 1.03e8, 6.142e-4, 3.7e8   # scenes/paper_drop.toml
 
@@ -63,9 +63,9 @@ def main(argv=None):
              _time(lambda: cb.cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out), args.repeat),
              _time(lambda: cb.cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, 1.0, 0.5, ke),
                    args.repeat),
-             _time(lambda: ve.viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, -1.0,
+             _time(lambda: ck.viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, -1.0,
                                                  out), args.repeat),
-             _time(lambda: ve.viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, -1.0,
+             _time(lambda: ck.viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, -1.0,
                                                     1.0, 0.5, ke, nm), args.repeat)]
         print(f"{n_el:>8} {t[0]:>8.2f} {t[1]:>8.2f} {t[2]:>8.2f} {t[3]:>9.2f} {t[4]:>8.2f} "
               f"{t[5]:>9.2f} {t[6]:>8.2f}")
