@@ -136,7 +136,7 @@ def _parts_iterate(q, v, dx, free_index, cq, cv, n_el, parts, mode):
     raise NotImplementedError
 
 
-@overload(_parts_force)
+@overload(_parts_force, inline="always")
 def _parts_force_impl(q, v, n_el, parts, out):
     if not isinstance(parts, types.BaseTuple):
         return None
@@ -144,7 +144,7 @@ def _parts_force_impl(q, v, n_el, parts, out):
                      [_slot_of(t).force for t in parts.types])
 
 
-@overload(_parts_matrix)
+@overload(_parts_matrix, inline="always")
 def _parts_matrix_impl(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, ke):
     if not isinstance(parts, types.BaseTuple):
         return None
@@ -152,7 +152,7 @@ def _parts_matrix_impl(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, k
                      [_slot_of(t).matrix for t in parts.types])
 
 
-@overload(_parts_iterate)
+@overload(_parts_iterate, inline="always")
 def _parts_iterate_impl(q, v, dx, free_index, cq, cv, n_el, parts, mode):
     if not isinstance(parts, types.BaseTuple):
         return None

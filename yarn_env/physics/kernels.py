@@ -19,12 +19,19 @@ Conventions shared by every kernel:
 
 The hot loops are written out by hand: no temporary arrays per point.
 
-Compile time: every compiled function costs its own compilation and is
-compiled again, with all it calls, into each function that calls it. The
-kernels that compiled code calls (a leading underscore) are therefore built
+Compile time: every compiled function costs its own compilation, and numba links
+it, with all it calls, into each function that calls it, where LLVM optimizes and
+translates the whole again: each level of a call chain re-optimizes the code below
+it. The kernels that compiled code calls (a leading underscore) are therefore built
 without a Python entry point (:data:`INNER`), and the term classes call thin
 wrappers of them (``elastic_force`` for ``_elastic_force``, ...); small
-helpers used together are one function, or are inlined (:data:`INLINE`).
+helpers used together are one function, or are inlined (:data:`INLINE`), and so
+are the thin compiled wrappers (the terms' fused parts, the fused sums' bodies)
+and the helpers with a single caller: their callers link the kernels below them
+directly. Numba compiles a function once per tuple of argument types, and a
+constant argument has a literal type of its own (``Literal[int](1)``,
+``Literal[bool](True)``): compiled code passes constants as ``np.int64(1)`` or
+``np.bool_(True)``, so that a kernel has one signature.
 """
 from __future__ import annotations
 
@@ -38,7 +45,8 @@ INNER = {"cache": CACHE, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 #: options of a helper that takes or returns many floats in tuples: inlined into its
 #: caller's code before compilation, so that the tuples stay in registers and its loops
 #: over fixed ranges unroll (see :mod:`yarn_env.physics.cable_point_kernels`); each
-#: inlined call is compiled again, so only where LLVM would not inline the helper itself
+#: inlined call is compiled again, so only where LLVM would not inline the helper itself,
+#: or for a thin wrapper (one level less of the call chain that LLVM re-optimizes)
 INLINE = dict(INNER, inline="always")
 
 

@@ -27,7 +27,7 @@ from .. import cable
 from .. import cable_kernels as cb
 from .. import viscoelastic_kernels as ve
 from ..fused import register_fusion, register_slot
-from ..kernels import INNER, _scatter_elements, scatter_elements
+from ..kernels import INLINE, _scatter_elements, scatter_elements
 from .base import ForceTerm
 
 
@@ -44,19 +44,19 @@ class CableElasticData(NamedTuple):
     nm: np.ndarray
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _elastic_force(q, v, n_el, d, out):
     cb._cable_elastic_force(q, n_el, d.ax, d.bd, d.EA, d.EI, out)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _elastic_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     if cq != 0.0:
         cb._cable_elastic_tangents(q, n_el, d.ax, d.bd, d.EA, d.EI, ke_all, d.nm)
         _scatter_elements(ke_all, free_index, ke.shape[0] // 2, cq, ab, off)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _elastic_iterate(q, v, dx, free_index, cq, cv, n_el, d, mode):
     cb._cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, d.ax[0], d.EA, 0.0, mode, d.nm)
 
@@ -75,19 +75,19 @@ class CableKelvinVoigtData(NamedTuple):
     nm: np.ndarray
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _kv_force(q, v, n_el, d, out):
     cb._cable_kv_force(q, v, n_el, d.ax, d.bd, d.etaA, d.etaI, d.delta2, out)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _kv_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     cb._cable_kv_tangents(q, v, n_el, d.ax, d.bd, d.etaA, d.etaI, d.delta2, cq, cv, ke_all,
                           d.nm)
     _scatter_elements(ke_all, free_index, ke.shape[0] // 2, 1.0, ab, off)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _kv_iterate(q, v, dx, free_index, cq, cv, n_el, d, mode):
     cb._cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, d.ax[0], 0.0, d.etaA, mode,
                             d.nm)
@@ -108,19 +108,19 @@ class CableViscoelasticData(NamedTuple):
     nm: np.ndarray
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _ve_force(q, v, n_el, d, out):
     ve._viscoelastic_force(q, v, n_el, d.ax, d.bd, d.EA, d.EI, d.etaA, d.etaI, d.delta2, out)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _ve_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     ve._viscoelastic_tangents(q, v, n_el, d.ax, d.bd, d.EA, d.EI, d.etaA, d.etaI, d.delta2, cq,
                               cv, ke_all, d.nm)
     _scatter_elements(ke_all, free_index, ke.shape[0] // 2, 1.0, ab, off)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _ve_iterate(q, v, dx, free_index, cq, cv, n_el, d, mode):
     cb._cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, d.ax[0], d.EA, d.etaA, mode,
                             d.nm)

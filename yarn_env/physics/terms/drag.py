@@ -64,7 +64,7 @@ from .. import drag_kernels as dk
 from ..effects import register_effect
 from ..element import gauss_legendre_01
 from ..fused import register_slot
-from ..kernels import INNER
+from ..kernels import INLINE
 from .base import ForceTerm
 
 EPS_VELOCITY = 1e-12   #: regularization of velocity norms [m/s]
@@ -104,12 +104,12 @@ class DragData(NamedTuple):
     tol: float
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _force(q, v, n_el, d, out):
     dk._drag_force(q, v, n_el, d.S, d.sx, d.w, d.paper, d.crossflow, d.wind, out)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _negligible(q, v, n_el, d, cq, cv):
     """True where a dynamic Newton matrix (``cv != 0``, unit mass coefficient) may leave the
     drag's Jacobian out: it moves the matrix by at most ``d.tol`` of the inertia."""
@@ -119,7 +119,7 @@ def _negligible(q, v, n_el, d, cq, cv):
                                   cq, cv, d.mu, d.slope) <= d.tol
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     if (cq != 0.0 or cv != 0.0) and not _negligible(q, v, n_el, d, cq, cv):
         dk._drag_add_jacobian(q, v, n_el, d.S, d.sx, d.w, d.paper, d.crossflow, d.wind, cq, cv,

@@ -11,7 +11,7 @@ from ..element import QuadratureSet
 from ..fused import register_slot
 from ..invariant_kernels import (ElasticInvariants, _invariant_tangents, invariant_assemble,
                                  invariant_tangents)
-from ..kernels import INNER
+from ..kernels import INLINE
 from .base import ForceTerm
 
 
@@ -34,12 +34,12 @@ class ElasticData(NamedTuple):
     C2: np.ndarray
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _force(q, v, n_el, d, out):
     kernels._elastic_force(q, n_el, d.sx, d.sy, d.sz, d.w, d.D, out)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     if cq != 0.0:
         _invariant_tangents(q, n_el, d.C2, d.sx, d.sy, d.sz, d.w, d.D, ke_all)

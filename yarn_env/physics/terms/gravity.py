@@ -10,7 +10,7 @@ from numba import njit
 from ...scene_fields import _check_keys, _vec3
 from ..effects import register_effect
 from ..fused import register_slot
-from ..kernels import INNER
+from ..kernels import INLINE
 from .base import ForceTerm
 
 
@@ -20,7 +20,7 @@ class LoadData(NamedTuple):
     Q: np.ndarray
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _force(q, v, n_el, d, out):
     for i in range(out.shape[0]):
         out[i] += d.Q[i]

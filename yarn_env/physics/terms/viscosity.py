@@ -29,7 +29,7 @@ from .. import kernels
 from ..effects import register_effect
 from ..element import QuadratureSet
 from ..fused import register_slot
-from ..kernels import INNER
+from ..kernels import INLINE
 from .base import ForceTerm
 
 VISCOSITY_MODELS = ("continuum", "axial", "relaxation")
@@ -45,12 +45,12 @@ class KelvinVoigtData(NamedTuple):
     eta: float
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _kv_force(q, v, n_el, d, out):
     kernels._kv_force(q, v, n_el, d.sx, d.w, d.eta, out)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _kv_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     kernels._kv_jacobian(q, v, n_el, d.sx, d.w, d.eta, cq, cv, free_index, ab, off, ke)
 
@@ -65,12 +65,12 @@ class FibreData(NamedTuple):
     b: np.ndarray
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _fibre_force(q, v, n_el, d, out):
     kernels._fibre_force(q, n_el, d.sx, d.w, d.k, d.b, out)
 
 
-@njit(**INNER)
+@njit(**INLINE)
 def _fibre_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     if cq != 0.0:
         kernels._fibre_tangent(q, n_el, d.sx, d.w, d.k, d.b, cq, free_index, ab, off, ke)
