@@ -44,7 +44,7 @@ def node_blocks(free_index, n_nodes):
     return np.array(bo, dtype=np.int64)
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def _dense_lu(D, m, piv):
     """In-place LU with partial pivoting of ``D[:m, :m]`` (``piv``: the row exchanged
     with row ``j`` at step ``j``); returns the smallest |pivot|
@@ -89,7 +89,7 @@ def _dense_lu(D, m, piv):
     return small / big
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def _dense_lu_solve(D, m, piv, b):
     """``b = D^-1 b`` in place from :func:`_dense_lu`'s factors."""
     for j in range(m):
@@ -110,7 +110,7 @@ def _dense_lu_solve(D, m, piv, b):
         b[i] = s / D[i, i]
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def _dense_lu_solve_rows(D, m, piv, B, nc):
     """``B[:m, :nc] = D^-1 B`` in place (all columns at once, by rows)."""
     for j in range(m):

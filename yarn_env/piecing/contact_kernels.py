@@ -72,11 +72,12 @@ def _segment_distance(px, py, pz, ux, uy, uz, ax, ay, az, vx, vy, vz):
 
 
 @njit(**INNER)
-def _capsule_hits(pieces, p, q, radius, src, n_src, dst):
+def _capsule_hits(pieces, p, q, radius, src, n_src, dst, first):
     """Whether the capsule ``p -> q`` (each (3,)) of ``radius`` touches a piece of ``src[:n_src]``.
 
-    The pieces whose bounding sphere meets the capsule's are written to ``dst``
-    (None: stop at the first touch); returns ``(touches, count written)``.
+    The pieces whose bounding sphere meets the capsule's are written to ``dst``, only up to
+    the first touch where ``first`` (a ``np.bool_``, not a literal: one compilation for
+    both uses); returns ``(touches, count written)``.
     """
     px, py, pz = p[0], p[1], p[2]
     ux, uy, uz = q[0] - px, q[1] - py, q[2] - pz
@@ -91,13 +92,12 @@ def _capsule_hits(pieces, p, q, radius, src, n_src, dst):
         rr = reach + w[9]
         if dx * dx + dy * dy + dz * dz > rr * rr:
             continue
-        if dst is not None:
-            dst[count] = j
-            count += 1
+        dst[count] = j
+        count += 1
         if not hit:
             d = _segment_distance(px, py, pz, ux, uy, uz, w[0], w[1], w[2], w[3], w[4], w[5])
             hit = d - radius - w[10] <= 0.0
-            if hit and dst is None:
+            if hit and first:
                 return True, count
     return hit, count
 
@@ -116,7 +116,8 @@ def _swept_hit(pieces, prm, x0, x1, i, half, cand, n_cand, levels, stack_t, stac
         ``TOUCH_NOW``, ``TOUCH_SWEPT`` or ``NOT_TOUCHED``.
     """
     ry, leaf = prm[0], prm[1]
-    now, _ = _capsule_hits(pieces, x1[i], x1[i + 1], ry, cand, n_cand, None)
+    # levels[0] as scratch: it is set to the candidates below
+    now, _ = _capsule_hits(pieces, x1[i], x1[i + 1], ry, cand, n_cand, levels[0], np.bool_(True))
     if now:
         return TOUCH_NOW
     if half <= 0.0:
@@ -146,7 +147,7 @@ def _swept_hit(pieces, prm, x0, x1, i, half, cand, n_cand, levels, stack_t, stac
             q[c] = b0[c] + tm * db[c]
         radius = ry if is_leaf else ry + inflation
         hit, counts[depth] = _capsule_hits(pieces, p, q, radius, levels[depth - 1],
-                                           counts[depth - 1], levels[depth])
+                                           counts[depth - 1], levels[depth], np.bool_(False))
         if not hit:
             continue
         if is_leaf:

@@ -63,7 +63,7 @@ DONE, PAUSED, NO_CONVERGENCE, BLOW_UP = 0, 1, 2, 3
 RUN, EVERY_STEP, EVERY_ATTEMPT = 0, 1, 2
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def ga_plan(cfg, clk, cnt, v, drive, v_drive):
     """The next step's size [s], or 0 when the target is reached.
 
@@ -162,11 +162,11 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     refresh = clk[K_BAND_H] != h_mark or cnt[N_AGE] >= int(cfg[C_REUSE])
     # mixed integration point Newton: the Newton matrices' geometric parts start from the
     # stresses of the last accepted state, not of the prediction
-    fused_iterate(q, v, x, free_index, cq, cv, data, 1)
+    fused_iterate(q, v, x, free_index, cq, cv, data, np.int64(1))
     settings = (int(cfg[C_MAX_ITER]), cfg[C_TOL], cfg[C_MAX_CORR], cfg[C_THETA], cfg[C_LM_MU0],
                 int(cfg[C_LM_TRIES]))
     it = ga_newton(cq, cv, refresh, settings, sysm, lin, wk, data)
-    fused_iterate(q, v, x, free_index, cq, cv, data, 0)
+    fused_iterate(q, v, x, free_index, cq, cv, data, np.int64(0))
     made = int(stats[0])
     if made:
         cnt[N_FACT] += made
@@ -182,7 +182,7 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     return it
 
 
-@njit(cache=CACHE)
+@njit(cache=CACHE, inline="always")
 def _blow_up(cfg, qn, vn, node_dof):
     """0 if the state is finite and physical, else the code of :data:`N_BLOW`."""
     finite, vmax, gmax = state_extremes(qn, vn, node_dof)
