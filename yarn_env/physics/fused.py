@@ -121,7 +121,9 @@ def _parts_matrix(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, ke):
 def _unrolled(args: str, part_arg: str, kernels) -> Callable:
     """A function of ``args`` that calls ``kernels[i]`` with ``parts[i]`` in place of
     ``part_arg``, one after the other (None: skipped). One flat function per tuple of part
-    types: each kernel is compiled once and called, not inlined into nested sums."""
+    types, itself inlined into the compiled sum that calls it (as the terms' thin part
+    kernels are, :data:`~yarn_env.physics.kernels.INLINE`): the sum links each term's
+    kernel directly, compiled once, not inlined into nested sums."""
     call_args = args.replace(part_arg, "parts[{i}]")
     lines = [f"    k{i}({call_args.format(i=i)})" for i, k in enumerate(kernels) if k is not None]
     src = f"def impl({args}):\n" + "\n".join(lines + ["    return None"]) + "\n"
