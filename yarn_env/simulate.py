@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import warmup
 from .solvers import make_integrator
 from .physics.model import Model, State, build_model
 from .scene import Scene
@@ -119,6 +120,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
     progress : bool
         Show a tqdm bar over simulated time.
     """
+    warmup.start()   # a cold numba cache: the scene-independent kernels in a second process
     model = build_model(scene) if model is None else model
     integrator = make_integrator(scene.solver) if integrator is None else integrator
     integrator.reset()

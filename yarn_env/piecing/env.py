@@ -17,6 +17,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .. import warmup
 from ..bundled import scenes_dir
 from ..envs_registration import DEFAULT_SCENE_NAME, ENV_ID, episode_steps
 from ..errors import SceneError, SimulationError, ValidityError
@@ -216,6 +217,7 @@ class YarnPiecingEnv(gym.Env):
                     "'yarn_env[viz]')" if render_mode == "human" else "")
             raise ValueError(f"render_mode = {render_mode!r}: expected None or one of "
                              f"{self.metadata['render_modes']}{hint}")
+        warmup.start()   # a cold numba cache: the scene-independent kernels in a second process
         if isinstance(scene, Scene):
             scene = with_changes(scene, overrides) if overrides else scene
         else:

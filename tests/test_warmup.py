@@ -1,0 +1,43 @@
+"""The numba warm-up (:mod:`yarn_env.warmup`): it compiles its kernels for exactly the argument
+types that a run passes them (else the run would compile them again and the warm-up would
+gain nothing), and it starts no process where it is off or the cache is warm."""
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+
+import yarn_env  # noqa: F401  (registers the environment)
+from yarn_env import warmup
+from yarn_env.scene import load_scene
+from yarn_env.simulate import simulate
+
+
+def test_a_run_compiles_no_other_signature_of_the_warmed_kernels():
+    compiled = warmup.compile_all()
+    assert all(len(sigs) >= 1 for sigs in compiled.values())
+    simulate(load_scene("paper_drop", ["run.t_end=0.01", "run.report_times=[0.01]"]))
+    env = gym.make("yarn_env/YarnPiecing-v0")
+    env.reset(seed=0)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        env.step(rng.uniform(-1, 1, 3).astype(np.float32))
+    assert warmup.signatures() == compiled
+
+
+def test_no_process_where_off_or_warm(monkeypatch):
+    monkeypatch.setattr(warmup, "_started", False)
+    monkeypatch.setenv(warmup.ENV_VAR, "0")
+    assert warmup.start() is None
+    assert warmup._started is False           # off: not even looked at
+    monkeypatch.delenv(warmup.ENV_VAR)
+    warmup.compile_all()                      # the block LU is in the cache now
+    assert warmup._cache_dir() is None
+    assert warmup.start() is None
+    assert warmup._started is True            # once per process
+
+
+def test_the_child_removes_its_lock(tmp_path):
+    lock = tmp_path / "yarn_env_warmup.lock"
+    lock.write_text("")
+    assert warmup.main([str(lock)]) == 0
+    assert not lock.exists()
