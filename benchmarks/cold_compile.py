@@ -2,14 +2,16 @@
 
 Usage::
 
-    python benchmarks/cold_compile.py [TREE ...] [--runs 2] [--top 12]
+    python benchmarks/cold_compile.py [TREE[@VAR=VALUE,...] ...] [--runs 2] [--top 12]
 
 Each run is a fresh Python process with an empty ``NUMBA_CACHE_DIR`` (a temporary directory)
 that simulates ``paper_drop`` to 0.01 s and then makes ``yarn_env/YarnPiecing-v0``, resets
 it (seed 0) and takes one step. With TREEs (checkouts of this repository) each process
 imports ``yarn_env`` from one of them (``PYTHONPATH=TREE``) and the runs go round the trees
 in turn (TREE 1, TREE 2, TREE 1, TREE 2, ...), so that a busy machine slows all of them
-alike; without, the installed ``yarn_env``. Prints, per run, the process's wall time (its
+alike; without, the installed ``yarn_env``. ``TREE@VAR=VALUE,...`` sets environment
+variables for that tree's runs (``.@YARN_ENV_WARMUP=0``: this checkout without the warm-up
+process of :mod:`yarn_env.warmup`, whose compile time is not in the CPU column). Prints, per run, the process's wall time (its
 start and interpreter included), its CPU time, the simulate and env parts and the number of
 numba compilations; then, per tree, the dispatchers with the most compile time of their
 own (callees' compilations excluded; the mean over the runs) and those compiled for more
@@ -75,10 +77,25 @@ json.dump(dict(package=yarn_env.__file__, imports=t1 - t0, simulate=t2 - t1, env
 '''
 
 
-def run_once(tree: str | None) -> dict:
-    """One cold run in a fresh process (``tree``: its ``PYTHONPATH``; None: installed)."""
+def parse_tree(spec: str) -> tuple[str, dict]:
+    """``TREE[@VAR=VALUE,...]`` as ``(TREE, {VAR: VALUE})``."""
+    path, _, extra = spec.partition("@")
+    env = {}
+    for item in filter(None, extra.split(",")):
+        var, eq, value = item.partition("=")
+        if not eq or not var:
+            raise ValueError(f"TREE {spec!r}: expected VAR=VALUE after '@', got {item!r}")
+        env[var] = value
+    return path, env
+
+
+def run_once(spec: str | None) -> dict:
+    """One cold run in a fresh process (``spec``: ``TREE[@VAR=VALUE,...]``; None: installed)."""
     env = dict(os.environ)
-    if tree is not None:
+    tree = None
+    if spec is not None:
+        tree, extra = parse_tree(spec)
+        env.update(extra)
         env["PYTHONPATH"] = os.path.abspath(tree)
     with tempfile.TemporaryDirectory(prefix="yarn_env_cold_") as cache:
         env["NUMBA_CACHE_DIR"] = cache
@@ -103,26 +120,31 @@ def main(argv=None) -> int:
     if args.runs < 1:
         ap.error(f"--runs must be at least 1, got {args.runs}")
     trees = args.trees or [None]
-    for tree in args.trees:
+    for spec in args.trees:
+        try:
+            tree, _ = parse_tree(spec)
+        except ValueError as exc:
+            ap.error(str(exc))
         if not os.path.isdir(os.path.join(tree, "yarn_env")):
             ap.error(f"TREE {tree!r} has no yarn_env package")
     label = {t: (t or "installed") for t in trees}
+    w = max(8, *(len(x) for x in label.values()))
     results = defaultdict(list)
-    print(f"{'tree':<28} {'run':>3} {'wall s':>7} {'cpu s':>6} {'import':>6} {'simulate':>8} "
+    print(f"{'tree':<{w}} {'run':>3} {'wall s':>7} {'cpu s':>6} {'import':>6} {'simulate':>8} "
           f"{'env':>5} {'compiles':>8}")
     for r in range(args.runs):
         for tree in trees:
             res = run_once(tree)
             results[tree].append(res)
-            print(f"{label[tree]:<28} {r + 1:>3} {res['wall']:7.1f} {res['cpu']:6.1f} "
+            print(f"{label[tree]:<{w}} {r + 1:>3} {res['wall']:7.1f} {res['cpu']:6.1f} "
                   f"{res['imports']:6.1f} {res['simulate']:8.1f} {res['env']:5.1f} "
                   f"{res['compiles']:8d}", flush=True)
     if len(trees) > 1 or args.runs > 1:
-        print(f"\n{'tree':<28} {'mean wall s':>11} {'min':>6} {'max':>6} {'mean cpu s':>10}")
+        print(f"\n{'tree':<{w}} {'mean wall s':>11} {'min':>6} {'max':>6} {'mean cpu s':>10}")
         for tree in trees:
             walls = [x["wall"] for x in results[tree]]
             cpus = [x["cpu"] for x in results[tree]]
-            print(f"{label[tree]:<28} {sum(walls) / len(walls):11.1f} {min(walls):6.1f} "
+            print(f"{label[tree]:<{w}} {sum(walls) / len(walls):11.1f} {min(walls):6.1f} "
                   f"{max(walls):6.1f} {sum(cpus) / len(cpus):10.1f}")
     for tree in trees:
         runs = results[tree]

@@ -63,7 +63,7 @@ DONE, PAUSED, NO_CONVERGENCE, BLOW_UP = 0, 1, 2, 3
 RUN, EVERY_STEP, EVERY_ATTEMPT = 0, 1, 2
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def ga_plan(cfg, clk, cnt, v, drive, v_drive):
     """The next step's size [s], or 0 when the target is reached.
 
@@ -182,7 +182,7 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     return it
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _blow_up(cfg, qn, vn, node_dof):
     """0 if the state is finite and physical, else the code of :data:`N_BLOW`."""
     finite, vmax, gmax = state_extremes(qn, vn, node_dof)

@@ -37,7 +37,7 @@ def _correction(fac, r, dx, cq):
     return c if c < np.inf else np.inf
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _set_state(x, free, q, v, q_base, v_base, cq, cv):
     """``q[free] = q_base + cq x``, ``v[free] = v_base + cv x``."""
     for i in range(free.shape[0]):
@@ -55,7 +55,7 @@ def _refresh(x, free, q, v, q_base, v_base, cq, cv, data, mass_ab, ab, kl, ku, f
     return factor(ab, kl, ku, fac)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def _converged(corr, prev, tol):
     return corr <= tol or (corr <= 10.0 * tol and corr > 0.5 * prev)
 
@@ -173,7 +173,7 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
     return 0
 
 
-@njit(cache=CACHE, inline="always")
+@njit(cache=CACHE)
 def ga_prepare(q0, v0, acc, alg, acc_prev, prev_scale, predict_ratio, h, am, af, gamma, beta,
                free, q_base, v_base, x):
     """The equations of a step of size ``h`` [s] from ``(q0, v0, acc, alg)`` and its prediction.
