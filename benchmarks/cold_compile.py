@@ -11,11 +11,13 @@ imports ``yarn_env`` from one of them (``PYTHONPATH=TREE``) and the runs go roun
 in turn (TREE 1, TREE 2, TREE 1, TREE 2, ...), so that a busy machine slows all of them
 alike; without, the installed ``yarn_env``. ``TREE@VAR=VALUE,...`` sets environment
 variables for that tree's runs (``.@YARN_ENV_WARMUP=0``: this checkout without the warm-up
-process of :mod:`yarn_env.warmup`, whose compile time is not in the CPU column). Prints, per run, the process's wall time (its
-start and interpreter included), its CPU time, the simulate and env parts and the number of
-numba compilations; then, per tree, the dispatchers with the most compile time of their
-own (callees' compilations excluded; the mean over the runs) and those compiled for more
-than one signature.
+process of :mod:`yarn_env.warmup`, ``=1``: with it even on a busy machine; its compile time
+is not in the CPU column).
+
+Prints, per run, the process's wall time (its start and interpreter included), its CPU
+time, the simulate and env parts and the number of numba compilations; then, per tree, the
+dispatchers with the most compile time of their own (callees' compilations excluded; the
+mean over the runs) and those compiled for more than one signature.
 """
 from __future__ import annotations
 
@@ -113,7 +115,8 @@ def run_once(spec: str | None) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("trees", nargs="*", help="checkouts to compare (default: the installed yarn_env)")
+    ap.add_argument("trees", nargs="*",
+                    help="checkouts to compare (default: the installed yarn_env)")
     ap.add_argument("--runs", type=int, default=2, help="cold runs per tree (default 2)")
     ap.add_argument("--top", type=int, default=12, help="dispatchers listed per tree (default 12)")
     args = ap.parse_args(argv)

@@ -12,8 +12,9 @@ who compiles them.
 
 :func:`start` is called by :func:`~yarn_env.simulate.simulate` and by the env's constructor;
 it starts the child at most once per process, only when caching is on, the cache holds no
-block LU (a cold cache), and no other warm-up holds the lock file in the cache directory;
-``YARN_ENV_WARMUP=0`` turns it off.
+block LU (a cold cache), a CPU is spare (the load average is at least one below the CPUs),
+and no other warm-up holds the lock file in the cache directory. ``YARN_ENV_WARMUP=0``
+turns it off, ``YARN_ENV_WARMUP=1`` starts it without a spare CPU.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
-#: the environment variable that turns the warm-up off (``0``)
+#: the environment variable that turns the warm-up off (``0``) or on without a spare CPU (``1``)
 ENV_VAR = "YARN_ENV_WARMUP"
 #: a lock file older than this [s] is taken for one left by a killed warm-up
 STALE_LOCK_S = 900.0
@@ -109,13 +110,29 @@ def _cache_dir() -> str | None:
         return None
 
 
+def _spare_cpus() -> float:
+    """CPUs this process may use less the one-minute load average: on a machine without a
+    spare CPU the two compilations would only take turns."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except AttributeError:
+        cpus = os.cpu_count() or 1
+    try:
+        return cpus - os.getloadavg()[0]
+    except OSError:
+        return cpus - 1.0
+
+
 def start() -> subprocess.Popen | None:
-    """Start the warm-up child unless it is off, started already, the cache is warm or
-    another warm-up is running (see the module docstring); returns it, or None."""
+    """Start the warm-up child unless it is off, started already, no CPU is spare, the cache
+    is warm or another warm-up is running (see the module docstring); returns it, or None."""
     global _child, _started
-    if _started or os.environ.get(ENV_VAR, "1") == "0":
+    mode = os.environ.get(ENV_VAR, "")
+    if _started or mode == "0":
         return None
     _started = True
+    if mode != "1" and _spare_cpus() < 1.0:
+        return None
     where = _cache_dir()
     if where is None:
         return None
