@@ -121,7 +121,9 @@ def _parts_matrix(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, ke):
 def _unrolled(args: str, part_arg: str, kernels) -> Callable:
     """A function of ``args`` that calls ``kernels[i]`` with ``parts[i]`` in place of
     ``part_arg``, one after the other (None: skipped). One flat function per tuple of part
-    types: each kernel is compiled once and called, not inlined into nested sums."""
+    types, itself inlined into the compiled sum that calls it (as the terms' thin part
+    kernels are, :data:`~yarn_env.physics.kernels.INLINE`): the sum links each term's
+    kernel directly, compiled once, not inlined into nested sums."""
     call_args = args.replace(part_arg, "parts[{i}]")
     lines = [f"    k{i}({call_args.format(i=i)})" for i, k in enumerate(kernels) if k is not None]
     src = f"def impl({args}):\n" + "\n".join(lines + ["    return None"]) + "\n"
@@ -136,7 +138,7 @@ def _parts_iterate(q, v, dx, free_index, cq, cv, n_el, parts, mode):
     raise NotImplementedError
 
 
-@overload(_parts_force)
+@overload(_parts_force, inline="always")
 def _parts_force_impl(q, v, n_el, parts, out):
     if not isinstance(parts, types.BaseTuple):
         return None
@@ -144,7 +146,7 @@ def _parts_force_impl(q, v, n_el, parts, out):
                      [_slot_of(t).force for t in parts.types])
 
 
-@overload(_parts_matrix)
+@overload(_parts_matrix, inline="always")
 def _parts_matrix_impl(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, ke):
     if not isinstance(parts, types.BaseTuple):
         return None
@@ -152,7 +154,7 @@ def _parts_matrix_impl(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, k
                      [_slot_of(t).matrix for t in parts.types])
 
 
-@overload(_parts_iterate)
+@overload(_parts_iterate, inline="always")
 def _parts_iterate_impl(q, v, dx, free_index, cq, cv, n_el, parts, mode):
     if not isinstance(parts, types.BaseTuple):
         return None

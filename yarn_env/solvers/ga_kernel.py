@@ -148,7 +148,7 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
                 for i in range(n):
                     dx[i] *= f
         # the axial forces of the next Newton matrix: linearized along the correction
-        fused_iterate(q, v, dx, free_index, cq, cv, data, 2)
+        fused_iterate(q, v, dx, free_index, cq, cv, data, np.int64(2))
         for i in range(n):
             x[i] -= dx[i]
         fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
