@@ -52,14 +52,18 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
         names, ``"planner"`` and folders without ``config.json`` change nothing.
     residual, residual_scale : optional
         Wrap the environment in :class:`~agents.residual.ResidualWrapper` on
-        this schedule (scale default 0.3).
+        this schedule (scale default 0.3). A training folder's translated residual
+        (``config.json["residual"]["translate"]``) is moved to each drawn scene as in training.
     """
     import gymnasium as gym
 
     import yarn_env  # noqa: F401  (registers the environment)
+    from yarn_env.piecing.residual_base import ResidualBase
+
     from .residual import DEFAULT_SCALE, ResidualWrapper
     from .runs import config_scene, read_config
     cfg = read_config(agent_folder(agent)) if agent is not None else None
+    translate = None
     if cfg is not None:
         kwargs = {**(cfg.get("env_kwargs") or {}), **kwargs}
         if scene is None:
@@ -67,11 +71,13 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
         if residual is None and cfg.get("residual"):
             residual = cfg["residual"]["schedule"]
             residual_scale = cfg["residual"]["scale"] if residual_scale is None else residual_scale
+            translate = ResidualBase.from_config(cfg["residual"]).translate
     if "overrides" in kwargs:
         kwargs["overrides"] = tuple(kwargs["overrides"])
     env = gym.make("yarn_env/YarnPiecing-v0", scene=scene, **kwargs)
     if residual is not None:
-        env = ResidualWrapper(env, residual, DEFAULT_SCALE if residual_scale is None else residual_scale)
+        env = ResidualWrapper(env, residual, DEFAULT_SCALE if residual_scale is None else residual_scale,
+                              translate)
     return env
 
 
@@ -135,6 +141,8 @@ def _deciding(agent, env):
 def check_env_matches(agent, env, folder) -> None:
     """``ValueError`` unless ``env`` has the observation shape and the residual
     wrapper that the trained ``agent`` of ``folder`` expects."""
+    from yarn_env.piecing.residual_base import ResidualBase
+
     from .residual import find_residual
     cfg = getattr(agent, "config", None) or {}
     want = cfg.get("residual")
@@ -143,10 +151,9 @@ def check_env_matches(agent, env, folder) -> None:
     if want and have is None:
         raise ValueError(f"{folder}: trained as a residual on schedule {want['schedule']!r} "
                          f"(scale {want['scale']:g}) but the environment has no ResidualWrapper; {fix}")
-    if want and (have.schedule, have.scale) != (want["schedule"], float(want["scale"])):
-        raise ValueError(f"{folder}: trained as a residual on {want['schedule']!r} (scale "
-                         f"{want['scale']:g}) but the environment's wrapper is {have.schedule!r} "
-                         f"(scale {have.scale:g}); {fix}")
+    if want and have.config != ResidualBase.from_config(want).to_config():
+        raise ValueError(f"{folder}: trained as a residual {want} but the environment's wrapper is "
+                         f"{have.config}; {fix}")
     if not want and have is not None:
         raise ValueError(f"{folder}: a plain policy (no residual) but the environment is wrapped in "
                          f"a residual on {have.schedule!r}; {fix}")

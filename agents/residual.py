@@ -11,7 +11,10 @@ episode the environment receives ::
 
 where ``base(k)`` is the schedule's normalized action (``ScheduleAgent.
 action_at(k)``: the velocity of the phase in force divided by ``v_max``; zero
-after the last phase) and ``a`` in ``[-1, 1]^3`` the policy's action. A zero
+after the last phase) and ``a`` in ``[-1, 1]^3`` the policy's action. With
+``translate`` (``--residual-translate``) the schedule is first moved to the
+episode's drawn eye and yarn start, as the schedule policy's zero action
+(:mod:`yarn_env.piecing.residual_base`, decided from the reset observation). A zero
 policy therefore plays the schedule exactly, and ``scale`` bounds how far the
 policy can move the gripper velocity away from it (``scale * v_max`` per
 component: 1.5 m/s at ``scale = 0.3``).
@@ -29,11 +32,14 @@ import math
 import gymnasium as gym
 import numpy as np
 
+from yarn_env.piecing.residual_base import ResidualBase
+from yarn_env.piecing.schedule_action import ScheduleAction
 from yarn_env.piecing.schedules import residual_action
 
 from .schedules import SCHEDULES, ScheduleAgent, get_agent
 
-__all__ = ["DEFAULT_SCALE", "MAX_SCALE", "ResidualWrapper", "check_residual", "find_residual"]
+__all__ = ["DEFAULT_SCALE", "MAX_SCALE", "ResidualWrapper", "check_residual", "check_translate",
+           "find_residual", "scene_action"]
 
 #: the residual scale when none is given
 DEFAULT_SCALE = 0.3
@@ -68,6 +74,16 @@ def check_residual(schedule: str | None, scale: float | None) -> None:
                          "(the policy's action is multiplied by it before it is added to the schedule)")
 
 
+def check_translate(translate: bool, schedule: str | None, observe_hook: bool) -> None:
+    """Validate ``--residual-translate``: it moves a residual's schedule to the observed eye, so
+    it needs a ``schedule`` (``--residual``) and ``observe_hook``; raises ``ValueError``."""
+    if translate and (schedule is None or not observe_hook):
+        missing = " and ".join(f for f, ok in (("--residual NAME", schedule is not None),
+                                                ("--observe-hook", observe_hook)) if not ok)
+        raise ValueError(f"--residual-translate: needs {missing} (the schedule is moved to the "
+                         "eye and yarn start the policy observes)")
+
+
 class ResidualWrapper(gym.Wrapper):
     """The policy's action is a correction to a named schedule.
 
@@ -80,6 +96,10 @@ class ResidualWrapper(gym.Wrapper):
         A name of :data:`agents.schedules.SCHEDULES`, e.g. ``"table3"``.
     scale : float
         Residual scale in ``(0, MAX_SCALE]``.
+    translate : ScheduleAction or None
+        Move the schedule to the drawn scene at each reset
+        (:class:`~yarn_env.piecing.residual_base.ResidualBase`; ``ScheduleAction.for_env(env,
+        schedule)``); None: the schedule as written.
 
     The action and observation spaces are the environment's; ``step(a)``
     sends ``clip(base(k) + scale * a, -1, 1)`` and adds ``info["base_action"]``
@@ -88,14 +108,29 @@ class ResidualWrapper(gym.Wrapper):
     action of the wrong shape or with a NaN raises ``ValueError``.
     """
 
-    def __init__(self, env: gym.Env, schedule: str = "table3", scale: float = DEFAULT_SCALE):
+    def __init__(self, env: gym.Env, schedule: str = "table3", scale: float = DEFAULT_SCALE,
+                 translate: ScheduleAction | None = None):
         check_residual(schedule, scale)
         super().__init__(env)
         base = env.unwrapped
         self.schedule = schedule
         self.scale = float(scale)
+        self.translate = translate
+        self.residual_base = ResidualBase(schedule, self.scale, translate)
         self.base_agent: ScheduleAgent = get_agent(schedule, base.control_dt, base.v_max)
         self.steps = 0
+
+    def start(self, observation) -> None:
+        """A new episode whose first observation is ``observation`` ``(obs_dim,)``: step 0, and
+        the base schedule of that scene (:meth:`~yarn_env.piecing.residual_base.ResidualBase.agent`)."""
+        self.steps = 0
+        u = self.env.unwrapped
+        self.base_agent = self.residual_base.agent(observation, u.control_dt, u.v_max)
+
+    @property
+    def config(self) -> dict:
+        """``config.json["residual"]`` of this wrapper."""
+        return self.residual_base.to_config()
 
     def base_action(self, k: int | None = None) -> np.ndarray:
         """The schedule's normalized action (3,) float32 at step ``k`` (default: the next step)."""
@@ -112,8 +147,9 @@ class ResidualWrapper(gym.Wrapper):
         return residual_action(self.base_action(), a, self.scale)
 
     def reset(self, **kwargs):
-        self.steps = 0
-        return self.env.reset(**kwargs)
+        obs, info = self.env.reset(**kwargs)
+        self.start(obs)
+        return obs, info
 
     def step(self, action):
         env_action = self.residual_to_env(action)
@@ -126,7 +162,8 @@ class ResidualWrapper(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
     def __str__(self) -> str:
-        return f"<ResidualWrapper[{self.schedule}, scale={self.scale:g}]{self.env}>"
+        moved = ", translated" if self.translate is not None else ""
+        return f"<ResidualWrapper[{self.schedule}, scale={self.scale:g}{moved}]{self.env}>"
 
 
 def find_residual(env) -> ResidualWrapper | None:
@@ -136,3 +173,17 @@ def find_residual(env) -> ResidualWrapper | None:
             return env
         env = env.env
     return None
+
+
+def scene_action(scene, overrides, env_kwargs: dict, start: str, translate: bool = True,
+                 **kw) -> ScheduleAction:
+    """:meth:`ScheduleAction.for_env` of the environment of ``scene`` (with the scene
+    ``overrides`` and ``env_kwargs``): its observation layout, and its eye and yarn start as
+    the references. ``translate`` needs ``env_kwargs["observe_hook"]``; else, and for bad
+    ``kw``, a :class:`~yarn_env.errors.SceneError` naming the field."""
+    from yarn_env.piecing.env import YarnPiecingEnv
+    probe = YarnPiecingEnv(scene, overrides=tuple(overrides), **env_kwargs)
+    try:
+        return ScheduleAction.for_env(probe, start, translate=translate, **kw)
+    finally:
+        probe.close()

@@ -4,7 +4,8 @@
                            [--hyperparams FILE] [--hp KEY=VALUE ...] [--steps N] [--n-envs N]
                            [--n-steps N] [--seed 0] [--eval-freq 2000] [--eval-episodes 10]
                            [--checkpoint-freq 2000] [--verbose 0|1|2] [--tensorboard]
-                           [--observe-hook] [--observe-time] [--residual NAME [--residual-scale S]]
+                           [--observe-hook] [--observe-time]
+                           [--residual NAME [--residual-scale S] [--residual-translate]]
                            [--schedule NAME [--decisions 2 [--miss-below X]] [--demos FILE ...]
                             [--demo-episodes N [--demo-seed 1000]]]
                            [--set SECTION.KEY=VALUE ...] [--baseline NAME=RATE ...]
@@ -90,7 +91,7 @@ __all__ = ["ALGOS", "ENV_ID", "load_trained", "main", "read_config", "train", "w
 
 
 def _vec_env(scene, n_envs, seed, overrides=(), env_kwargs=None, residual=None, residual_scale=None,
-             decider=None):
+             decider=None, residual_translate=None):
     """The native vector env of ``n_envs`` (:func:`agents.vec.piecing_vec_env`: all N
     physics advances in one call per control step; with a ``decider``
     (:class:`~yarn_env.piecing.schedule_action.ScheduleAction`) one episode per step,
@@ -104,7 +105,8 @@ def _vec_env(scene, n_envs, seed, overrides=(), env_kwargs=None, residual=None, 
                                            **dict(env_kwargs or {})))
     from .vec import piecing_vec_env
     venv = piecing_vec_env(scene, n_envs, seed, residual=residual, residual_scale=residual_scale,
-                           overrides=tuple(overrides), **dict(env_kwargs or {}))
+                           residual_translate=residual_translate, overrides=tuple(overrides),
+                           **dict(env_kwargs or {}))
     return VecMonitor(venv)
 
 
@@ -136,7 +138,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
           seed: int = 0, eval_freq: int = 2000, eval_episodes: int = 10, tensorboard: bool = False,
           force: bool = False, subproc: bool = True, overrides=(), n_steps: int | None = None,
           resume: Path | None = None, observe_hook: bool = False, observe_time: bool = False,
-          residual: str | None = None, residual_scale: float | None = None,
+          residual: str | None = None, residual_scale: float | None = None, residual_translate: bool = False,
           max_minutes: float | None = None, hyperparams=None, hp_overrides: dict | None = None,
           checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ, verbose: int = 0,
           baselines: dict | None = None, schedule: str | None = None, decisions: int = 1,
@@ -159,7 +161,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     ``observe_hook`` / ``observe_time`` the environment's observation options;
     ``residual`` a schedule name of :mod:`agents.schedules` to train a
     residual policy on (:class:`agents.residual.ResidualWrapper`, scale
-    ``residual_scale``, default 0.3). ``checkpoint_freq`` steps between
+    ``residual_scale``, default 0.3; with ``residual_translate`` the schedule moved to each
+    drawn eye and yarn start, :mod:`yarn_env.piecing.residual_base`). ``checkpoint_freq`` steps between
     checkpoints (0: none); ``verbose`` stable-baselines3's (0: a tqdm bar;
     1: its log table on stdout); ``baselines`` ``{name: success rate}``
     lines on ``curve.png``. ``schedule`` a start schedule name: train a schedule
@@ -188,7 +191,9 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
                               prefill_evaluator, remove_partial, resume_point, save_model,
                               save_vecnormalize)
     from .hyperparams import algo_class, jsonable, load_hyperparams
-    from .residual import DEFAULT_SCALE, check_residual
+    from yarn_env.piecing.residual_base import ResidualBase
+
+    from .residual import DEFAULT_SCALE, check_residual, check_translate, scene_action
 
     if algo not in ALGOS:
         raise ValueError(f"--algo {algo!r}: expected one of {ALGOS}")
@@ -199,6 +204,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     if checkpoint_freq < 0:
         raise ValueError(f"--checkpoint-freq {checkpoint_freq}: expected 0 (none) or a number of steps")
     check_residual(residual, residual_scale)
+    check_translate(residual_translate, residual, observe_hook)
     decider = None
     if schedule is not None:
         from yarn_env.errors import SceneError
@@ -227,7 +233,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     if (out / "model.zip").exists() and not force and not same:
         raise FileExistsError(f"--out {out}: a trained model is there already; pass --force to replace it")
     env_kwargs = {"observe_hook": bool(observe_hook), "observe_time": bool(observe_time)}
-    res_cfg = None if residual is None else {"schedule": residual, "scale": float(residual_scale)}
+    translate = scene_action(scene, overrides, env_kwargs, residual) if residual_translate else None
+    res_cfg = None if residual is None else ResidualBase(residual, float(residual_scale), translate).to_config()
     point = old = None
     changed = {}  # with --resume: the values given on the command line replace the model's
     if resume is not None:
@@ -288,17 +295,13 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     out.mkdir(parents=True, exist_ok=True)
     write_config(out, config)
     vec = dict(overrides=overrides, env_kwargs=env_kwargs, residual=residual, residual_scale=residual_scale,
-               decider=decider)
+               decider=decider, residual_translate=translate)
     if decider is not None:  # translated to the drawn eye where the policy observes it
-        from yarn_env.piecing.schedule_action import ScheduleAction
-        from yarn_env.piecing.env import YarnPiecingEnv
-        probe = YarnPiecingEnv(scene, overrides=tuple(overrides), **env_kwargs)
         try:
-            vec["decider"] = decider = ScheduleAction.for_env(probe, schedule, translate=bool(observe_hook),
-                                                              decisions=decisions, miss_below=miss_below)
+            vec["decider"] = decider = scene_action(scene, overrides, env_kwargs, schedule, bool(observe_hook),
+                                                    decisions=decisions, miss_below=miss_below)
         except SceneError as exc:
             raise ValueError(f"--decisions {decisions} / --miss-below {miss_below}: {exc}") from None
-        probe.close()
         config["schedule"] = decider.to_dict()
         write_config(out, config)
     raw = _vec_env(scene, n_envs, seed, **vec)
@@ -498,6 +501,9 @@ def main(argv=None) -> int:
                     "where a policy cloned on the other folds hooks (K folds; 0: the planner's outcomes)")
     ap.add_argument("--bc-rounds", type=int, default=0, help="re-choose each scene's target among its "
                     "hooked candidates nearest to the fit, and fit again, this many times (agents.bc)")
+    ap.add_argument("--residual-translate", action="store_true",
+                    help="with --residual and --observe-hook: move the schedule to each drawn eye and yarn "
+                    "start (the schedule policy's zero action) before the policy's correction is added")
     ap.add_argument("--residual-scale", metavar="S", type=float, default=None,
                     help="residual scale in (0, 2], default 0.3: env action = clip(base + S * a, -1, 1)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
@@ -545,8 +551,9 @@ def main(argv=None) -> int:
             ap.error(f"--n-steps {args.n_steps}: expected an integer >= 2")
     from .hyperparams import parse_override
     try:
-        from .residual import check_residual
+        from .residual import check_residual, check_translate
         check_residual(args.residual, args.residual_scale)
+        check_translate(args.residual_translate, args.residual, args.observe_hook)
         baselines = dict(parse_baseline(b) for b in args.baseline)
         hp_overrides = dict(parse_override(item) for item in args.hp_overrides)
     except ValueError as exc:
@@ -575,7 +582,7 @@ def main(argv=None) -> int:
                       resume=Path(args.resume) if args.resume else None,
                       observe_hook=args.observe_hook, observe_time=args.observe_time,
                       residual=args.residual, residual_scale=args.residual_scale,
-                      max_minutes=args.max_minutes, hyperparams=args.hyperparams,
+                      residual_translate=args.residual_translate, max_minutes=args.max_minutes, hyperparams=args.hyperparams,
                       hp_overrides=hp_overrides, checkpoint_freq=args.checkpoint_freq,
                       verbose=args.verbose, baselines=baselines, schedule=args.schedule,
                       decisions=args.decisions, miss_below=args.miss_below, demos=args.demos,

@@ -104,13 +104,14 @@ class PiecingVecEnv(EnvAccess, VecEnv):
 class ResidualVecEnv(VecEnvWrapper):
     """The policy's actions are corrections to a named schedule, per env: env ``i``
     receives :meth:`agents.residual.ResidualWrapper.residual_to_env` of its action
-    at its own step count (reset with its episode); ``infos[i]`` gets
-    ``base_action`` and ``env_action`` as the wrapper adds them."""
+    at its own step count (reset with its episode: :meth:`~agents.residual.ResidualWrapper.start`
+    on its reset observation, which also moves a translated base to the drawn scene);
+    ``infos[i]`` gets ``base_action`` and ``env_action`` as the wrapper adds them."""
 
-    def __init__(self, venv: PiecingVecEnv, schedule: str, scale: float):
+    def __init__(self, venv: PiecingVecEnv, schedule: str, scale: float, translate=None):
         from .residual import ResidualWrapper
         super().__init__(venv)
-        self.residuals = [ResidualWrapper(env, schedule, scale) for env in venv.envs]
+        self.residuals = [ResidualWrapper(env, schedule, scale, translate) for env in venv.envs]
         self._base = self._env_actions = None
 
     @property
@@ -123,9 +124,10 @@ class ResidualVecEnv(VecEnvWrapper):
         pass
 
     def reset(self) -> np.ndarray:
-        for r in self.residuals:
-            r.steps = 0
-        return self.venv.reset()
+        obs = self.venv.reset()
+        for r, row in zip(self.residuals, obs):
+            r.start(row)
+        return obs
 
     def step_async(self, actions: np.ndarray) -> None:
         self._base = [r.base_action().astype(np.float64) for r in self.residuals]
@@ -137,17 +139,22 @@ class ResidualVecEnv(VecEnvWrapper):
         for i, r in enumerate(self.residuals):
             infos[i]["base_action"] = self._base[i]
             infos[i]["env_action"] = self._env_actions[i]
-            r.steps = 0 if dones[i] else r.steps + 1
+            if dones[i]:
+                r.start(obs[i])  # the reset observation of its next episode
+            else:
+                r.steps += 1
         return obs, rewards, dones, infos
 
 
 def piecing_vec_env(scene=None, n_envs: int = 1, seed: int | None = None, *, residual: str | None = None,
-                    residual_scale: float | None = None, **env_kwargs) -> VecEnv:
+                    residual_scale: float | None = None, residual_translate=None, **env_kwargs) -> VecEnv:
     """N piecing envs as one stable-baselines3 ``VecEnv``: ``gymnasium.make_vec``'s
     native vector env (``env_kwargs`` as ``gymnasium.make``'s: ``overrides``,
     ``observe_hook``, ...; the registered 40-step limit as ``gymnasium.make``'s
     ``TimeLimit``) in :class:`PiecingVecEnv`, seeded ``seed + i`` at the first
-    reset, in :class:`ResidualVecEnv` with a ``residual`` schedule (scale default 0.3)."""
+    reset, in :class:`ResidualVecEnv` with a ``residual`` schedule (scale default 0.3; moved to
+    each drawn scene by ``residual_translate``, a
+    :class:`~yarn_env.piecing.schedule_action.ScheduleAction`)."""
     import gymnasium as gym
 
     import yarn_env  # noqa: F401  (registers the environment)
@@ -161,5 +168,6 @@ def piecing_vec_env(scene=None, n_envs: int = 1, seed: int | None = None, *, res
     if seed is not None:
         venv.seed(seed)
     if residual is not None:
-        venv = ResidualVecEnv(venv, residual, DEFAULT_SCALE if residual_scale is None else residual_scale)
+        venv = ResidualVecEnv(venv, residual, DEFAULT_SCALE if residual_scale is None else residual_scale,
+                              residual_translate)
     return venv

@@ -125,9 +125,11 @@ class PolicyAgent:
     """A policy (a :class:`NumpyPolicy`, or anything with ``predict`` and ``config``) that
     commands the environment itself, as its ``config`` says:
 
-    * ``config["residual"]`` names a schedule and a scale: the action sent is
-      :func:`~yarn_env.piecing.schedules.residual_action` of the schedule's action at
-      the step and the policy's;
+    * ``config["residual"]`` names a schedule and a scale (and, ``"translate"``, that the
+      schedule is moved to the drawn scene): the action sent is
+      :func:`~yarn_env.piecing.schedules.residual_action` of the base schedule's action
+      at the step (:meth:`~yarn_env.piecing.residual_base.ResidualBase.agent` of the
+      episode's first observation) and the policy's;
     * ``config["schedule"]`` (a schedule policy,
       :class:`~yarn_env.piecing.schedule_action.ScheduleAction`): the policy acts once,
       on the episode's first observation, and its action decides the schedule that the
@@ -141,13 +143,13 @@ class PolicyAgent:
     this episode (schedule policies; None before the first step)."""
 
     def __init__(self, policy, control_dt: float, v_max: float):
+        from .piecing.residual_base import ResidualBase
         from .piecing.schedule_action import ScheduleAction
-        from .piecing.schedules import get_agent
         self.policy = policy
         self.config = dict(getattr(policy, "config", None) or {})
         res = self.config.get("residual")
-        self.base = get_agent(res["schedule"], control_dt, v_max) if res else None
-        self.scale = float(res["scale"]) if res else 0.0
+        self.residual = ResidualBase.from_config(res) if res else None
+        self.base = None  # the residual's base schedule of this episode, from its first observation
         sched = self.config.get("schedule")
         self.decider = ScheduleAction.from_dict(sched) if sched else None
         self.control_dt, self.v_max = float(control_dt), float(v_max)
@@ -180,9 +182,11 @@ class PolicyAgent:
             action = self._played.action_at(self.steps)
         else:
             action, _ = self.policy.predict(observation, deterministic=True)
-            if self.base is not None:
+            if self.residual is not None:
+                if self.steps == 0:
+                    self.base = self.residual.agent(observation, self.control_dt, self.v_max)
                 action = residual_action(self.base.action_at(self.steps), action,
-                                         self.scale).astype(np.float32)
+                                         self.residual.scale).astype(np.float32)
         self.steps += 1
         return action, state
 
