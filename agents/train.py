@@ -9,7 +9,7 @@
                            [--schedule NAME [--decisions 2 [--miss-below X]] [--demos FILE ...]
                             [--demo-episodes N [--demo-seed 1000]]]
                            [--set SECTION.KEY=VALUE ...] [--baseline NAME=RATE ...]
-                           [--max-minutes M] [--resume DIR0] [--force]
+                           [--max-minutes M] [--torch-threads 1] [--resume DIR0] [--force]
 
 Hyperparameters are read from a file in rl-zoo3's layout
 (:mod:`agents.hyperparams`; default ``agents/hyperparams/<algo>.yml``, another
@@ -143,7 +143,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
           checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ, verbose: int = 0,
           baselines: dict | None = None, schedule: str | None = None, decisions: int = 1,
           miss_below: float | None = None, demos=None, bc_epochs: int = 3000,
-          bc_weight_decay: float = 0.0, bc_rounds: int = 0, bc_gate_folds: int = 0):
+          bc_weight_decay: float = 0.0, bc_rounds: int = 0, bc_gate_folds: int = 0, torch_threads: int = 1):
     """Train and save; returns the trained model.
 
     Hyperparameters come from ``hyperparams`` (a file in rl-zoo3's layout,
@@ -171,7 +171,10 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     with ``observe_hook``; :mod:`agents.schedule_env`, one episode per environment
     step, so ``steps`` counts episodes). The ``n_envs`` environments are one native vector
     env (:mod:`agents.vec`) in this process; ``subproc`` is accepted for older
-    callers and changes nothing.
+    callers and changes nothing. ``torch_threads``: torch's intra-op threads for the
+    network updates (``torch.set_num_threads``; 1 by default: on a loaded 2-core machine an
+    Adam step of a [64, 64] MLP on 256 samples takes about 1 ms on one thread and 40-150 ms
+    on two, which contend with the environment's).
 
     Writes ``out/config.json`` at the start (``"complete": false``), at each
     checkpoint (``last_checkpoint``) and at the end (``wall_time_s`` of
@@ -203,6 +206,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         raise ValueError(f"--n-steps {n_steps}: PPO's rollout length; --algo {algo} has none")
     if checkpoint_freq < 0:
         raise ValueError(f"--checkpoint-freq {checkpoint_freq}: expected 0 (none) or a number of steps")
+    if isinstance(torch_threads, bool) or not isinstance(torch_threads, int) or torch_threads < 1:
+        raise ValueError(f"--torch-threads {torch_threads!r}: expected an integer >= 1")
     check_residual(residual, residual_scale)
     check_translate(residual_translate, residual, observe_hook)
     decider = None
@@ -275,6 +280,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         "eval_freq": int(eval_freq),
         "eval_episodes": int(eval_episodes),
         "checkpoint_freq": int(checkpoint_freq),
+        "torch_threads": int(torch_threads),
         "policy_kwargs": old.get("policy_kwargs") if old is not None else jsonable(hp.policy_kwargs),
         "hyperparams": ({**(old.get("hyperparams") or {}), "n_timesteps": int(steps), "n_envs": int(n_envs),
                          "changed_on_resume": {k: record["kwargs"][k] for k in changed}}
@@ -307,6 +313,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     raw = _vec_env(scene, n_envs, seed, **vec)
     eval_raw = _vec_env(scene, 1, seed + 10_000, **vec)
     venv, eval_env = _normalized(raw, eval_raw, hp, point)
+    import torch
+    torch.set_num_threads(torch_threads)
     cls = algo_class(algo)
     if point is not None:
         model = cls.load(point.model, env=venv, device="cpu", **changed)
@@ -510,6 +518,9 @@ def main(argv=None) -> int:
                     help="change a scene value (repeatable), e.g. --set gripper.ramp=0.01")
     ap.add_argument("--n-steps", type=int, default=None, help="PPO's rollout length per environment "
                     "(default the file's n_steps)")
+    ap.add_argument("--torch-threads", type=int, default=1, metavar="N",
+                    help="torch's threads for the network updates (default 1; more contend with the "
+                    "environment's threads on a small machine)")
     ap.add_argument("--max-minutes", type=float, default=None,
                     help="stop training after this much wall time (the model is saved)")
     ap.add_argument("--baseline", action="append", default=[], metavar="NAME=RATE",
@@ -536,7 +547,7 @@ def main(argv=None) -> int:
     elif args.steps is not None and args.steps < 1:
         ap.error(f"--steps {args.steps}: expected a positive integer (0 only with --demos)")
     for flag, value in (("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
-                        ("--eval-episodes", args.eval_episodes)):
+                        ("--eval-episodes", args.eval_episodes), ("--torch-threads", args.torch_threads)):
         if value is not None and value < 1:
             ap.error(f"{flag} {value}: expected a positive integer")
     if args.checkpoint_freq < 0:
@@ -587,7 +598,8 @@ def main(argv=None) -> int:
                       verbose=args.verbose, baselines=baselines, schedule=args.schedule,
                       decisions=args.decisions, miss_below=args.miss_below, demos=args.demos,
                       bc_epochs=args.bc_epochs, bc_weight_decay=args.bc_weight_decay,
-                      bc_rounds=args.bc_rounds, bc_gate_folds=args.bc_gate_folds)
+                      bc_rounds=args.bc_rounds, bc_gate_folds=args.bc_gate_folds,
+                      torch_threads=args.torch_threads)
     except (FileExistsError, ValueError, YarnEnvError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2

@@ -218,6 +218,7 @@ def test_time_budget_stops_training_early_and_saves(tmp_path):
     (["--algo", "sac", "--n-steps", "32"], "--n-steps 32: PPO's rollout length"),
     (["--eval-episodes", "0"], "--eval-episodes 0: expected a positive integer"),
     (["--max-minutes", "0"], "--max-minutes 0.0: expected a number of minutes > 0"),
+    (["--torch-threads", "0"], "--torch-threads 0: expected a positive integer"),
 ])
 def test_bad_train_flags_exit_2_with_a_message(tmp_path, capsys, flags, message):
     from agents.train import main

@@ -123,6 +123,7 @@ def test_tiny_translated_training_records_and_rebuilds_its_base(tmp_path, transl
     assert train_cli.main(flags) == 0
     cfg = json.loads((run / "config.json").read_text())
     assert cfg["residual"] == {"schedule": "table3", "scale": 0.2, "translate": translate.to_dict()}
+    assert cfg["torch_threads"] == 1
     env = make_env(agent=str(run))
     wrapper = find_residual(env)
     assert wrapper.translate == translate and wrapper.config == cfg["residual"]
