@@ -4,11 +4,12 @@
                            [--hyperparams FILE] [--hp KEY=VALUE ...] [--steps N] [--n-envs N]
                            [--n-steps N] [--seed 0] [--eval-freq 2000] [--eval-episodes 10]
                            [--checkpoint-freq 2000] [--verbose 0|1|2] [--tensorboard]
-                           [--observe-hook] [--observe-time] [--residual NAME [--residual-scale S]]
+                           [--observe-hook] [--observe-time]
+                           [--residual NAME [--residual-scale S] [--residual-translate]]
                            [--schedule NAME [--decisions 2 [--miss-below X]] [--demos FILE ...]
                             [--demo-episodes N [--demo-seed 1000]]]
                            [--set SECTION.KEY=VALUE ...] [--baseline NAME=RATE ...]
-                           [--max-minutes M] [--resume DIR0] [--force]
+                           [--max-minutes M] [--torch-threads 1] [--resume DIR0] [--force]
 
 Hyperparameters are read from a file in rl-zoo3's layout
 (:mod:`agents.hyperparams`; default ``agents/hyperparams/<algo>.yml``, another
@@ -90,7 +91,7 @@ __all__ = ["ALGOS", "ENV_ID", "load_trained", "main", "read_config", "train", "w
 
 
 def _vec_env(scene, n_envs, seed, overrides=(), env_kwargs=None, residual=None, residual_scale=None,
-             decider=None):
+             decider=None, residual_translate=None):
     """The native vector env of ``n_envs`` (:func:`agents.vec.piecing_vec_env`: all N
     physics advances in one call per control step; with a ``decider``
     (:class:`~yarn_env.piecing.schedule_action.ScheduleAction`) one episode per step,
@@ -104,7 +105,8 @@ def _vec_env(scene, n_envs, seed, overrides=(), env_kwargs=None, residual=None, 
                                            **dict(env_kwargs or {})))
     from .vec import piecing_vec_env
     venv = piecing_vec_env(scene, n_envs, seed, residual=residual, residual_scale=residual_scale,
-                           overrides=tuple(overrides), **dict(env_kwargs or {}))
+                           residual_translate=residual_translate, overrides=tuple(overrides),
+                           **dict(env_kwargs or {}))
     return VecMonitor(venv)
 
 
@@ -136,12 +138,12 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
           seed: int = 0, eval_freq: int = 2000, eval_episodes: int = 10, tensorboard: bool = False,
           force: bool = False, subproc: bool = True, overrides=(), n_steps: int | None = None,
           resume: Path | None = None, observe_hook: bool = False, observe_time: bool = False,
-          residual: str | None = None, residual_scale: float | None = None,
+          residual: str | None = None, residual_scale: float | None = None, residual_translate: bool = False,
           max_minutes: float | None = None, hyperparams=None, hp_overrides: dict | None = None,
           checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ, verbose: int = 0,
           baselines: dict | None = None, schedule: str | None = None, decisions: int = 1,
           miss_below: float | None = None, demos=None, bc_epochs: int = 3000,
-          bc_weight_decay: float = 0.0, bc_rounds: int = 0, bc_gate_folds: int = 0):
+          bc_weight_decay: float = 0.0, bc_rounds: int = 0, bc_gate_folds: int = 0, torch_threads: int = 1):
     """Train and save; returns the trained model.
 
     Hyperparameters come from ``hyperparams`` (a file in rl-zoo3's layout,
@@ -159,7 +161,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     ``observe_hook`` / ``observe_time`` the environment's observation options;
     ``residual`` a schedule name of :mod:`agents.schedules` to train a
     residual policy on (:class:`agents.residual.ResidualWrapper`, scale
-    ``residual_scale``, default 0.3). ``checkpoint_freq`` steps between
+    ``residual_scale``, default 0.3; with ``residual_translate`` the schedule moved to each
+    drawn eye and yarn start, :mod:`yarn_env.piecing.residual_base`). ``checkpoint_freq`` steps between
     checkpoints (0: none); ``verbose`` stable-baselines3's (0: a tqdm bar;
     1: its log table on stdout); ``baselines`` ``{name: success rate}``
     lines on ``curve.png``. ``schedule`` a start schedule name: train a schedule
@@ -168,7 +171,10 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     with ``observe_hook``; :mod:`agents.schedule_env`, one episode per environment
     step, so ``steps`` counts episodes). The ``n_envs`` environments are one native vector
     env (:mod:`agents.vec`) in this process; ``subproc`` is accepted for older
-    callers and changes nothing.
+    callers and changes nothing. ``torch_threads``: torch's intra-op threads for the
+    network updates (``torch.set_num_threads``; 1 by default: on a loaded 2-core machine an
+    Adam step of a [64, 64] MLP on 256 samples takes about 1 ms on one thread and 40-150 ms
+    on two, which contend with the environment's).
 
     Writes ``out/config.json`` at the start (``"complete": false``), at each
     checkpoint (``last_checkpoint``) and at the end (``wall_time_s`` of
@@ -188,7 +194,9 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
                               prefill_evaluator, remove_partial, resume_point, save_model,
                               save_vecnormalize)
     from .hyperparams import algo_class, jsonable, load_hyperparams
-    from .residual import DEFAULT_SCALE, check_residual
+    from yarn_env.piecing.residual_base import ResidualBase
+
+    from .residual import DEFAULT_SCALE, check_residual, check_translate, scene_action
 
     if algo not in ALGOS:
         raise ValueError(f"--algo {algo!r}: expected one of {ALGOS}")
@@ -198,7 +206,10 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         raise ValueError(f"--n-steps {n_steps}: PPO's rollout length; --algo {algo} has none")
     if checkpoint_freq < 0:
         raise ValueError(f"--checkpoint-freq {checkpoint_freq}: expected 0 (none) or a number of steps")
+    if isinstance(torch_threads, bool) or not isinstance(torch_threads, int) or torch_threads < 1:
+        raise ValueError(f"--torch-threads {torch_threads!r}: expected an integer >= 1")
     check_residual(residual, residual_scale)
+    check_translate(residual_translate, residual, observe_hook)
     decider = None
     if schedule is not None:
         from yarn_env.errors import SceneError
@@ -227,7 +238,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     if (out / "model.zip").exists() and not force and not same:
         raise FileExistsError(f"--out {out}: a trained model is there already; pass --force to replace it")
     env_kwargs = {"observe_hook": bool(observe_hook), "observe_time": bool(observe_time)}
-    res_cfg = None if residual is None else {"schedule": residual, "scale": float(residual_scale)}
+    translate = scene_action(scene, overrides, env_kwargs, residual) if residual_translate else None
+    res_cfg = None if residual is None else ResidualBase(residual, float(residual_scale), translate).to_config()
     point = old = None
     changed = {}  # with --resume: the values given on the command line replace the model's
     if resume is not None:
@@ -268,6 +280,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         "eval_freq": int(eval_freq),
         "eval_episodes": int(eval_episodes),
         "checkpoint_freq": int(checkpoint_freq),
+        "torch_threads": int(torch_threads),
         "policy_kwargs": old.get("policy_kwargs") if old is not None else jsonable(hp.policy_kwargs),
         "hyperparams": ({**(old.get("hyperparams") or {}), "n_timesteps": int(steps), "n_envs": int(n_envs),
                          "changed_on_resume": {k: record["kwargs"][k] for k in changed}}
@@ -288,22 +301,20 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     out.mkdir(parents=True, exist_ok=True)
     write_config(out, config)
     vec = dict(overrides=overrides, env_kwargs=env_kwargs, residual=residual, residual_scale=residual_scale,
-               decider=decider)
+               decider=decider, residual_translate=translate)
     if decider is not None:  # translated to the drawn eye where the policy observes it
-        from yarn_env.piecing.schedule_action import ScheduleAction
-        from yarn_env.piecing.env import YarnPiecingEnv
-        probe = YarnPiecingEnv(scene, overrides=tuple(overrides), **env_kwargs)
         try:
-            vec["decider"] = decider = ScheduleAction.for_env(probe, schedule, translate=bool(observe_hook),
-                                                              decisions=decisions, miss_below=miss_below)
+            vec["decider"] = decider = scene_action(scene, overrides, env_kwargs, schedule, bool(observe_hook),
+                                                    decisions=decisions, miss_below=miss_below)
         except SceneError as exc:
             raise ValueError(f"--decisions {decisions} / --miss-below {miss_below}: {exc}") from None
-        probe.close()
         config["schedule"] = decider.to_dict()
         write_config(out, config)
     raw = _vec_env(scene, n_envs, seed, **vec)
     eval_raw = _vec_env(scene, 1, seed + 10_000, **vec)
     venv, eval_env = _normalized(raw, eval_raw, hp, point)
+    import torch
+    torch.set_num_threads(torch_threads)
     cls = algo_class(algo)
     if point is not None:
         model = cls.load(point.model, env=venv, device="cpu", **changed)
@@ -498,12 +509,18 @@ def main(argv=None) -> int:
                     "where a policy cloned on the other folds hooks (K folds; 0: the planner's outcomes)")
     ap.add_argument("--bc-rounds", type=int, default=0, help="re-choose each scene's target among its "
                     "hooked candidates nearest to the fit, and fit again, this many times (agents.bc)")
+    ap.add_argument("--residual-translate", action="store_true",
+                    help="with --residual and --observe-hook: move the schedule to each drawn eye and yarn "
+                    "start (the schedule policy's zero action) before the policy's correction is added")
     ap.add_argument("--residual-scale", metavar="S", type=float, default=None,
                     help="residual scale in (0, 2], default 0.3: env action = clip(base + S * a, -1, 1)")
     ap.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="change a scene value (repeatable), e.g. --set gripper.ramp=0.01")
     ap.add_argument("--n-steps", type=int, default=None, help="PPO's rollout length per environment "
                     "(default the file's n_steps)")
+    ap.add_argument("--torch-threads", type=int, default=1, metavar="N",
+                    help="torch's threads for the network updates (default 1; more contend with the "
+                    "environment's threads on a small machine)")
     ap.add_argument("--max-minutes", type=float, default=None,
                     help="stop training after this much wall time (the model is saved)")
     ap.add_argument("--baseline", action="append", default=[], metavar="NAME=RATE",
@@ -530,7 +547,7 @@ def main(argv=None) -> int:
     elif args.steps is not None and args.steps < 1:
         ap.error(f"--steps {args.steps}: expected a positive integer (0 only with --demos)")
     for flag, value in (("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
-                        ("--eval-episodes", args.eval_episodes)):
+                        ("--eval-episodes", args.eval_episodes), ("--torch-threads", args.torch_threads)):
         if value is not None and value < 1:
             ap.error(f"{flag} {value}: expected a positive integer")
     if args.checkpoint_freq < 0:
@@ -545,8 +562,9 @@ def main(argv=None) -> int:
             ap.error(f"--n-steps {args.n_steps}: expected an integer >= 2")
     from .hyperparams import parse_override
     try:
-        from .residual import check_residual
+        from .residual import check_residual, check_translate
         check_residual(args.residual, args.residual_scale)
+        check_translate(args.residual_translate, args.residual, args.observe_hook)
         baselines = dict(parse_baseline(b) for b in args.baseline)
         hp_overrides = dict(parse_override(item) for item in args.hp_overrides)
     except ValueError as exc:
@@ -575,12 +593,13 @@ def main(argv=None) -> int:
                       resume=Path(args.resume) if args.resume else None,
                       observe_hook=args.observe_hook, observe_time=args.observe_time,
                       residual=args.residual, residual_scale=args.residual_scale,
-                      max_minutes=args.max_minutes, hyperparams=args.hyperparams,
+                      residual_translate=args.residual_translate, max_minutes=args.max_minutes, hyperparams=args.hyperparams,
                       hp_overrides=hp_overrides, checkpoint_freq=args.checkpoint_freq,
                       verbose=args.verbose, baselines=baselines, schedule=args.schedule,
                       decisions=args.decisions, miss_below=args.miss_below, demos=args.demos,
                       bc_epochs=args.bc_epochs, bc_weight_decay=args.bc_weight_decay,
-                      bc_rounds=args.bc_rounds, bc_gate_folds=args.bc_gate_folds)
+                      bc_rounds=args.bc_rounds, bc_gate_folds=args.bc_gate_folds,
+                      torch_threads=args.torch_threads)
     except (FileExistsError, ValueError, YarnEnvError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2
