@@ -12,9 +12,9 @@ terms' kernels, and the two terms' joint force and Newton matrices
 """
 import argparse
 import sys
-import time
 
 import numpy as np
+from timing import best_of_rounds
 
 from yarn_env.physics import cable as cb
 from yarn_env.physics import cable_kernels as ck
@@ -28,17 +28,6 @@ def _state(n_el, rng):
     q[0::6] = np.arange(n_el + 1) * l
     q[3::6] = 1.0
     return q + 1e-3 * rng.standard_normal(q.size), rng.standard_normal(q.size)
-
-
-def _time(fn, repeat):
-    fn()
-    rounds = []
-    for _ in range(7):
-        t0 = time.perf_counter()
-        for _ in range(repeat):
-            fn()
-        rounds.append((time.perf_counter() - t0) / repeat)
-    return 1e6 * min(rounds)
 
 
 def main(argv=None):
@@ -57,15 +46,15 @@ def main(argv=None):
         out = np.zeros_like(q)
         ke = np.zeros((n_el, 12, 12))
         nm = np.full((n_el, ax[0].shape[0]), np.nan)    # no Newton iterate: exact matrices
-        t = [_time(lambda: cb.cable_elastic_force(q, n_el, ax, bd, EA, EI, out), args.repeat),
-             _time(lambda: cb.cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke), args.repeat),
-             _time(lambda: cb.cable_elastic_energy(q, n_el, ax, bd, EA, EI), args.repeat),
-             _time(lambda: cb.cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out), args.repeat),
-             _time(lambda: cb.cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, 1.0, 0.5, ke),
+        t = [best_of_rounds(lambda: cb.cable_elastic_force(q, n_el, ax, bd, EA, EI, out), args.repeat),
+             best_of_rounds(lambda: cb.cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke), args.repeat),
+             best_of_rounds(lambda: cb.cable_elastic_energy(q, n_el, ax, bd, EA, EI), args.repeat),
+             best_of_rounds(lambda: cb.cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out), args.repeat),
+             best_of_rounds(lambda: cb.cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, 1.0, 0.5, ke),
                    args.repeat),
-             _time(lambda: ck.viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, -1.0,
+             best_of_rounds(lambda: ck.viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, -1.0,
                                                  out), args.repeat),
-             _time(lambda: ck.viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, -1.0,
+             best_of_rounds(lambda: ck.viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, -1.0,
                                                     1.0, 0.5, ke, nm), args.repeat)]
         print(f"{n_el:>8} {t[0]:>8.2f} {t[1]:>8.2f} {t[2]:>8.2f} {t[3]:>9.2f} {t[4]:>8.2f} "
               f"{t[5]:>9.2f} {t[6]:>8.2f}")

@@ -20,10 +20,10 @@ the count that section gives for one call (8 elements), and ``Gflop/s`` their ra
 """
 import argparse
 import sys
-import time
 
 import gymnasium as gym
 import numpy as np
+from timing import best_of_rounds
 
 import yarn_env  # noqa: F401  (registers the environment)
 from yarn_env.linalg import block_lu
@@ -33,17 +33,6 @@ from yarn_env.physics import drag_kernels as dk
 #: flop per call at 8 elements, as counted in the README ("The limit")
 FLOP_8 = {"joint force": 7.6e3, "drag force": 3.0e3, "block LU factor": 8e3,
           "Model.newton_matrix (all terms)": 48e3}
-
-
-def _time(fn, repeat):
-    fn()
-    rounds = []
-    for _ in range(7):
-        t0 = time.perf_counter()
-        for _ in range(repeat):
-            fn()
-        rounds.append((time.perf_counter() - t0) / repeat)
-    return 1e6 * min(rounds)
 
 
 def _state(overrides):
@@ -99,7 +88,7 @@ def main(argv=None):
     print(f"{n_el} elements, {model.n_dof} coordinates, state after 40 random actions")
     print(f"{'kernel':<32} {'us/call':>8} {'flop':>8} {'Gflop/s':>8}")
     for name, fn in rows.items():
-        us = _time(fn, args.repeat)
+        us = best_of_rounds(fn, args.repeat)
         flop = FLOP_8.get(name) if n_el == 8 else None
         rate = f"{flop / us / 1e3:8.2f}" if flop else f"{'':>8}"
         print(f"{name:<32} {us:8.2f} {'' if flop is None else f'{flop:.0f}':>8} {rate}")

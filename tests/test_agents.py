@@ -1,5 +1,4 @@
 """Agents: a tiny training run end to end, the planner, the evaluation loop."""
-import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -8,6 +7,7 @@ from agents.residual import ResidualWrapper, check_residual, find_residual
 from agents.planner import PlannerAgent, PlannerSettings
 from yarn_env.piecing.randomize import draw_scene, parse_ranges
 from yarn_env.scene import load_scene
+from .recording import Recorder, ZeroPolicy
 
 # smooth velocity changes make the physics cheap; these tests do not need Table 3 fidelity
 FAST = ("gripper.ramp=0.01",)
@@ -89,30 +89,13 @@ def test_planner_improves_on_its_start():
 # residual RL on a schedule
 # --------------------------------------------------------------------------
 
-class _Recorder(gym.Wrapper):
-    """Records the actions that reach the environment."""
-
-    def __init__(self, env):
-        super().__init__(env)
-        self.actions = []
-
-    def step(self, action):
-        self.actions.append(np.array(action, dtype=np.float64))
-        return self.env.step(action)
-
-
-class _ZeroPolicy:
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return np.zeros(3, np.float32), state
-
-
 def test_residual_wrapper_with_a_zero_policy_plays_table3_exactly():
-    table3 = _Recorder(make_env("scenes/paper_piecing.toml"))
+    table3 = Recorder(make_env("scenes/paper_piecing.toml"))
     ref = evaluate(load_agent("table3", env=table3), table3, episodes=1, progress=False)
-    inner = _Recorder(make_env("scenes/paper_piecing.toml"))
+    inner = Recorder(make_env("scenes/paper_piecing.toml"))
     wrapped = ResidualWrapper(inner, "table3", 0.3)
     assert find_residual(wrapped) is wrapped
-    res = evaluate(_ZeroPolicy(), wrapped, episodes=1, progress=False)
+    res = evaluate(ZeroPolicy(), wrapped, episodes=1, progress=False)
     assert ref.success_rate == 1.0 and len(table3.actions) == 18
     assert len(inner.actions) == len(table3.actions)
     for a, b in zip(inner.actions, table3.actions):

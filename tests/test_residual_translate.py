@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 
-import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -18,6 +17,8 @@ from yarn_env.piecing.schedule_action import ScheduleAction  # noqa: E402
 from yarn_env.piecing.schedules import SCHEDULES  # noqa: E402
 from yarn_env.policy import NumpyPolicy, PolicyAgent  # noqa: E402
 
+from .recording import Recorder, ZeroPolicy  # noqa: E402
+
 SCENE = "scenes/piecing_random.toml"
 OPTS = {"observe_hook": True, "observe_time": True}
 OBS_DIM = 3 * 9 + 7  # 9 node positions, the eye centre and normal, the time
@@ -26,23 +27,6 @@ OBS_DIM = 3 * 9 + 7  # 9 node positions, the eye centre and normal, the time
 @pytest.fixture(scope="module")
 def translate() -> ScheduleAction:
     return scene_action(SCENE, (), OPTS, "table3")
-
-
-class _Recorder(gym.Wrapper):
-    """Records the actions that reach the environment."""
-
-    def __init__(self, env):
-        super().__init__(env)
-        self.actions = []
-
-    def step(self, action):
-        self.actions.append(np.array(action, dtype=np.float64))
-        return self.env.step(action)
-
-
-class _Zero:
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        return np.zeros(3, np.float32), state
 
 
 def _linear_policy(config: dict, seed: int = 0) -> NumpyPolicy:
@@ -60,11 +44,11 @@ def test_zero_policy_plays_the_translated_schedule_exactly(translate):
     """The base is Table 3 with ``(e - s) / 0.08 s`` added to phase 0's velocity (e, s: the
     drawn eye's and yarn start's offsets from the scene as written), bit for bit the schedule
     policy's zero action."""
-    inner = _Recorder(make_env(SCENE, **OPTS))
+    inner = Recorder(make_env(SCENE, **OPTS))
     env = ResidualWrapper(inner, "table3", 0.2, translate)
     for seed in (0, 7):
         inner.actions.clear()
-        res = evaluate(_Zero(), env, episodes=1, seed=seed, progress=False)
+        res = evaluate(ZeroPolicy(), env, episodes=1, seed=seed, progress=False)
         u = env.unwrapped
         obs0, _ = make_env(SCENE, **OPTS).reset(seed=seed)
         want = translate.agent(np.zeros(12), obs0, u.control_dt, u.v_max)
