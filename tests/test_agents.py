@@ -202,6 +202,9 @@ def test_time_budget_stops_training_early_and_saves(tmp_path):
     (["--eval-episodes", "0"], "--eval-episodes 0: expected a positive integer"),
     (["--max-minutes", "0"], "--max-minutes 0.0: expected a number of minutes > 0"),
     (["--torch-threads", "0"], "--torch-threads 0: expected a positive integer"),
+    (["--residual-translate", "--observe-hook"], "--residual-translate: needs --residual NAME (the"),
+    (["--residual-translate", "--residual", "table3"], "--residual-translate: needs --observe-hook"),
+    (["--residual-translate"], "needs --residual NAME and --observe-hook"),
 ])
 def test_bad_train_flags_exit_2_with_a_message(tmp_path, capsys, flags, message):
     from agents.train import main

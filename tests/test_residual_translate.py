@@ -117,20 +117,6 @@ def test_tiny_translated_training_records_and_rebuilds_its_base(tmp_path, transl
         load_agent(str(run), env=plain)
 
 
-@pytest.mark.parametrize("flags, message", [
-    (["--residual-translate", "--observe-hook"], "--residual-translate: needs --residual NAME (the"),
-    (["--residual-translate", "--residual", "table3"], "--residual-translate: needs --observe-hook"),
-    (["--residual-translate"], "needs --residual NAME and --observe-hook"),
-])
-def test_bad_translate_flags_exit_2_with_a_message(tmp_path, capsys, flags, message):
-    from agents.train import main
-    with pytest.raises(SystemExit) as exc:
-        main(["--out", str(tmp_path / "x")] + flags)
-    assert exc.value.code == 2
-    assert message in capsys.readouterr().err
-    assert not (tmp_path / "x").exists()
-
-
 def test_residual_base_errors_name_the_field(translate):
     with pytest.raises(SceneError, match="residual.scale"):
         ResidualBase("table3", 0.0)
