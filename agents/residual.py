@@ -113,12 +113,24 @@ class ResidualWrapper(gym.Wrapper):
         check_residual(schedule, scale)
         super().__init__(env)
         base = env.unwrapped
-        self.schedule = schedule
-        self.scale = float(scale)
-        self.translate = translate
-        self.residual_base = ResidualBase(schedule, self.scale, translate)
+        self.residual_base = ResidualBase(schedule, float(scale), translate)
         self.base_agent: ScheduleAgent = get_agent(schedule, base.control_dt, base.v_max)
         self.steps = 0
+
+    @property
+    def schedule(self) -> str:
+        """The base schedule's name."""
+        return self.residual_base.schedule
+
+    @property
+    def scale(self) -> float:
+        """The residual scale ``S``."""
+        return self.residual_base.scale
+
+    @property
+    def translate(self) -> ScheduleAction | None:
+        """The action that moves the schedule to each drawn scene, or None."""
+        return self.residual_base.translate
 
     def start(self, observation) -> None:
         """A new episode whose first observation is ``observation`` ``(obs_dim,)``: step 0, and
