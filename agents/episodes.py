@@ -53,7 +53,9 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
     residual, residual_scale : optional
         Wrap the environment in :class:`~agents.residual.ResidualWrapper` on
         this schedule (scale default 0.3). A training folder's translated residual
-        (``config.json["residual"]["translate"]``) is moved to each drawn scene as in training.
+        (``config.json["residual"]["translate"]``) is moved to each drawn scene as in training;
+        its go / no-go gate (``config.json["gate"]``, ``gate.npz``) stops the gripper where it
+        says no go.
     """
     import gymnasium as gym
 
@@ -62,8 +64,9 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
 
     from .residual import DEFAULT_SCALE, ResidualWrapper
     from .runs import config_scene, read_config
+    from yarn_env.piecing.abort_gate import load_gate
     cfg = read_config(agent_folder(agent)) if agent is not None else None
-    translate = None
+    translate = gate = None
     if cfg is not None:
         kwargs = {**(cfg.get("env_kwargs") or {}), **kwargs}
         if scene is None:
@@ -72,12 +75,13 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
             residual = cfg["residual"]["schedule"]
             residual_scale = cfg["residual"]["scale"] if residual_scale is None else residual_scale
             translate = ResidualBase.from_config(cfg["residual"]).translate
+            gate = load_gate(agent_folder(agent), cfg)
     if "overrides" in kwargs:
         kwargs["overrides"] = tuple(kwargs["overrides"])
     env = gym.make("yarn_env/YarnPiecing-v0", scene=scene, **kwargs)
     if residual is not None:
         env = ResidualWrapper(env, residual, DEFAULT_SCALE if residual_scale is None else residual_scale,
-                              translate)
+                              translate, gate)
     return env
 
 

@@ -84,7 +84,10 @@ def policy_arrays(model, vecnormalize=None) -> dict:
 
 
 def export_run(run_dir, out, force: bool = False) -> Path:
-    """Write ``out/policy.npz`` and ``out/config.json`` of the training folder ``run_dir``."""
+    """Write ``out/policy.npz`` and ``out/config.json`` of the training folder ``run_dir``
+    (and its ``gate.npz``, :mod:`yarn_env.piecing.abort_gate`, where its config names one)."""
+    from yarn_env.piecing.abort_gate import load_gate
+
     from .runs import load_trained
     out = Path(out)
     if (out / POLICY_FILE).exists() and not force:
@@ -93,6 +96,9 @@ def export_run(run_dir, out, force: bool = False) -> Path:
     arrays = policy_arrays(agent.model, agent.vecnormalize)
     out.mkdir(parents=True, exist_ok=True)
     np.savez_compressed(out / POLICY_FILE, **arrays)
+    gate = load_gate(run_dir, agent.config)
+    if gate is not None:
+        gate.save(out)
     (out / CONFIG_FILE).write_text(json.dumps(agent.config or {}, indent=2) + "\n")
     return out / POLICY_FILE
 

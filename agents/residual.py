@@ -32,6 +32,7 @@ import math
 import gymnasium as gym
 import numpy as np
 
+from yarn_env.piecing.abort_gate import AbortGate, GateWatch
 from yarn_env.piecing.residual_base import ResidualBase
 from yarn_env.piecing.schedule_action import ScheduleAction
 from yarn_env.piecing.schedules import residual_action
@@ -100,21 +101,28 @@ class ResidualWrapper(gym.Wrapper):
         Move the schedule to the drawn scene at each reset
         (:class:`~yarn_env.piecing.residual_base.ResidualBase`; ``ScheduleAction.for_env(env,
         schedule)``); None: the schedule as written.
+    gate : AbortGate or None
+        A go / no-go gate (:mod:`yarn_env.piecing.abort_gate`): at its decision step the
+        gripper stops for the rest of the episode unless the gate says go.
 
     The action and observation spaces are the environment's; ``step(a)``
     sends ``clip(base(k) + scale * a, -1, 1)`` and adds ``info["base_action"]``
-    and ``info["env_action"]`` (both (3,) float64). Components of ``a``
+    and ``info["env_action"]`` (both (3,) float64; with a ``gate``, zeros once it stopped the
+    gripper, ``info["gate_stopped"]``). Components of ``a``
     outside ``[-1, 1]`` (``+-inf`` included) are clipped to it first; an
     action of the wrong shape or with a NaN raises ``ValueError``.
     """
 
     def __init__(self, env: gym.Env, schedule: str = "table3", scale: float = DEFAULT_SCALE,
-                 translate: ScheduleAction | None = None):
+                 translate: ScheduleAction | None = None, gate: AbortGate | None = None):
         check_residual(schedule, scale)
         super().__init__(env)
         base = env.unwrapped
         self.residual_base = ResidualBase(schedule, float(scale), translate)
         self.base_agent: ScheduleAgent = get_agent(schedule, base.control_dt, base.v_max)
+        self.gate = gate
+        self.watch: GateWatch | None = None
+        self.last_obs = None
         self.steps = 0
 
     @property
@@ -136,6 +144,8 @@ class ResidualWrapper(gym.Wrapper):
         """A new episode whose first observation is ``observation`` ``(obs_dim,)``: step 0, and
         the base schedule of that scene (:meth:`~yarn_env.piecing.residual_base.ResidualBase.agent`)."""
         self.steps = 0
+        self.last_obs = observation
+        self.watch = None if self.gate is None else self.gate.watch()
         u = self.env.unwrapped
         self.base_agent = self.residual_base.agent(observation, u.control_dt, u.v_max)
 
@@ -158,19 +168,30 @@ class ResidualWrapper(gym.Wrapper):
             raise ValueError(f"residual action {a.tolist()} contains NaN: expected numbers in [-1, 1]")
         return residual_action(self.base_action(), a, self.scale)
 
+    def env_action(self, action) -> np.ndarray:
+        """The action (3,) float64 sent at the next step: :meth:`residual_to_env`, passed
+        through the gate where there is one (the observation it sees: :attr:`last_obs`)."""
+        sent = self.residual_to_env(action)
+        if self.watch is not None:
+            sent = self.watch.apply(self.steps, self.last_obs, sent)
+        return sent
+
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
         self.start(obs)
         return obs, info
 
     def step(self, action):
-        env_action = self.residual_to_env(action)
+        env_action = self.env_action(action)
         base = self.base_action().astype(np.float64)
         obs, reward, terminated, truncated, info = self.env.step(env_action)
         self.steps += 1
+        self.last_obs = obs
         info = dict(info)
         info["base_action"] = base
         info["env_action"] = env_action
+        if self.watch is not None:
+            info["gate_stopped"] = self.watch.stopped
         return obs, reward, terminated, truncated, info
 
     def __str__(self) -> str:

@@ -8,6 +8,8 @@
                            [--residual NAME [--residual-scale S] [--residual-translate]]
                            [--schedule NAME [--decisions 2 [--miss-below X]] [--demos FILE ...]
                             [--demo-episodes N [--demo-seed 1000]]]
+                           [--sil-rounds R [--sil-episodes N] [--sil-noise S] [--sil-iterations N]
+                            [--gate-episodes N [--gate-steps 2,6,10] [--gate-contact 0.04]]]
                            [--set SECTION.KEY=VALUE ...] [--baseline NAME=RATE ...]
                            [--max-minutes M] [--torch-threads 1] [--resume DIR0] [--force]
 
@@ -56,6 +58,9 @@ entry below ``X`` chooses a clean miss). ``--demos FILE ...`` (written by
 (:mod:`agents.bc`, behaviour cloning); ``--steps 0`` then trains no further.
 ``--demo-episodes N`` first writes ``N`` of them (seeds ``--demo-seed`` on) to
 ``DIR/demos.npz`` and clones those too (an existing file is reused).
+``--sil-rounds R`` (with ``--residual``) first fits the policy to its own hooks in ``R``
+rounds of noisy play, then ``--gate-episodes N`` fits a go / no-go gate to its outcomes
+(:mod:`agents.sil`; ``DIR/gate.npz``); ``--steps 0`` then trains no further.
 """
 from __future__ import annotations
 
@@ -143,7 +148,8 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
           checkpoint_freq: int = DEFAULT_CHECKPOINT_FREQ, verbose: int = 0,
           baselines: dict | None = None, schedule: str | None = None, decisions: int = 1,
           miss_below: float | None = None, demos=None, bc_epochs: int = 3000,
-          bc_weight_decay: float = 0.0, bc_rounds: int = 0, bc_gate_folds: int = 0, torch_threads: int = 1):
+          bc_weight_decay: float = 0.0, bc_rounds: int = 0, bc_gate_folds: int = 0, torch_threads: int = 1,
+          sil=None):
     """Train and save; returns the trained model.
 
     Hyperparameters come from ``hyperparams`` (a file in rl-zoo3's layout,
@@ -174,7 +180,10 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     callers and changes nothing. ``torch_threads``: torch's intra-op threads for the
     network updates (``torch.set_num_threads``; 1 by default: on a loaded 2-core machine an
     Adam step of a [64, 64] MLP on 256 samples takes about 1 ms on one thread and 40-150 ms
-    on two, which contend with the environment's).
+    on two, which contend with the environment's). ``sil`` (an
+    :class:`agents.sil.SelfImitation`, a PPO residual policy, no ``resume``): first fit the
+    policy to its own hooks, then the go / no-go gate (:mod:`agents.sil`); ``max_minutes``
+    then also bounds its rounds (the one that passes the budget is the last).
 
     Writes ``out/config.json`` at the start (``"complete": false``), at each
     checkpoint (``last_checkpoint``) and at the end (``wall_time_s`` of
@@ -229,10 +238,12 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     scene = str(resolve_scene(scene))  # a bundled name: its file (recorded in config.json)
     if demos and (schedule is None or resume is not None or algo != "ppo"):
         raise ValueError("--demos: behaviour cloning of a new PPO schedule policy (--schedule, no --resume)")
+    if sil is not None and (residual is None or resume is not None or algo != "ppo"):
+        raise ValueError("--sil-rounds: self-imitation of a new PPO residual policy (--residual, no --resume)")
     hp = load_hyperparams(algo, ENV_ID, hyperparams,
                           {**(hp_overrides or {}), "n_timesteps": steps or None, "n_envs": n_envs,
                            "n_steps": n_steps})
-    steps, n_envs = (0 if demos and steps == 0 else hp.n_timesteps), hp.n_envs
+    steps, n_envs = (0 if (demos or sil is not None) and steps == 0 else hp.n_timesteps), hp.n_envs
     out = Path(out)
     same = resume is not None and out.resolve() == Path(resume).resolve()
     if (out / "model.zip").exists() and not force and not same:
@@ -325,6 +336,14 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         from .bc import clone_files
         config["bc"] = clone_files(model, venv, decider, demos, bc_epochs, seed, bc_weight_decay,
                                    bc_rounds, bc_gate_folds, (scene, tuple(overrides), env_kwargs))
+        write_config(out, config)
+    if sil is not None:
+        from .sil import run as self_imitation
+        sil_eval = _vec_env(scene, n_envs, seed + 20_000, **vec)
+        deadline = None if max_minutes is None else time.perf_counter() + 60.0 * max_minutes
+        config.update(self_imitation(model, venv, raw, sil_eval, sil, out, eval_episodes, seed,
+                                     verbose == 0, deadline))
+        sil_eval.close()
         write_config(out, config)
     model.verbose = verbose
     model.set_logger(_logger(out, verbose, tensorboard, rows))
@@ -509,6 +528,22 @@ def main(argv=None) -> int:
                     "where a policy cloned on the other folds hooks (K folds; 0: the planner's outcomes)")
     ap.add_argument("--bc-rounds", type=int, default=0, help="re-choose each scene's target among its "
                     "hooked candidates nearest to the fit, and fit again, this many times (agents.bc)")
+    ap.add_argument("--sil-rounds", type=int, default=0, metavar="R",
+                    help="with --residual: first R rounds of self-imitation (fit the policy to its own "
+                    "noisy hooks, agents.sil; --steps 0: only that)")
+    ap.add_argument("--sil-episodes", type=int, default=1024, metavar="N", help="noisy episodes per round "
+                    "(default 1024)")
+    ap.add_argument("--sil-noise", type=float, default=0.5, metavar="S",
+                    help="std of the action noise in the residual's units (default 0.5)")
+    ap.add_argument("--sil-iterations", type=int, default=3000, metavar="N",
+                    help="Adam minibatch steps per fit (default 3000)")
+    ap.add_argument("--gate-episodes", type=int, default=0, metavar="N", help="after the rounds: fit the "
+                    "go / no-go gate on N deterministic episodes (0: no gate)")
+    ap.add_argument("--gate-steps", default="2,6,10", metavar="K,K,...",
+                    help="control steps whose observations the gate reads; it decides at the last "
+                    "(default 2,6,10)")
+    ap.add_argument("--gate-contact", type=float, default=0.04, metavar="RATE",
+                    help="held-out contact rate the gate's threshold allows (default 0.04)")
     ap.add_argument("--residual-translate", action="store_true",
                     help="with --residual and --observe-hook: move the schedule to each drawn eye and yarn "
                     "start (the schedule policy's zero action) before the policy's correction is added")
@@ -542,10 +577,26 @@ def main(argv=None) -> int:
                            env_kwargs={"overrides": tuple(args.overrides)})
             np.savez_compressed(path, **data)
         args.demos = [*(args.demos or []), str(path)]
-    if args.demos and args.steps == 0:
+    sil = None
+    if args.sil_rounds < 0:
+        ap.error(f"--sil-rounds {args.sil_rounds}: expected an integer >= 0 (0: no self-imitation)")
+    if args.sil_rounds:
+        from .sil import SelfImitation
+        try:
+            steps = tuple(int(k) for k in args.gate_steps.split(","))
+        except ValueError:
+            ap.error(f"--gate-steps {args.gate_steps!r}: expected control steps separated by commas, e.g. 2,6,10")
+        try:
+            sil = SelfImitation(args.sil_rounds, args.sil_episodes, args.sil_noise, args.sil_iterations,
+                                args.gate_episodes, steps, args.gate_contact)
+        except ValueError as exc:
+            ap.error(str(exc))
+        if args.residual is None:
+            ap.error(f"--sil-rounds {args.sil_rounds}: self-imitation of a residual policy; pass --residual NAME")
+    if (args.demos or sil is not None) and args.steps == 0:
         args.steps = 0
     elif args.steps is not None and args.steps < 1:
-        ap.error(f"--steps {args.steps}: expected a positive integer (0 only with --demos)")
+        ap.error(f"--steps {args.steps}: expected a positive integer (0 only with --demos or --sil-rounds)")
     for flag, value in (("--n-envs", args.n_envs), ("--eval-freq", args.eval_freq),
                         ("--eval-episodes", args.eval_episodes), ("--torch-threads", args.torch_threads)):
         if value is not None and value < 1:
@@ -599,7 +650,7 @@ def main(argv=None) -> int:
                       decisions=args.decisions, miss_below=args.miss_below, demos=args.demos,
                       bc_epochs=args.bc_epochs, bc_weight_decay=args.bc_weight_decay,
                       bc_rounds=args.bc_rounds, bc_gate_folds=args.bc_gate_folds,
-                      torch_threads=args.torch_threads)
+                      torch_threads=args.torch_threads, sil=sil)
     except (FileExistsError, ValueError, YarnEnvError) as exc:
         print(f"train: error: {exc}", file=sys.stderr)
         return 2

@@ -103,7 +103,7 @@ class PiecingVecEnv(EnvAccess, VecEnv):
 
 class ResidualVecEnv(VecEnvWrapper):
     """The policy's actions are corrections to a named schedule, per env: env ``i``
-    receives :meth:`agents.residual.ResidualWrapper.residual_to_env` of its action
+    receives :meth:`agents.residual.ResidualWrapper.env_action` of its action
     at its own step count (reset with its episode: :meth:`~agents.residual.ResidualWrapper.start`
     on its reset observation, which also moves a translated base to the drawn scene);
     ``infos[i]`` gets ``base_action`` and ``env_action`` as the wrapper adds them."""
@@ -131,7 +131,7 @@ class ResidualVecEnv(VecEnvWrapper):
 
     def step_async(self, actions: np.ndarray) -> None:
         self._base = [r.base_action().astype(np.float64) for r in self.residuals]
-        self._env_actions = np.stack([r.residual_to_env(a) for r, a in zip(self.residuals, actions)])
+        self._env_actions = np.stack([r.env_action(a) for r, a in zip(self.residuals, actions)])
         self.venv.step_async(self._env_actions)
 
     def step_wait(self):
@@ -143,6 +143,7 @@ class ResidualVecEnv(VecEnvWrapper):
                 r.start(obs[i])  # the reset observation of its next episode
             else:
                 r.steps += 1
+                r.last_obs = obs[i]
         return obs, rewards, dones, infos
 
 

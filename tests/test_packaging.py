@@ -120,8 +120,9 @@ def test_pyproject_lists_every_package_and_maps_the_scenes():
             assert any(path.match(p) for p in patterns), f"{path.name} would not ship"
     assert cfg["dynamic"]["version"] == {"attr": "yarn_env.__version__"}
     # the shipped trained agent's files (yarn_env.policy.shipped_dir), where there are any
+    from yarn_env.piecing.abort_gate import GATE_FILE
     from yarn_env.policy import CONFIG_FILE, POLICY_FILE, shipped_dir
-    shipped = [f"agents_data/trained/{name}" for name in (POLICY_FILE, CONFIG_FILE)]
+    shipped = [f"agents_data/trained/{name}" for name in (POLICY_FILE, CONFIG_FILE, GATE_FILE)]
     assert cfg["package-data"]["yarn_env"] == shipped
     assert shipped_dir() == ROOT / "yarn_env" / "agents_data" / "trained"
     for path in (ROOT / "yarn_env" / "agents_data").rglob("*"):

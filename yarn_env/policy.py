@@ -68,6 +68,9 @@ class NumpyPolicy:
     config : dict
         The training run's ``config.json`` (empty when the folder has none).
     obs_dim, action_dim : int
+    gate : AbortGate or None
+        The folder's go / no-go gate (:mod:`yarn_env.piecing.abort_gate`), set by
+        :func:`load_policy`; None by default.
     """
 
     def __init__(self, arrays, config: dict | None = None):
@@ -91,6 +94,7 @@ class NumpyPolicy:
         self.obs_dim = self.layers[0][0].shape[1]
         self.action_dim = self.layers[-1][0].shape[0]
         self.config = dict(config or {})
+        self.gate = None
 
     def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
         """VecNormalize's observation normalization, ``(..., obs_dim)`` float64."""
@@ -138,6 +142,10 @@ class PolicyAgent:
       observation's action decides the later phases);
     * else the policy's action.
 
+    A residual policy with a gate (``policy.gate``, an
+    :class:`~yarn_env.piecing.abort_gate.AbortGate`: :func:`load_policy` reads the folder's
+    ``gate.npz``) stops the gripper for the rest of the episode where the gate says no go.
+
     Counts steps like a :class:`~yarn_env.piecing.schedules.ScheduleAgent` (``reset``
     each episode, or ``episode_start``). Attribute ``phases``: the schedule decided in
     this episode (schedule policies; None before the first step)."""
@@ -154,6 +162,8 @@ class PolicyAgent:
         self.decider = ScheduleAction.from_dict(sched) if sched else None
         self.control_dt, self.v_max = float(control_dt), float(v_max)
         self.obs_dim = getattr(policy, "obs_dim", None)
+        self.gate = getattr(policy, "gate", None)
+        self.watch = None   # the gate's episode (residual policies with a gate)
         self.steps = 0
         self.phases = self._played = self._first = None
         self._second: int | None = None
@@ -162,6 +172,7 @@ class PolicyAgent:
         self.steps = 0
         self.phases = self._played = self._first = None
         self._second = None
+        self.watch = None
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         from .piecing.schedules import ScheduleAgent, residual_action
@@ -185,8 +196,11 @@ class PolicyAgent:
             if self.residual is not None:
                 if self.steps == 0:
                     self.base = self.residual.agent(observation, self.control_dt, self.v_max)
-                action = residual_action(self.base.action_at(self.steps), action,
-                                         self.residual.scale).astype(np.float32)
+                    self.watch = None if self.gate is None else self.gate.watch()
+                action = residual_action(self.base.action_at(self.steps), action, self.residual.scale)
+                if self.watch is not None:
+                    action = self.watch.apply(self.steps, observation, action)
+                action = action.astype(np.float32)
         self.steps += 1
         return action, state
 
@@ -212,4 +226,7 @@ def load_policy(folder: str | Path | None = None) -> NumpyPolicy:
         raise YarnEnvError(f"{path / POLICY_FILE}: not a readable policy ({exc})") from None
     if int(arrays.get("format", -1)) != 1:
         raise YarnEnvError(f"{path / POLICY_FILE}: format {arrays.get('format')!r}: expected 1")
-    return NumpyPolicy(arrays, config)
+    from .piecing.abort_gate import load_gate
+    policy = NumpyPolicy(arrays, config)
+    policy.gate = load_gate(path, config)
+    return policy
