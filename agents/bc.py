@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["clone", "clone_files", "crossfit_go", "retarget", "targets"]
+__all__ = ["clone", "clone_files", "crossfit_go", "retarget", "set_normalization", "targets"]
 
 #: the least score of a hooked schedule that counts as a target (10 + 1000 * 0.5 mm clearance)
 HOOKED_SCORE = 10.5
@@ -85,6 +85,14 @@ def targets(demos: dict, gate: bool, go=None) -> tuple[np.ndarray, np.ndarray, n
             np.concatenate(wts).astype(np.float32))
 
 
+def set_normalization(vecnormalize, x: np.ndarray) -> None:
+    """``vecnormalize``'s observation statistics set to those of ``x`` ``(m, obs_dim)`` and frozen."""
+    vecnormalize.obs_rms.mean = x.mean(axis=0)
+    vecnormalize.obs_rms.var = x.var(axis=0)
+    vecnormalize.obs_rms.count = float(len(x))
+    vecnormalize.training = False
+
+
 def clone(model, vecnormalize, demos: dict, gate: bool, epochs: int = 3000, lr: float = 1e-3,
           seed: int = 0, weight_decay: float = 0.0, rounds: int = 0, go=None) -> dict:
     """Fit ``model``'s policy mean to ``demos`` (module docstring), in place; sets and
@@ -93,11 +101,7 @@ def clone(model, vecnormalize, demos: dict, gate: bool, epochs: int = 3000, lr: 
     MSE, "samples": m, "hooked": demos hooked, "demos": n}``."""
     import torch as th
 
-    second = demos["obs_second"][demos["evaluations"] > 0].astype(np.float64)
-    vecnormalize.obs_rms.mean = second.mean(axis=0)
-    vecnormalize.obs_rms.var = second.var(axis=0)
-    vecnormalize.obs_rms.count = float(len(second))
-    vecnormalize.training = False
+    set_normalization(vecnormalize, demos["obs_second"][demos["evaluations"] > 0].astype(np.float64))
     policy = model.policy
     th.manual_seed(seed)
     threads = th.get_num_threads()

@@ -35,11 +35,12 @@ def parse_baseline(item: str) -> tuple[str, float]:
 
 
 def write_curve(out: Path, wall_time_s: float | None = None, baselines: dict | None = None,
-                xlabel: str = "timesteps") -> Path | None:
+                xlabel: str = "timesteps", marks: dict | None = None) -> Path | None:
     """``out/curve.csv`` and ``out/curve.png`` from ``out/evaluations.npz``
     (nothing without it); ``baselines`` ``{name: success rate}`` as horizontal
     lines on the success-rate panel; ``xlabel`` what a timestep is (a schedule
-    policy's are episodes). Returns the picture's path."""
+    policy's are episodes); ``marks`` ``{label: (timestep, success rate)}`` as labelled
+    stars (the label as given) on the success-rate panel (:func:`marks_for`). Returns the picture's path."""
     out = Path(out)
     path = out / "evaluations.npz"
     if not path.exists():
@@ -54,28 +55,32 @@ def write_curve(out: Path, wall_time_s: float | None = None, baselines: dict | N
         w.writerow(["timesteps", "mean_return", "success_rate"])
         for row in zip(steps, ret, succ):
             w.writerow([int(row[0]), f"{row[1]:.4f}", f"{row[2]:.3f}"])
-    curve_figure(steps, ret, succ, wall_time_s, baselines, xlabel).savefig(out / "curve.png", dpi=110)
+    curve_figure(steps, ret, succ, wall_time_s, baselines, xlabel, marks).savefig(out / "curve.png", dpi=110)
     return out / "curve.png"
 
 
 def curve_figure(steps, mean_return, success_rate, wall_time_s: float | None = None,
-                 baselines: dict | None = None, xlabel: str = "timesteps"):
+                 baselines: dict | None = None, xlabel: str = "timesteps", marks: dict | None = None):
     """The two-panel figure: mean evaluation return and success rate over
     timesteps (arrays of one length), ``baselines`` as labelled horizontal
-    lines on the success panel."""
+    lines and ``marks`` as labelled stars on the success panel."""
     from matplotlib.figure import Figure
     fig = Figure(figsize=(7.5, 3.4))
     ax1, ax2 = fig.subplots(1, 2)
     ax1.plot(steps, mean_return, marker="o")
     ax1.set_xlabel(xlabel)
     ax1.set_ylabel("mean evaluation return")
-    ax2.plot(steps, success_rate, marker="o", color="tab:green", label="trained agent")
+    ax2.plot(steps, success_rate, marker="o", color="tab:green",
+             label="policy, no gate" if marks else "trained agent")
     styles = ["--", ":", "-.", (0, (5, 1, 1, 1))]
     for i, (name, rate) in enumerate((baselines or {}).items()):
         ax2.axhline(rate, color=f"C{(i + 3) % 10}", linestyle=styles[i % len(styles)], linewidth=1.4,
                     label=f"{name} ({rate:.0%})")
-    if baselines:
-        ax2.legend(fontsize=8, loc="best")
+    for i, (name, (x, rate)) in enumerate((marks or {}).items()):
+        ax2.plot([x], [rate], marker="*", markersize=13, linestyle="none", color=f"C{(i + 6) % 10}",
+                 label=name)
+    if baselines or marks:
+        ax2.legend(fontsize=7 if marks else 8, loc="upper left")
     ax2.set_ylim(-0.05, 1.05)
     ax2.set_xlabel(xlabel)
     ax2.set_ylabel("success rate")
@@ -83,6 +88,24 @@ def curve_figure(steps, mean_return, success_rate, wall_time_s: float | None = N
     fig.suptitle(title)
     fig.tight_layout()
     return fig
+
+
+def marks_for(config: dict, last_step) -> dict:
+    """The stars of a run's curve: a self-imitation run's gated agent (``config["gate"]``:
+    its held-out success, at the last evaluation's ``last_step``)."""
+    test = ((config or {}).get("gate") or {}).get("test")
+    if not test:
+        return {}
+    label = f"with gate, held out ({test['success']:.0%}; contact {test['contact']:.1%})"
+    return {label: (float(last_step), float(test["success"]))}
+
+
+def run_wall(config: dict) -> float | None:
+    """A run's wall time [s]: training (``wall_time_s``) plus self-imitation and its gate."""
+    cfg = config or {}
+    parts = [cfg.get("wall_time_s"), (cfg.get("sil") or {}).get("seconds"), (cfg.get("gate") or {}).get("seconds")]
+    known = [float(p) for p in parts if p is not None]
+    return sum(known) if known else None
 
 
 def xlabel_for(config: dict) -> str:
@@ -106,7 +129,9 @@ def main(argv=None) -> int:
     cfg = {}
     if (folder / "config.json").is_file():
         cfg = json.loads((folder / "config.json").read_text())
-    png = write_curve(folder, cfg.get("wall_time_s"), baselines or cfg.get("baselines"), xlabel_for(cfg))
+    ts = np.load(folder / "evaluations.npz")["timesteps"]
+    last = ts[-1] if len(ts) else 0
+    png = write_curve(folder, run_wall(cfg), baselines or cfg.get("baselines"), xlabel_for(cfg), marks_for(cfg, last))
     print(f"wrote {folder / 'curve.csv'} and {png}")
     return 0
 

@@ -138,14 +138,6 @@ def _rates(eps: list[dict]) -> tuple[float, float]:
     return (float(np.mean([e["success"] for e in eps])), float(np.mean([e["contact"] for e in eps])))
 
 
-def _set_normalization(vecnormalize, x: np.ndarray) -> None:
-    """``vecnormalize``'s observation statistics set to those of ``x`` ``(m, obs_dim)`` and frozen."""
-    vecnormalize.obs_rms.mean = x.mean(axis=0)
-    vecnormalize.obs_rms.var = x.var(axis=0)
-    vecnormalize.obs_rms.count = float(len(x))
-    vecnormalize.training = False
-
-
 def _reset_actor(model, zero: bool = False) -> None:
     """The policy's actor layers re-initialized (torch's default), or its output layer zeroed."""
     import torch as th
@@ -184,7 +176,7 @@ def _fit_mean(model, x: np.ndarray, y: np.ndarray, iterations: int, lr: float, s
 
 def self_imitate(model, vecnormalize, venv, eval_venv, rounds: int, episodes: int, noise: float,
                  eval_episodes: int, iterations: int = 3000, lr: float = 1e-3, seed: int = 0,
-                 progress: bool = True, deadline: float | None = None) -> dict:
+                 progress: bool = True, deadline: float | None = None) -> tuple[dict, dict]:
     """The rounds of the module docstring, in place on ``model`` (a PPO residual policy;
     ``vecnormalize`` its ``VecNormalize``, whose statistics are set and frozen; ``venv`` /
     ``eval_venv`` raw SB3 vector envs of the residual). ``deadline`` (``time.perf_counter``)
@@ -194,6 +186,7 @@ def self_imitate(model, vecnormalize, venv, eval_venv, rounds: int, episodes: in
     import torch as th
     from tqdm.auto import tqdm
 
+    from .bc import set_normalization
     with th.no_grad():
         model.policy.log_std.fill_(math.log(noise))
     th.manual_seed(seed)
@@ -212,7 +205,7 @@ def self_imitate(model, vecnormalize, venv, eval_venv, rounds: int, episodes: in
         loss = float("nan")
         if xs:
             x = np.concatenate(xs).astype(np.float64)
-            _set_normalization(vecnormalize, x)
+            set_normalization(vecnormalize, x)
             _reset_actor(model)
             loss = _fit_mean(model, vecnormalize.normalize_obs(x), np.concatenate(ys), iterations, lr, seed + r)
         ev = play(model, eval_venv, vecnormalize.normalize_obs, eval_episodes, True, seed=seed + 20_000)

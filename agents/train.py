@@ -76,7 +76,7 @@ from pathlib import Path
 import numpy as np
 
 from .runs import file_sha256, load_trained, read_config, versions, write_config  # noqa: F401
-from .curve import parse_baseline, write_curve, xlabel_for
+from .curve import marks_for, parse_baseline, run_wall, write_curve, xlabel_for
 
 log = logging.getLogger(__name__)
 
@@ -389,7 +389,10 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
                       interrupted=interrupted, max_minutes=max_minutes,
                       finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
         write_config(out, config)
-        write_curve(out, wall, baselines, xlabel_for(config))
+        evals_path = out / "evaluations.npz"
+        ts = np.load(evals_path)["timesteps"] if evals_path.is_file() else []
+        last = ts[-1] if len(ts) else 0
+        write_curve(out, run_wall(config), baselines, xlabel_for(config), marks_for(config, last))
         model.logger.close()
     for env in (venv, eval_env):
         try:
