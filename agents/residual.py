@@ -33,7 +33,7 @@ import gymnasium as gym
 import numpy as np
 
 from yarn_env.piecing.abort_gate import AbortGate, GateWatch
-from yarn_env.piecing.residual_base import ResidualBase
+from yarn_env.piecing.residual_base import MAX_SCALE, ResidualBase, scale_ok
 from yarn_env.piecing.schedule_action import ScheduleAction
 from yarn_env.piecing.schedules import residual_action
 
@@ -44,8 +44,6 @@ __all__ = ["DEFAULT_SCALE", "MAX_SCALE", "ResidualWrapper", "check_residual", "c
 
 #: the residual scale when none is given
 DEFAULT_SCALE = 0.3
-#: the largest residual scale: at 2 the policy reaches any action from any base
-MAX_SCALE = 2.0
 
 
 def check_residual(schedule: str | None, scale: float | None) -> None:
@@ -68,9 +66,7 @@ def check_residual(schedule: str | None, scale: float | None) -> None:
                          f"{sorted(SCHEDULES)}{hint}")
     if scale is None:
         return
-    ok = (not isinstance(scale, bool) and isinstance(scale, (int, float, np.floating, np.integer))
-          and math.isfinite(scale) and 0.0 < scale <= MAX_SCALE)
-    if not ok:
+    if not scale_ok(scale):
         raise ValueError(f"--residual-scale {scale!r}: expected a finite number in (0, {MAX_SCALE:g}] "
                          "(the policy's action is multiplied by it before it is added to the schedule)")
 

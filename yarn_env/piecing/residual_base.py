@@ -33,7 +33,16 @@ from ..errors import SceneError
 from .schedule_action import ScheduleAction
 from .schedules import SCHEDULES, ScheduleAgent, get_agent
 
-__all__ = ["ResidualBase"]
+__all__ = ["MAX_SCALE", "ResidualBase", "scale_ok"]
+
+#: the largest residual scale: at 2 the policy reaches any action from any base
+MAX_SCALE = 2.0
+
+
+def scale_ok(scale) -> bool:
+    """The rule for a residual scale ``S``: a finite number in ``(0, MAX_SCALE]`` (not a bool)."""
+    return (not isinstance(scale, bool) and isinstance(scale, (int, float, np.floating, np.integer))
+            and math.isfinite(scale) and 0.0 < scale <= MAX_SCALE)
 
 
 @dataclass(frozen=True)
@@ -58,9 +67,8 @@ class ResidualBase:
     def __post_init__(self):
         if self.schedule not in SCHEDULES:
             raise SceneError("residual.schedule", self.schedule, f"one of {sorted(SCHEDULES)}")
-        s = self.scale
-        if isinstance(s, bool) or not isinstance(s, (int, float)) or not math.isfinite(s) or not 0 < s <= 2:
-            raise SceneError("residual.scale", s, "a finite number in (0, 2]")
+        if not scale_ok(self.scale):
+            raise SceneError("residual.scale", self.scale, f"a finite number in (0, {MAX_SCALE:g}]")
         t = self.translate
         if t is not None:
             if not isinstance(t, ScheduleAction) or not t.translate or t.start != self.schedule:
