@@ -27,7 +27,6 @@ keeps time by counting its own ``step`` calls since the last ``reset``.
 """
 from __future__ import annotations
 
-import math
 
 import gymnasium as gym
 import numpy as np
