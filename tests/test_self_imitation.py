@@ -198,3 +198,28 @@ def test_tiny_self_imitation_run_writes_and_rebuilds_everything(tmp_path):
     again = evaluate(load_agent(str(out), env=env2), env2, episodes=2, seed=0, progress=False)
     assert [r["success"] for r in again.per_episode] == [r["success"] for r in res.per_episode]
     assert [r["steps"] for r in again.per_episode] == [r["steps"] for r in res.per_episode]
+
+
+def test_the_shipped_agent_is_the_gated_residual_and_its_record_meets_the_target():
+    """The shipped files: a translated residual with its gate, whose held-out record (the
+    training run's, ``config.json["gate"]["test"]``) is at most 5 % contact with more hooks than
+    the planner's 15 % on seeds 0-99 (README, "The shipped agent")."""
+    from yarn_env.policy import load_policy, shipped_dir
+    if not (shipped_dir() / "policy.npz").is_file():
+        pytest.skip("no trained agent shipped")
+    policy = load_policy("trained")
+    cfg = policy.config
+    assert cfg["residual"]["translate"] and policy.gate is not None
+    assert policy.gate.steps == tuple(cfg["gate"]["steps"]) and policy.gate.threshold == cfg["gate"]["threshold"]
+    assert policy.gate.obs_dim == policy.obs_dim
+    test = cfg["gate"]["test"]
+    assert test["episodes"] >= 1000 and test["contact"] <= 0.05 and test["success"] > 0.15
+
+
+def test_curve_marks_the_gated_rate():
+    from agents.curve import marks_for, run_wall
+    cfg = {"wall_time_s": 0.0, "sil": {"seconds": 60.0}, "gate": {"seconds": 30.0,
+           "test": {"success": 0.3, "contact": 0.048, "episodes": 100}}}
+    (label, (x, rate)), = marks_for(cfg, 500).items()
+    assert (x, rate) == (500.0, 0.3) and "30%" in label and "4.8%" in label
+    assert run_wall(cfg) == 90.0 and marks_for({}, 1) == {} and run_wall({}) is None
