@@ -157,7 +157,7 @@ def test_robust_plan_reports_the_draws_and_the_replay_of_draw_0(capsys, tmp_path
     (["--population", "2", "--elites", "3"], "--elites 3: expected at most population = 2"),
     (["--iterations", "-1"], "--iterations -1: expected an integer >= 0"),
     (["--stop-clearance", "-1"], "--stop-clearance -1.0: expected a finite number >= 0"),
-    (["--start", "tabel3"], "--start 'tabel3': expected one of ['scene', 'table3', 'table3_late']; "
+    (["--start", "tabel3"], "--start 'tabel3': expected one of ['scene', 'trained', 'table3', 'table3_late']; "
                             "did you mean 'table3'?"),
     (["--robust"], "--robust: the scene paper_piecing has no [random] ranges"),
     (["--batch", "0"], "--batch 0: expected an integer >= 1"),
@@ -217,3 +217,25 @@ def test_a_given_list_of_phases_starts_the_search():
     res = plan_schedule(load_scene("paper_piecing"), start=phases, settings=CEMSettings(iterations=0))
     assert res.start == "phases" and res.phases == res.start_phases == phases and res.evaluations == 1
     assert res.outcome == res.baseline and res.outcome.success
+
+
+def test_the_trained_start_is_the_shipped_agents_rollout(capsys):
+    """``--start trained``: the shipped agent's actions on the scene as written, as one-step
+    phases; played as a schedule they give its episode (the same clearances to float32
+    round-off of the actions), and ``--iterations 0`` prints them."""
+    from yarn_env.piecing.randomize import nominal_scene
+    from yarn_env.piecing.replay import shipped_rollout
+    from yarn_env.planning import plan_schedule, start_phases
+    from yarn_env.policy import shipped_dir
+    if not (shipped_dir() / "policy.npz").is_file():
+        pytest.skip("no trained agent shipped")
+    scene = load_scene("piecing_random")
+    phases, info = shipped_rollout(nominal_scene(scene))
+    assert start_phases("trained", scene) == phases and len(phases) == info["t"] / 0.01 > 3
+    res = plan_schedule(scene, "trained", CEMSettings(iterations=0), check_draws=0)
+    assert res.start == "trained" and res.outcome.success == bool(info["is_success"])
+    for part, c in info["min_clearance"].items():
+        assert res.outcome.min_clearance[part] == pytest.approx(c, abs=2e-5)   # velocities to 1 mm/s
+    rc, out, _ = run_cli(capsys, "plan", "piecing_random", "--start", "trained", "--iterations", "0",
+                         "--check-draws", "0", "--json")
+    assert json.loads(out)["schedule"][0]["duration"] == 0.01

@@ -273,8 +273,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "as a [gripper] table")
     _add_scene_args(p)
     p.add_argument("--start", default="table3",
-                   help="the schedule the search starts from: table3 (default), table3_late, or scene "
-                   "(the scene file's own [gripper] schedule)")
+                   help="the schedule the search starts from: table3 (default), table3_late, scene "
+                   "(the scene file's own [gripper] schedule), or trained (the shipped agent's rollout "
+                   "on the scene)")
     p.add_argument("--iterations", type=int, default=5, help="CEM iterations at most (default 5; 0: "
                    "the start schedule)")
     p.add_argument("--population", type=int, default=12, help="candidate schedules per iteration (default 12)")

@@ -40,7 +40,7 @@ import numpy as np
 
 from .episodes import Outcome, play, play_batch
 from .errors import UsageError
-from .piecing.schedules import SCHEDULES, Phase, ScheduleAgent
+from .piecing.schedules import SCHEDULES, Phase, ScheduleAgent, phases_from_actions
 from .scene import Scene
 
 __all__ = ["BASELINE", "CEMResult", "CEMSettings", "DRAW_SEED_OFFSET", "MAX_DRAWS", "Outcome",
@@ -308,10 +308,16 @@ class Scorer:
 # --------------------------------------------------------------------------
 
 def start_phases(name: str, scene: Scene) -> tuple[Phase, ...]:
-    """The start schedule ``name``: ``"scene"`` (the scene's ``[gripper] schedule``) or a
-    name of :data:`~yarn_env.piecing.schedules.SCHEDULES`. Raises
+    """The start schedule ``name``: ``"scene"`` (the scene's ``[gripper] schedule``),
+    ``"trained"`` (the shipped trained agent's rollout on the scene at its written values,
+    :func:`~yarn_env.piecing.replay.shipped_rollout`, as phases)
+    or a name of :data:`~yarn_env.piecing.schedules.SCHEDULES`. Raises
     :class:`~yarn_env.errors.UsageError` naming ``--start``."""
-    allowed = ["scene", *sorted(SCHEDULES)]
+    allowed = ["scene", "trained", *sorted(SCHEDULES)]
+    if name == "trained":
+        from .piecing.randomize import nominal_scene
+        from .piecing.replay import shipped_rollout
+        return shipped_rollout(nominal_scene(scene) if "random" in scene.raw else scene)[0]
     if name == "scene":
         phases = tuple((tuple(ph.velocity), ph.duration) for ph in scene.gripper.schedule)
         if not phases:
@@ -324,22 +330,6 @@ def start_phases(name: str, scene: Scene) -> tuple[Phase, ...]:
         hint = f"; did you mean {close[0]!r}?" if close else ""
         raise UsageError(f"--start {name!r}: expected one of {allowed}{hint}")
     return SCHEDULES[name]
-
-
-def phases_from_actions(actions: np.ndarray, control_dt: float, v_max: float) -> tuple[Phase, ...]:
-    """The schedule that plays normalized ``actions`` ``(steps, 3)`` (a rollout's): runs of
-    equal actions merged into one phase each, velocities ``v_max * action`` [m/s]."""
-    a = np.clip(np.asarray(actions, dtype=float), -1.0, 1.0)
-    if a.ndim != 2 or a.shape[1] != 3 or len(a) == 0:
-        raise ValueError(f"actions of shape {a.shape}: expected (steps >= 1, 3)")
-    out, run = [], 1
-    for k in range(1, len(a) + 1):
-        if k < len(a) and np.array_equal(a[k], a[k - 1]):
-            run += 1
-            continue
-        out.append((tuple(float(c) for c in v_max * a[k - 1]), round(run * control_dt, 12)))
-        run = 1
-    return tuple(out)
 
 
 # --------------------------------------------------------------------------

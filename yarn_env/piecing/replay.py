@@ -109,6 +109,51 @@ def record_motion(env, agent, path, caption: str, reached=None, gif_slowdown: fl
     return path
 
 
+def _shipped(overrides=()):
+    """The shipped policy, the scene overrides and the env options it was trained with
+    (its ``config.json["env_kwargs"]``; the given ``overrides`` after its own)."""
+    from ..policy import load_policy
+    policy = load_policy("trained")
+    opts = dict(policy.config.get("env_kwargs") or {})
+    overrides = tuple(opts.pop("overrides", ())) + tuple(overrides or ())
+    kwargs = {k: opts[k] for k in ("observe_hook", "observe_time", "observe_velocities") if k in opts}
+    return policy, overrides, kwargs
+
+
+class _Sent:
+    """An agent whose actions are recorded (``actions``: ``(3,)`` arrays)."""
+
+    def __init__(self, agent):
+        self.agent, self.actions = agent, []
+
+    def reset(self):
+        self.agent.reset()
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        action, state = self.agent.predict(observation, state, episode_start, deterministic)
+        self.actions.append(np.array(action, dtype=np.float64))
+        return action, state
+
+
+def shipped_rollout(scene) -> tuple[tuple, dict]:
+    """The shipped trained agent's episode on ``scene`` (a :class:`~yarn_env.scene.Scene`
+    or a path; ``reset(seed=0)``), in the environment options it was trained with: the
+    schedule that plays the actions it sent
+    (:func:`~yarn_env.piecing.schedules.phases_from_actions`) and the last ``info``."""
+    from .env import YarnPiecingEnv
+    from .schedules import phases_from_actions
+
+    policy, overrides, kwargs = _shipped()
+    env = YarnPiecingEnv(scene=scene, overrides=overrides, **kwargs)
+    try:
+        agent = _Sent(_policy_agent(policy, env))
+        info = _episode(env, agent)[0]
+        phases = phases_from_actions(np.array(agent.actions), env.control_dt, env.v_max)
+    finally:
+        env.close()
+    return phases, info
+
+
 def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: float = 1.0) -> dict:
     """Run one episode of ``agent_name`` in the scene's environment.
 
@@ -152,11 +197,7 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
     start = time.perf_counter()
     policy, kwargs = None, {}
     if agent_name == "trained":  # the shipped policy, in the environment it was trained in
-        from ..policy import load_policy
-        policy = load_policy("trained")
-        opts = dict(policy.config.get("env_kwargs") or {})
-        overrides = tuple(opts.pop("overrides", ())) + tuple(overrides or ())
-        kwargs = {k: opts[k] for k in ("observe_hook", "observe_time", "observe_velocities") if k in opts}
+        policy, overrides, kwargs = _shipped(overrides)
     env = YarnPiecingEnv(scene=scene_path, overrides=tuple(overrides or ()),
                          render_mode="rgb_array" if gif else None, **kwargs)
     try:

@@ -22,7 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["SCHEDULES", "ScheduleAgent", "get_agent", "residual_action"]
+__all__ = ["SCHEDULES", "ScheduleAgent", "get_agent", "phases_from_actions", "residual_action"]
 
 Phase = tuple[tuple[float, float, float], float]
 
@@ -129,3 +129,19 @@ def residual_action(base: np.ndarray, action: np.ndarray, scale: float) -> np.nd
     action at the step."""
     a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
     return np.clip(np.asarray(base, dtype=np.float64) + scale * a, -1.0, 1.0)
+
+
+def phases_from_actions(actions: np.ndarray, control_dt: float, v_max: float) -> tuple[Phase, ...]:
+    """The schedule that plays normalized ``actions`` ``(steps, 3)`` (a rollout's): runs of
+    equal actions merged into one phase each, velocities ``v_max * action`` [m/s]."""
+    a = np.clip(np.asarray(actions, dtype=float), -1.0, 1.0)
+    if a.ndim != 2 or a.shape[1] != 3 or len(a) == 0:
+        raise ValueError(f"actions of shape {a.shape}: expected (steps >= 1, 3)")
+    out, run = [], 1
+    for k in range(1, len(a) + 1):
+        if k < len(a) and np.array_equal(a[k], a[k - 1]):
+            run += 1
+            continue
+        out.append((tuple(float(c) for c in v_max * a[k - 1]), round(run * control_dt, 12)))
+        run = 1
+    return tuple(out)
