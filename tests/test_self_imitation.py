@@ -193,6 +193,10 @@ def test_tiny_self_imitation_run_writes_and_rebuilds_everything(tmp_path):
     policy = load_policy(out)
     feats = np.random.default_rng(0).normal(0, 0.05, (5, 2 * OBS_DIM))
     np.testing.assert_array_equal(policy.gate.probabilities(feats), gate.probabilities(feats))
+    _gate(steps=(4, 8), obs_dim=OBS_DIM - 1).save(out)       # another run's gate: refused
+    with pytest.raises(YarnEnvError, match="the gate reads observations of 33 values, the policy 34"):
+        load_policy(out)
+    gate.save(out)
     env2 = make_env(agent=str(out))
     assert find_residual(env2).gate is not None
     again = evaluate(load_agent(str(out), env=env2), env2, episodes=2, seed=0, progress=False)

@@ -229,4 +229,7 @@ def load_policy(folder: str | Path | None = None) -> NumpyPolicy:
     from .piecing.abort_gate import load_gate
     policy = NumpyPolicy(arrays, config)
     policy.gate = load_gate(path, config)
+    if policy.gate is not None and policy.gate.obs_dim != policy.obs_dim:
+        raise YarnEnvError(f"{path}: the gate reads observations of {policy.gate.obs_dim} values, the policy "
+                           f"{policy.obs_dim}: not the same training run's")
     return policy
