@@ -39,8 +39,9 @@ def write_curve(out: Path, wall_time_s: float | None = None, baselines: dict | N
     """``out/curve.csv`` and ``out/curve.png`` from ``out/evaluations.npz``
     (nothing without it); ``baselines`` ``{name: success rate}`` as horizontal
     lines on the success-rate panel; ``xlabel`` what a timestep is (a schedule
-    policy's are episodes); ``marks`` ``{label: (timestep, success rate)}`` as labelled
-    stars (the label as given) on the success-rate panel (:func:`marks_for`). Returns the picture's path."""
+    policy's are episodes); ``marks`` ``{label: success rate}`` as labelled stars (the label
+    as given) at the last evaluation on the success-rate panel (:func:`marks_for`). Returns
+    the picture's path."""
     out = Path(out)
     path = out / "evaluations.npz"
     if not path.exists():
@@ -63,7 +64,7 @@ def curve_figure(steps, mean_return, success_rate, wall_time_s: float | None = N
                  baselines: dict | None = None, xlabel: str = "timesteps", marks: dict | None = None):
     """The two-panel figure: mean evaluation return and success rate over
     timesteps (arrays of one length), ``baselines`` as labelled horizontal
-    lines and ``marks`` as labelled stars on the success panel."""
+    lines and ``marks`` as labelled stars at the last timestep on the success panel."""
     from matplotlib.figure import Figure
     fig = Figure(figsize=(7.5, 3.4))
     ax1, ax2 = fig.subplots(1, 2)
@@ -76,8 +77,8 @@ def curve_figure(steps, mean_return, success_rate, wall_time_s: float | None = N
     for i, (name, rate) in enumerate((baselines or {}).items()):
         ax2.axhline(rate, color=f"C{(i + 3) % 10}", linestyle=styles[i % len(styles)], linewidth=1.4,
                     label=f"{name} ({rate:.0%})")
-    for i, (name, (x, rate)) in enumerate((marks or {}).items()):
-        ax2.plot([x], [rate], marker="*", markersize=13, linestyle="none", color=f"C{(i + 6) % 10}",
+    for i, (name, rate) in enumerate((marks or {}).items() if len(steps) else ()):
+        ax2.plot([steps[-1]], [rate], marker="*", markersize=13, linestyle="none", color=f"C{(i + 6) % 10}",
                  label=name)
     if baselines or marks:
         ax2.legend(fontsize=7 if marks else 8, loc="upper left")
@@ -90,14 +91,14 @@ def curve_figure(steps, mean_return, success_rate, wall_time_s: float | None = N
     return fig
 
 
-def marks_for(config: dict, last_step) -> dict:
+def marks_for(config: dict) -> dict:
     """The stars of a run's curve: a self-imitation run's gated agent (``config["gate"]``:
-    its held-out success, at the last evaluation's ``last_step``)."""
+    its held-out success)."""
     test = ((config or {}).get("gate") or {}).get("test")
     if not test:
         return {}
     label = f"with gate, held out ({test['success']:.0%}; contact {test['contact']:.1%})"
-    return {label: (float(last_step), float(test["success"]))}
+    return {label: float(test["success"])}
 
 
 def run_wall(config: dict) -> float | None:
@@ -129,9 +130,7 @@ def main(argv=None) -> int:
     cfg = {}
     if (folder / "config.json").is_file():
         cfg = json.loads((folder / "config.json").read_text())
-    ts = np.load(folder / "evaluations.npz")["timesteps"]
-    last = ts[-1] if len(ts) else 0
-    png = write_curve(folder, run_wall(cfg), baselines or cfg.get("baselines"), xlabel_for(cfg), marks_for(cfg, last))
+    png = write_curve(folder, run_wall(cfg), baselines or cfg.get("baselines"), xlabel_for(cfg), marks_for(cfg))
     print(f"wrote {folder / 'curve.csv'} and {png}")
     return 0
 

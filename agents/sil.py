@@ -84,11 +84,10 @@ class SelfImitation:
         n = self.noise
         if isinstance(n, bool) or not isinstance(n, (int, float)) or not math.isfinite(n) or n <= 0:
             raise ValueError(f"--sil-noise {n!r}: expected a positive number (the action noise's std)")
-        steps = tuple(self.gate_steps)
-        if (not steps or any(isinstance(k, bool) or not isinstance(k, int) for k in steps) or steps[0] < 0
-                or any(b <= a for a, b in zip(steps, steps[1:]))):
+        from yarn_env.piecing.abort_gate import steps_ok
+        if not steps_ok(self.gate_steps):
             raise ValueError(f"--gate-steps {list(self.gate_steps)}: expected increasing control steps >= 0")
-        object.__setattr__(self, "gate_steps", steps)
+        object.__setattr__(self, "gate_steps", tuple(self.gate_steps))
         c = self.gate_contact
         if isinstance(c, bool) or not isinstance(c, (int, float)) or not 0.0 <= c < 1.0:
             raise ValueError(f"--gate-contact {c!r}: expected a contact rate in [0, 1)")
@@ -236,7 +235,6 @@ def fit_gate(model, vecnormalize, venv, episodes: int, steps: tuple, contact: fl
     import torch as th
 
     from yarn_env.piecing.abort_gate import AbortGate
-    steps = tuple(int(k) for k in steps)
     start = time.perf_counter()
     eps = play(model, venv, vecnormalize.normalize_obs, episodes, True, keep=steps)
     S = np.array([e["success"] for e in eps])
@@ -286,8 +284,9 @@ def fit_gate(model, vecnormalize, venv, episodes: int, steps: tuple, contact: fl
     gate = AbortGate(steps, 0.0, mean, std, layers)
     p = gate.probabilities(X)
     grid = np.linspace(0.0, 0.995, 200)
-    ok = [t for t in grid if rates(va, t, p)[1] <= contact]
-    thr = max(ok, key=lambda t: (rates(va, t, p)[0], -t)) if ok else float(grid[-1])
+    held = [(t, *rates(va, t, p)[:2]) for t in grid]           # (threshold, hooked, touched)
+    ok = [(hooked, -t) for t, hooked, touched in held if touched <= contact]
+    thr = -max(ok)[1] if ok else float(grid[-1])               # most hooks; the lowest such threshold
     gate = AbortGate(steps, float(thr), mean, std, layers)
     ts, tc, tstop = rates(te, thr, p)
     record = {"file": "gate.npz", "steps": list(steps), "threshold": float(thr), "contact_target": float(contact),

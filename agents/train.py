@@ -389,10 +389,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
                       interrupted=interrupted, max_minutes=max_minutes,
                       finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
         write_config(out, config)
-        evals_path = out / "evaluations.npz"
-        ts = np.load(evals_path)["timesteps"] if evals_path.is_file() else []
-        last = ts[-1] if len(ts) else 0
-        write_curve(out, run_wall(config), baselines, xlabel_for(config), marks_for(config, last))
+        write_curve(out, run_wall(config), baselines, xlabel_for(config), marks_for(config))
         model.logger.close()
     for env in (venv, eval_env):
         try:

@@ -224,6 +224,6 @@ def test_curve_marks_the_gated_rate():
     from agents.curve import marks_for, run_wall
     cfg = {"wall_time_s": 0.0, "sil": {"seconds": 60.0}, "gate": {"seconds": 30.0,
            "test": {"success": 0.3, "contact": 0.048, "episodes": 100}}}
-    (label, (x, rate)), = marks_for(cfg, 500).items()
-    assert (x, rate) == (500.0, 0.3) and "30%" in label and "4.8%" in label
-    assert run_wall(cfg) == 90.0 and marks_for({}, 1) == {} and run_wall({}) is None
+    (label, rate), = marks_for(cfg).items()
+    assert rate == 0.3 and "30%" in label and "4.8%" in label
+    assert run_wall(cfg) == 90.0 and marks_for({}) == {} and run_wall({}) is None

@@ -16,7 +16,7 @@ the rest of it:
 
 :class:`GateWatch` is one episode of it, the one rule that ``agents.residual.ResidualWrapper``
 (a training folder's evaluation) and :class:`~yarn_env.policy.PolicyAgent` (an exported
-policy) both apply. ``agents/gate.py`` fits it to the policy's own outcomes.
+policy) both apply. ``agents/sil.py`` fits it to the policy's own outcomes.
 
 A folder holds it as ``gate.npz`` (:data:`GATE_FILE`; the arrays of :meth:`AbortGate.arrays`)
 beside ``config.json``, whose ``"gate"`` entry names the file with the fit's record.
@@ -30,10 +30,17 @@ import numpy as np
 
 from ..errors import YarnEnvError
 
-__all__ = ["GATE_FILE", "AbortGate", "GateWatch", "load_gate"]
+__all__ = ["GATE_FILE", "AbortGate", "GateWatch", "load_gate", "steps_ok"]
 
 #: the gate's arrays in a policy or training folder
 GATE_FILE = "gate.npz"
+
+
+def steps_ok(steps) -> bool:
+    """The rule for a gate's ``steps``: a non-empty increasing sequence of integers >= 0."""
+    s = tuple(steps)
+    return (bool(s) and all(isinstance(k, (int, np.integer)) and not isinstance(k, bool) for k in s)
+            and s[0] >= 0 and all(b > a for a, b in zip(s, s[1:])))
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,9 +67,9 @@ class AbortGate:
     layers: tuple
 
     def __post_init__(self):
-        steps = tuple(int(k) for k in self.steps)
-        if not steps or steps[0] < 0 or any(b <= a for a, b in zip(steps, steps[1:])):
+        if not steps_ok(self.steps):
             raise YarnEnvError(f"gate steps {list(self.steps)}: expected increasing control steps >= 0")
+        steps = tuple(int(k) for k in self.steps)
         if not 0.0 <= float(self.threshold) < 1.0:
             raise YarnEnvError(f"gate threshold {self.threshold}: expected a probability in [0, 1)")
         if not self.layers or np.shape(self.layers[-1][0])[0] != 1:
