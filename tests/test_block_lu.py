@@ -3,7 +3,8 @@ import numpy as np
 import pytest
 
 from yarn_env.linalg.banded import BandMatrix
-from yarn_env.linalg.block_lu import Factors, block_lu_factor, factor, node_blocks, solve
+from yarn_env.linalg.block_lu import (FIXED_BLOCK, Factors, block_lu_factor, block_lu_solve,
+                                      factor, node_blocks, solve)
 
 
 def _band(A, half):
@@ -54,6 +55,30 @@ def test_block_lu_solves_chain_matrices(n_nodes, prescribed):
     np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=0, atol=1e-11)
     solve(fac, b, b)  # in place
     np.testing.assert_allclose(b, x, rtol=0, atol=0)
+
+
+def test_fixed_block_size_is_the_general_elimination_bit_for_bit():
+    """Blocks of the cable's 6 coordinates: :func:`factor` and :func:`solve` take the path
+    with the block size compiled as a constant; it gives the factors and the solution of the
+    general path exactly (the same operations in the same order), and solves the matrix."""
+    rng = np.random.default_rng(11)
+    n_nodes = 9
+    fi = np.arange(6 * n_nodes, dtype=np.int64)
+    A, bo = _chain_matrix(rng, fi, n_nodes, diag=rng.uniform(1e-3, 3.0, 6 * n_nodes) + 3.0)
+    B = _band(A, half=11)
+    fast = Factors(fi, n_nodes).arrays
+    assert fast[1].shape[1] == FIXED_BLOCK and np.all(np.diff(bo) == FIXED_BLOCK)
+    general = tuple(a.copy() for a in fast)
+    assert factor(B.ab, B.kl, B.ku, fast)
+    assert block_lu_factor(B.ab, B.kl, B.ku, *general, 0) >= 1e-8
+    for a, g in zip(fast, general):
+        assert np.array_equal(a, g)
+    b = rng.normal(size=A.shape[0])
+    x, y = np.empty_like(b), np.empty_like(b)
+    solve(fast, b, x)
+    block_lu_solve(*general, b, y, 0)
+    assert np.array_equal(x, y)
+    np.testing.assert_allclose(x, np.linalg.solve(A, b), rtol=0, atol=1e-11)
 
 
 def test_singular_block_is_refused():

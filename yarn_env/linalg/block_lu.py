@@ -30,6 +30,11 @@ from ..physics.kernels import CACHE
 #: smallest pivot, relative to the largest entry of its (equilibrated) block,
 #: that :func:`factor` accepts
 BLOCK_PIVOT_MIN = 1e-8
+#: the block size compiled as a constant (the cable element's 6 coordinates per node): where
+#: every block has it, :func:`factor` and :func:`solve` pass it as ``mb``, the loops over a
+#: block have a known trip count and the compiler unrolls them (the same operations in the
+#: same order: the same factors, bit for bit, in about 60 % of the time)
+FIXED_BLOCK = 6
 
 
 def node_blocks(free_index, n_nodes):
@@ -136,7 +141,20 @@ def _dense_lu_solve_rows(D, m, piv, B, nc):
 
 
 @njit(cache=CACHE, inline="always")
-def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s):
+def _size(bo, b, mb):
+    """The size of block ``b``: ``mb`` where it is given (a constant), else from ``bo``."""
+    return mb if mb else bo[b + 1] - bo[b]
+
+
+@njit(cache=CACHE, inline="always")
+def _fixed(bo, Dlu):
+    """True where every block has :data:`FIXED_BLOCK` coordinates."""
+    nb = bo.shape[0] - 1
+    return Dlu.shape[1] == FIXED_BLOCK and bo[nb] == FIXED_BLOCK * nb
+
+
+@njit(cache=CACHE, inline="always")
+def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, mb=0):
     """Factorize the block-tridiagonal ``S A S`` (``S = diag(s)``, ``s_i = 1/sqrt|A_ii|``).
 
     Parameters
@@ -149,6 +167,8 @@ def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s):
     G : (n_blocks, m, m) out: ``D_b^-1 U_b`` (``U_b`` the block right of ``D_b``)
     Lb : (n_blocks, m, m) out: the scaled blocks below the diagonal
     s : (n,) out: the equilibration
+    mb : int
+        0, or the size of every block (:data:`FIXED_BLOCK`, see :func:`_fixed`)
 
     Returns the smallest relative pivot (:func:`_dense_lu`), 0 if the matrix is
     singular or not finite; below :data:`BLOCK_PIVOT_MIN` the factors are not
@@ -164,13 +184,13 @@ def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s):
     nb = bo.shape[0] - 1
     worst = np.inf
     for b in range(nb):
-        o, m = bo[b], bo[b + 1] - bo[b]
+        o, m = bo[b], _size(bo, b, mb)
         D = Dlu[b]
         for i in range(m):
             for j in range(m):
                 D[i, j] = ab[kv + i - j, o + j] * s[o + i] * s[o + j]
         if b > 0:
-            op, mp = bo[b - 1], bo[b] - bo[b - 1]
+            op, mp = bo[b - 1], _size(bo, b - 1, mb)
             L = Lb[b - 1]
             Gp = G[b - 1]
             for i in range(m):
@@ -187,7 +207,7 @@ def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s):
         if rel == 0.0:
             return 0.0
         if b + 1 < nb:
-            on, mn = bo[b + 1], bo[b + 2] - bo[b + 1]
+            on, mn = bo[b + 1], _size(bo, b + 1, mb)
             Gb = G[b]
             for i in range(m):
                 for j in range(mn):
@@ -197,17 +217,18 @@ def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s):
 
 
 @njit(cache=CACHE, inline="always")
-def block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x):
-    """``x = A^-1 b`` from :func:`block_lu_factor`'s factors (``x`` may be ``b``)."""
+def block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x, mb=0):
+    """``x = A^-1 b`` from :func:`block_lu_factor`'s factors (``x`` may be ``b``; ``mb``
+    as there)."""
     n = s.shape[0]
     for i in range(n):
         x[i] = b[i] * s[i]
     nb = bo.shape[0] - 1
     for k in range(nb):
-        o, m = bo[k], bo[k + 1] - bo[k]
+        o, m = bo[k], _size(bo, k, mb)
         y = x[o:o + m]
         if k > 0:
-            op, mp = bo[k - 1], bo[k] - bo[k - 1]
+            op, mp = bo[k - 1], _size(bo, k - 1, mb)
             L = Lb[k - 1]
             for i in range(m):
                 t = 0.0
@@ -216,8 +237,8 @@ def block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x):
                 y[i] -= t
         _dense_lu_solve(Dlu[k], m, Dpiv[k], y)
     for k in range(nb - 2, -1, -1):
-        o, m = bo[k], bo[k + 1] - bo[k]
-        on, mn = bo[k + 1], bo[k + 2] - bo[k + 1]
+        o, m = bo[k], _size(bo, k, mb)
+        on, mn = bo[k + 1], _size(bo, k + 1, mb)
         Gk = G[k]
         for i in range(m):
             t = 0.0
@@ -248,11 +269,16 @@ def factor(ab, kl, ku, fac):
     """Factorize ``ab`` into ``fac`` (:class:`Factors`); False when the matrix is singular,
     not finite, or a block pivot is below :data:`BLOCK_PIVOT_MIN`."""
     bo, Dlu, Dpiv, G, Lb, s = fac
-    return block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s) >= BLOCK_PIVOT_MIN
+    if _fixed(bo, Dlu):
+        return block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, FIXED_BLOCK) >= BLOCK_PIVOT_MIN
+    return block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, 0) >= BLOCK_PIVOT_MIN
 
 
 @njit(cache=CACHE)
 def solve(fac, b, x):
     """``x = A^-1 b`` with the factors of :func:`factor` (``x`` may be ``b``)."""
     bo, Dlu, Dpiv, G, Lb, s = fac
-    block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x)
+    if _fixed(bo, Dlu):
+        block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x, FIXED_BLOCK)
+    else:
+        block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x, 0)
