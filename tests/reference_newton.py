@@ -236,7 +236,8 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
 
         The Jacobian is rebuilt at the current iterate after a limited
         correction and whenever the one in hand contracts the corrections too
-        slowly (:meth:`_slow`): Newton is full where the step is hard and
+        slowly (:meth:`_slow`), unless the correction in hand ends the iteration
+        (:meth:`_converged`): Newton is full where the step is hard and
         modified where it is easy. A correction larger than ``max_correction``
         is limited (:meth:`_limit`). The iterate has converged when a
         correction is at most ``newton_tol`` [m, -]. Neither the residual nor a
@@ -262,7 +263,8 @@ class ReferenceGeneralizedAlpha(GeneralizedAlpha):
             r = system.residual(x)
             if not limited:
                 dx_new, corr_new = self._correction(system, r)
-            if limited or self._slow(corr_new, corr, self.max_iter - it):
+            if limited or (self._slow(corr_new, corr, self.max_iter - it)
+                           and not self._converged(corr_new, corr)):
                 self._refresh(model, system, x, h)
                 dx_new, corr_new = self._correction(system, r)
             dx, corr = dx_new, corr_new

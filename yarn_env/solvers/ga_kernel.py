@@ -159,7 +159,8 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
                 stats[1] = corr_new
                 return 0
             theta = corr_new / corr
-            slow = theta > theta_refresh or corr_new * theta ** (max_iter - it) > tol
+            slow = ((theta > theta_refresh or corr_new * theta ** (max_iter - it) > tol)
+                    and not _converged(corr_new, corr, tol))
         if slow:
             if not _refresh(x, free, q, v, q_base, v_base, cq, cv, data, mass_ab, ab, kl, ku,
                             free_index, fac, ke_all, ke):

@@ -28,7 +28,10 @@ band LU, as the reference the tests compare it with):
 - the Jacobian is rebuilt at the current iterate whenever the one in hand
   contracts the corrections too slowly (full Newton where the step is hard,
   modified Newton where it is easy), and it may serve several steps
-  (``jacobian_reuse``);
+  (``jacobian_reuse``); not where the correction in hand already ends the
+  iteration (a correction that no longer halves within ``10 newton_tol``, the
+  rounding floor below): under random actions that saves one matrix in 13, with
+  the same corrections;
 - the geometric parts of the Newton matrices (the axial force times the second
   derivative of the strain) take the stresses as iterates of their own, the
   mixed integration point Newton of Magisano, Leonetti & Garcea (2017): they start
