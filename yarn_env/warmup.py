@@ -12,7 +12,8 @@ who compiles them.
 
 :func:`start` is called by :func:`~yarn_env.simulate.simulate` and by the env's constructor;
 it starts the child at most once per process, only when caching is on, the cache holds no
-block LU (a cold cache), a CPU is spare (the load average is at least one below the CPUs),
+block LU (a cold cache), a CPU is spare (:func:`_spare_cpus`: the CPUs busy in the last
+0.1 s, from ``/proc/stat``, at least half a CPU below the CPUs less this process's own),
 and no other warm-up holds the lock file in the cache directory. ``YARN_ENV_WARMUP=0``
 turns it off, ``YARN_ENV_WARMUP=1`` starts it without a spare CPU.
 """
@@ -110,17 +111,47 @@ def _cache_dir() -> str | None:
         return None
 
 
+#: how long :func:`_spare_cpus` watches the machine's CPU counters [s]
+SAMPLE_S = 0.1
+
+
+def _busy_cpus(sample_s: float = SAMPLE_S) -> float | None:
+    """CPUs busy now, in other processes: the non-idle share of the machine's CPU time in
+    ``/proc/stat`` over ``sample_s`` (this process sleeps meanwhile) times the CPUs; None
+    where there is no ``/proc/stat``."""
+    def ticks():
+        with open("/proc/stat") as f:
+            fields = [float(x) for x in f.readline().split()[1:]]
+        return sum(fields[:8]), fields[3] + fields[4]   # all but guest time; idle + iowait
+    try:
+        total0, idle0 = ticks()
+        time.sleep(sample_s)
+        total1, idle1 = ticks()
+    except (OSError, ValueError, IndexError):
+        return None
+    if total1 <= total0:
+        return None
+    cpus = os.cpu_count() or 1
+    return cpus * (1.0 - (idle1 - idle0) / (total1 - total0))
+
+
 def _spare_cpus() -> float:
-    """CPUs this process may use less the one-minute load average: on a machine without a
-    spare CPU the two compilations would only take turns."""
+    """CPUs this process may use less the one it runs on and those busy now: on a machine
+    without a spare CPU the two compilations would only take turns. Measured over
+    :data:`SAMPLE_S` from the CPU counters (:func:`_busy_cpus`); where there are none, the
+    one-minute load average stands for the busy CPUs (and lags: right after other work it
+    still counts it)."""
     try:
         cpus = len(os.sched_getaffinity(0))
     except AttributeError:
         cpus = os.cpu_count() or 1
-    try:
-        return cpus - os.getloadavg()[0]
-    except OSError:
-        return cpus - 1.0
+    busy = _busy_cpus()
+    if busy is None:
+        try:
+            busy = os.getloadavg()[0]
+        except OSError:
+            busy = 1.0
+    return cpus - 1.0 - busy
 
 
 def start() -> subprocess.Popen | None:
@@ -131,10 +162,10 @@ def start() -> subprocess.Popen | None:
     if _started or mode == "0":
         return None
     _started = True
-    if mode != "1" and _spare_cpus() < 1.0:
-        return None
     where = _cache_dir()
     if where is None:
+        return None
+    if mode != "1" and _spare_cpus() < 0.5:
         return None
     lock = os.path.join(where, _LOCK_NAME)
     try:
