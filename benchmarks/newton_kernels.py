@@ -11,7 +11,9 @@ overrides: ``paper_piecing``, 8 cable elements) at the state after 40 uniform ra
 - the compiled parts of the force: the cable's joint elastic and Kelvin-Voigt pass
   (``cable_kernels.viscoelastic_force``) and the drag (``drag_kernels.drag_force``);
 - the joint part's Newton element matrices (``cable_kernels.viscoelastic_tangents``);
-- the block LU of the band Newton matrix and one solve (``linalg.block_lu``);
+- the block LU of the band Newton matrix and one solve (``linalg.block_lu``), each also
+  through its general path (``mb = 0``: the block size read at run time, not compiled as
+  :data:`~yarn_env.linalg.block_lu.FIXED_BLOCK`), the baseline of the fixed-size path;
 - the model's whole force and Newton matrix (``Model.force``, ``Model.newton_matrix``:
   all terms in one compiled call each, plus the Python call around it).
 
@@ -80,7 +82,10 @@ def main(argv=None):
                                                                 el.EI, kv.etaA, kv.etaI,
                                                                 kv.delta2, cq, cv, ke, nm),
         "block LU factor": lambda: block_lu.factor(ab, band.kl, band.ku, fac),
+        "  general block size (mb = 0)": lambda: block_lu.block_lu_factor(ab, band.kl, band.ku,
+                                                                         *fac[:6], 0),
         "block LU solve": lambda: block_lu.solve(fac, b, x),
+        "  general block size (mb = 0) ": lambda: block_lu.block_lu_solve(*fac[:6], b, x, 0),
         "Model.force (all terms)": lambda: model.force(q, v, 0.0, out),
         "Model.newton_matrix (all terms)": lambda: model.newton_matrix(band, q, v, 0.0, 1.0,
                                                                        cq, cv),

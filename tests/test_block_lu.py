@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from yarn_env.linalg.banded import BandMatrix
-from yarn_env.linalg.block_lu import (FIXED_BLOCK, Factors, block_lu_factor, block_lu_solve,
-                                      factor, node_blocks, solve)
+from yarn_env.linalg.block_lu import (FIXED_BLOCK, FIXED_LAYOUT, Factors, block_lu_factor,
+                                      block_lu_solve, factor, node_blocks, solve)
 
 
 def _band(A, half):
@@ -68,7 +68,8 @@ def test_fixed_block_size_is_the_general_elimination_bit_for_bit():
     B = _band(A, half=11)
     fast = Factors(fi, n_nodes).arrays
     assert fast[1].shape[1] == FIXED_BLOCK and np.all(np.diff(bo) == FIXED_BLOCK)
-    general = tuple(a.copy() for a in fast)
+    assert fast[6].dtype == FIXED_LAYOUT
+    general = tuple(a.copy() for a in fast[:6])
     assert factor(B.ab, B.kl, B.ku, fast)
     assert block_lu_factor(B.ab, B.kl, B.ku, *general, 0) >= 1e-8
     for a, g in zip(fast, general):

@@ -22,7 +22,8 @@ and is equilibrated symmetrically first, as
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 from ..physics.kernels import CACHE
 
@@ -35,6 +36,10 @@ BLOCK_PIVOT_MIN = 1e-8
 #: block have a known trip count and the compiler unrolls them (the same operations in the
 #: same order: the same factors, bit for bit, in about 60 % of the time)
 FIXED_BLOCK = 6
+#: the dtype of the :class:`Factors` layout marker: every block of :data:`FIXED_BLOCK`
+#: coordinates, or any sizes. The layout is part of the tuple's type, so a kernel is compiled
+#: for the one its model has (the unrolled path costs a few seconds of compilation)
+FIXED_LAYOUT, GENERAL_LAYOUT = np.uint8, np.int8
 
 
 def node_blocks(free_index, n_nodes):
@@ -146,11 +151,19 @@ def _size(bo, b, mb):
     return mb if mb else bo[b + 1] - bo[b]
 
 
-@njit(cache=CACHE, inline="always")
-def _fixed(bo, Dlu):
-    """True where every block has :data:`FIXED_BLOCK` coordinates."""
-    nb = bo.shape[0] - 1
-    return Dlu.shape[1] == FIXED_BLOCK and bo[nb] == FIXED_BLOCK * nb
+def _block_size(layout):
+    """``mb`` of :func:`block_lu_factor` for a :class:`Factors` layout marker (compiled code
+    only: :data:`FIXED_BLOCK` or 0, a constant at compile time)."""
+    raise NotImplementedError
+
+
+@overload(_block_size, inline="always")
+def _block_size_impl(layout):
+    if not isinstance(layout, types.Array):
+        return None
+    if layout.dtype == types.uint8:
+        return lambda layout: FIXED_BLOCK
+    return lambda layout: 0
 
 
 @njit(cache=CACHE, inline="always")
@@ -168,7 +181,8 @@ def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, mb=0):
     Lb : (n_blocks, m, m) out: the scaled blocks below the diagonal
     s : (n,) out: the equilibration
     mb : int
-        0, or the size of every block (:data:`FIXED_BLOCK`, see :func:`_fixed`)
+        0, or the size of every block (:data:`FIXED_BLOCK`, from the :class:`Factors`
+        layout marker)
 
     Returns the smallest relative pivot (:func:`_dense_lu`), 0 if the matrix is
     singular or not finite; below :data:`BLOCK_PIVOT_MIN` the factors are not
@@ -253,32 +267,33 @@ class Factors:
     """Work arrays of :func:`factor` / :func:`solve` for a matrix on ``free_index``.
 
     ``arrays`` is the tuple the kernels take: ``(bo, Dlu, Dpiv, G, Lb, s)`` of
-    :func:`block_lu_factor`.
+    :func:`block_lu_factor` and the layout marker ``(0,)``, of dtype :data:`FIXED_LAYOUT`
+    where every block has :data:`FIXED_BLOCK` coordinates, else :data:`GENERAL_LAYOUT`.
     """
 
     def __init__(self, free_index, n_nodes):
         bo = node_blocks(free_index, n_nodes)
         nb = bo.size - 1
-        m = int(np.diff(bo).max())
+        sizes = np.diff(bo)
+        m = int(sizes.max())
+        fixed = bool(np.all(sizes == FIXED_BLOCK))
         self.arrays = (bo, np.zeros((nb, m, m)), np.zeros((nb, m), dtype=np.int64),
-                       np.zeros((nb, m, m)), np.zeros((nb, m, m)), np.ones(int(bo[-1])))
+                       np.zeros((nb, m, m)), np.zeros((nb, m, m)), np.ones(int(bo[-1])),
+                       np.zeros(0, dtype=FIXED_LAYOUT if fixed else GENERAL_LAYOUT))
 
 
 @njit(cache=CACHE)
 def factor(ab, kl, ku, fac):
     """Factorize ``ab`` into ``fac`` (:class:`Factors`); False when the matrix is singular,
     not finite, or a block pivot is below :data:`BLOCK_PIVOT_MIN`."""
-    bo, Dlu, Dpiv, G, Lb, s = fac
-    if _fixed(bo, Dlu):
-        return block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, FIXED_BLOCK) >= BLOCK_PIVOT_MIN
-    return block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, 0) >= BLOCK_PIVOT_MIN
+    bo, Dlu, Dpiv, G, Lb, s, layout = fac
+    mb = _block_size(layout)
+    return block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, mb) >= BLOCK_PIVOT_MIN
 
 
 @njit(cache=CACHE)
 def solve(fac, b, x):
     """``x = A^-1 b`` with the factors of :func:`factor` (``x`` may be ``b``)."""
-    bo, Dlu, Dpiv, G, Lb, s = fac
-    if _fixed(bo, Dlu):
-        block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x, FIXED_BLOCK)
-    else:
-        block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x, 0)
+    bo, Dlu, Dpiv, G, Lb, s, layout = fac
+    mb = _block_size(layout)
+    block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x, mb)
