@@ -24,7 +24,9 @@ GIL (:func:`yarn_env.solvers.ga_advance.ga_advance` and the contact check
 :func:`yarn_env.piecing.contact_kernels.check_intervals`, timed by each
 thread's CPU clock around the calls) for the largest N on one thread, and the
 speed-up on 2 threads that Amdahl's law allows with the rest serial: a measure
-that the machine's load does not change.
+that the machine's load does not change. And the cost of batching one step's
+infos per env, :func:`yarn_env.piecing.vector_env.add_info` against gymnasium's
+``VectorEnv._add_info`` (the rule it follows) in the same process.
 """
 from __future__ import annotations
 
@@ -163,6 +165,40 @@ def main(argv=None) -> None:
     print(f"N = {n}, 1 thread: {share['cpu_s']:.2f} s CPU, of it GIL-free compiled calls {free:.0%} "
           f"(ga_advance {share['ga_advance']:.2f} s, check_intervals {share['check_intervals']:.2f} s): "
           f"at most {1 / ((1 - free) + free / 2):.2f} x on 2 threads (Amdahl)")
+    info_us, gym_us = info_cost(n, args.scene)
+    print(f"N = {n}: batching one step's infos {info_us:.1f} us per env (vector_env.add_info) "
+          f"against {gym_us:.1f} us by gymnasium's VectorEnv._add_info ({gym_us / info_us:.2f} x)")
+
+
+def info_cost(n, scene, repeat=200):
+    """Per env [us]: :func:`yarn_env.piecing.vector_env.add_info` and gymnasium's
+    ``VectorEnv._add_info`` on the infos of one step of ``n`` envs (the best of 5 rounds)."""
+    from gymnasium.vector import VectorEnv
+
+    from yarn_env.piecing.vector_env import add_info
+    envs = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", scene=scene)
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    infos = envs.step_each(list(range(n)), rng.uniform(-1, 1, (n, 3)))[4]
+    envs.close()
+
+    class _Gym(VectorEnv):
+        num_envs = n
+
+    gym_env = _Gym()
+
+    def best(fn):
+        out = []
+        for _ in range(5):
+            start = time.perf_counter()
+            for _ in range(repeat):
+                vector = {}
+                for i, info in enumerate(infos):
+                    vector = fn(vector, info, i)
+            out.append((time.perf_counter() - start) / repeat / n * 1e6)
+        return min(out)
+
+    return best(lambda v, info, i: add_info(v, info, i, n)), best(gym_env._add_info)
 
 
 if __name__ == "__main__":

@@ -197,3 +197,36 @@ def test_call_get_set_attr_and_rgb_frames():
     frames = envs.render()
     assert len(frames) == 2 and frames[0].shape == (480, 960, 3) and frames[0].dtype == np.uint8
     envs.close()
+
+
+def test_add_info_is_gymnasiums_rule_with_contact_as_objects():
+    """:func:`vector_env.add_info` builds the dicts of gymnasium's ``VectorEnv._add_info``
+    (numbers, None after a number, arrays, strings, lists, nested dicts, keys missing in some
+    envs, ``final_obs``), and batches ``contact`` as objects at every level."""
+    rng = np.random.default_rng(3)
+    infos = []
+    for i in range(5):
+        info = {"t": 0.01 * i, "steps": i, "ok": bool(i % 2), "x": np.float32(i),
+                "eye": None if i == 2 else float(i), "reason": f"r{i}", "w": [i] * (i % 3),
+                "terms": {"a": float(i), "b": {"c": i}}, "obs": rng.normal(size=3)}
+        if i % 2:
+            info["final_obs"] = rng.normal(size=2)
+            info["late"] = i
+        infos.append(info)
+
+    class _Gym(VectorEnv):
+        num_envs = 5
+
+    expected = {}
+    got = {}
+    for i, info in enumerate(infos):
+        expected = _Gym()._add_info(expected, info, i)
+        got = vector_env.add_info(got, info, i, 5)
+    _same(got, expected)
+    assert np.isnan(got["eye"][2]) and got["_late"].tolist() == [False, True, False, True, False]
+    out = {}
+    for i, contact in enumerate([None, {"part": "eye", "t": 0.1}, None]):
+        out = vector_env.add_info(out, {"final_info": {"contact": contact}}, i, 3)
+    contacts = out["final_info"]["contact"]
+    assert contacts.dtype == object and contacts[1] == {"part": "eye", "t": 0.1}
+    assert contacts[0] is None and out["final_info"]["_contact"].all()

@@ -25,10 +25,11 @@ which returns its reset observation, reward 0 and ``False`` flags and ignores
 its action), ``SAME_STEP`` (reset in the step that ends it; ``info["final_obs"]``
 and ``info["final_info"]`` hold the last observation and info) or
 ``DISABLED`` (the caller resets with ``options={"reset_mask": mask}``).
-``info`` is a dict of arrays with ``_key`` masks (:meth:`VectorEnv._add_info`),
-except ``info["contact"]``: an object array of N ``None`` or ``{"part", "t", "point"}``
-(:data:`OBJECT_INFO_KEYS`; gymnasium's rule would batch a dict into a dict of
-arrays and fails where one env has touched the hook and another has not).
+``info`` is a dict of arrays with ``_key`` masks (:func:`add_info`, the rule of
+:meth:`VectorEnv._add_info`), except ``info["contact"]``: an object array of N ``None`` or
+``{"part", "t", "point"}`` (:data:`OBJECT_INFO_KEYS`, also in ``final_info``; gymnasium's
+rule would batch a dict into a dict of arrays and fails where one env has touched the hook
+and another has not).
 
 ``max_episode_steps`` (``gymnasium.make_vec`` passes the registered 40) truncates
 an episode after that many steps, as the ``TimeLimit`` that ``gymnasium.make``
@@ -49,7 +50,7 @@ from gymnasium.vector.utils import batch_space
 from .advance_pool import AdvancePool, check_threads
 from .env import YarnPiecingEnv
 
-__all__ = ["OBJECT_INFO_KEYS", "YarnPiecingVectorEnv", "advance_all"]
+__all__ = ["OBJECT_INFO_KEYS", "YarnPiecingVectorEnv", "add_info", "advance_all"]
 
 #: info keys whose value is None in some envs and a dict in others: batched as an
 #: object array (N,) of the values, with their ``_key`` mask
@@ -75,6 +76,45 @@ def advance_all(envs: Sequence[YarnPiecingEnv], t_targets: Sequence[float],
     if pool is None:
         return [job() for job in jobs]
     return pool.run(jobs, serial=[not env.integrator.releases_gil(env.model) for env in envs])
+
+
+def add_info(vector_infos: dict, env_info: dict, env_num: int, num_envs: int) -> dict:
+    """Add env ``env_num``'s ``env_info`` into ``vector_infos`` (in place; returned) by the rule
+    of :meth:`gymnasium.vector.VectorEnv._add_info`: each value into an array ``(num_envs,
+    ...)`` whose type the first env to have the key sets (a number's own dtype, an array's
+    dtype and shape, else objects), a dict into a dict of its own, ``final_obs`` into objects,
+    and the mask ``_key (num_envs,)`` bool of the envs that have the key; except that
+    :data:`OBJECT_INFO_KEYS` are objects at every level (``final_info`` included).
+
+    The same dicts as gymnasium's method, in about half its time (which builds a new
+    mask array for every key of every env, kept or not): called for every env at every step.
+    """
+    for key, value in env_info.items():
+        array = vector_infos.get(key)
+        if key == "final_obs" or key in OBJECT_INFO_KEYS:
+            if array is None:
+                array = np.full(num_envs, None, dtype=object)
+            array[env_num] = value
+        elif isinstance(value, dict):
+            array = add_info({} if array is None else array, value, env_num, num_envs)
+        else:
+            if array is None:
+                kind = type(value)
+                if kind in (int, float, bool) or issubclass(kind, np.number):
+                    array = np.zeros(num_envs, dtype=kind)
+                elif isinstance(value, np.ndarray):
+                    array = np.zeros((num_envs, *value.shape), dtype=value.dtype)
+                else:
+                    array = np.full(num_envs, None, dtype=object)
+            array[env_num] = value
+        mask_key = "_" + key
+        mask = vector_infos.get(mask_key)
+        if mask is None:
+            mask = np.zeros(num_envs, dtype=np.bool_)
+        mask[env_num] = True
+        vector_infos[key] = array
+        vector_infos[mask_key] = mask
+    return vector_infos
 
 
 def _check_num_envs(num_envs) -> int:
@@ -297,16 +337,7 @@ class YarnPiecingVectorEnv(VectorEnv):
     def _add_info(self, vector_infos: dict, env_info: dict, env_num: int) -> dict:
         """Gymnasium's batching of env ``env_num``'s info into ``vector_infos``, with
         :data:`OBJECT_INFO_KEYS` as object arrays (module docstring)."""
-        plain = {k: v for k, v in env_info.items() if k not in OBJECT_INFO_KEYS}
-        vector_infos = VectorEnv._add_info(self, vector_infos, plain, env_num)
-        for key in OBJECT_INFO_KEYS:
-            if key in env_info:
-                if key not in vector_infos:
-                    vector_infos[key] = np.full(self.num_envs, None, dtype=object)
-                    vector_infos[f"_{key}"] = np.zeros(self.num_envs, dtype=np.bool_)
-                vector_infos[key][env_num] = env_info[key]
-                vector_infos[f"_{key}"][env_num] = True
-        return vector_infos
+        return add_info(vector_infos, env_info, env_num, self.num_envs)
 
     def _out(self) -> np.ndarray:
         return self._observations.copy() if self.copy else self._observations
