@@ -28,6 +28,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
+from .piecing.advance_pool import usable_cores
+
 log = logging.getLogger(__name__)
 
 #: the environment variable that turns the warm-up off (``0``) or on without a spare CPU (``1``)
@@ -141,17 +143,13 @@ def _spare_cpus() -> float:
     :data:`SAMPLE_S` from the CPU counters (:func:`_busy_cpus`); where there are none, the
     one-minute load average stands for the busy CPUs (and lags: right after other work it
     still counts it)."""
-    try:
-        cpus = len(os.sched_getaffinity(0))
-    except AttributeError:
-        cpus = os.cpu_count() or 1
     busy = _busy_cpus()
     if busy is None:
         try:
             busy = os.getloadavg()[0]
         except OSError:
             busy = 1.0
-    return cpus - 1.0 - busy
+    return usable_cores() - 1.0 - busy
 
 
 def start() -> subprocess.Popen | None:

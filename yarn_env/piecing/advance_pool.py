@@ -27,16 +27,20 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Callable, Sequence
 
-__all__ = ["AdvancePool", "default_threads", "check_threads"]
+__all__ = ["AdvancePool", "default_threads", "check_threads", "usable_cores"]
+
+
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity; the machine's where there is none)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
 
 
 def default_threads(n_jobs: int) -> int:
     """``min(n_jobs, cores this process may run on)`` (at least 1)."""
-    try:
-        cores = len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        cores = os.cpu_count() or 1
-    return max(1, min(int(n_jobs), cores))
+    return max(1, min(int(n_jobs), usable_cores()))
 
 
 def check_threads(threads, n_jobs: int) -> int:
