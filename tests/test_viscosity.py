@@ -106,9 +106,9 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
                  "_viscoelastic_tangents"):
         monkeypatch.setattr(ve, name, boom)
 
-    for name in ("kv_force", "kv_jacobian", "fibre_force", "fibre_tangent"):
+    for name in ("kv_force", "kv_jacobian", "fibre_force", "fibre_tangent", "_fibre_force",
+                 "_fibre_tangent"):
         monkeypatch.setattr(k, name, boom)
-        monkeypatch.setattr(k, "_" + name, boom)
     for name in dir(dk):
         if callable(getattr(dk, name)) and not name.startswith("__") and name != "njit":
             monkeypatch.setattr(dk, name, boom)

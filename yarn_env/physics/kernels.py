@@ -287,8 +287,13 @@ def fibre_strain(q, n_el, sx, out):
 
 
 @njit(**INNER)
-def _kv_force(q, v, n_el, sx, w, eta, out):
-    """Kelvin-Voigt fibre force: stress ``eta * de11/dt``, ``Q_k -= w sigma J1 s1k``."""
+def _fibre_force(q, v, n_el, sx, w, k_mod, b, eta, out):
+    """Add the force of a fibre stress ``sigma`` at every point: ``Q_k -= w sigma J1 s1k``.
+
+    ``sigma = k_mod e11 + b[point]`` (``k_mod`` [Pa], ``b (n_el * n_gp,)`` [Pa]; ``eta``
+    unused), or with ``b`` None the Kelvin-Voigt stress ``eta de11/dt`` (``eta`` [Pa s];
+    ``k_mod`` unused). Which one is fixed when the kernel is compiled.
+    """
     J1 = np.empty(3)
     V1 = np.empty(3)
     ng = sx.shape[0]
@@ -299,27 +304,26 @@ def _kv_force(q, v, n_el, sx, w, eta, out):
         for g in range(ng):
             sxg = sx[g]
             _rx(q, base, sxg, J1)
-            _rx(v, base, sxg, V1)
-            sig = eta * (J1[0] * V1[0] + J1[1] * V1[1] + J1[2] * V1[2]) * w[g]
+            if b is None:
+                _rx(v, base, sxg, V1)
+                sig = eta * (J1[0] * V1[0] + J1[1] * V1[1] + J1[2] * V1[2]) * w[g]
+            else:
+                e11 = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
+                sig = (k_mod * e11 + b[e * ng + g]) * w[g]
             for k in range(nk):
                 c = sig * sxg[k]
                 for a in range(3):
                     out[base + 3 * k + a] -= c * J1[a]
 
 
-@njit(cache=CACHE)
-def kv_force(q, v, n_el, sx, w, eta, out):
-    """:func:`_kv_force` for Python callers."""
-    _kv_force(q, v, n_el, sx, w, eta, out)
-
-
 @njit(**INNER)
-def _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
-    """Add ``cq K + cv C`` of the Kelvin-Voigt fibre force into band ``ab``.
+def _fibre_tangent(q, v, n_el, sx, w, k_mod, b, eta, cq, cv, free_index, ab, off, ke):
+    """Add ``cq K + cv C`` of :func:`_fibre_force` (same arguments) into band ``ab``.
 
-    ``C_kl = w eta s1k s1l J1 J1^T`` and ``K_kl = w eta s1k s1l (J1 V1^T + e11_dot I)``.
-    The weight ``s1k s1l`` is symmetric in ``k, l``, so block ``(l, k)`` equals
-    block ``(k, l)`` (not its transpose) and only ``k <= l`` is summed.
+    Elastic: ``K_kl = w s1k s1l (k_mod J1 J1^T + sigma I)``, ``C = 0``. Kelvin-Voigt:
+    ``C_kl = w eta s1k s1l J1 J1^T`` and ``K_kl = w eta s1k s1l (J1 V1^T + e11_dot I)``;
+    the weight ``s1k s1l`` is symmetric in ``k, l``, so block ``(l, k)`` equals block
+    ``(k, l)`` (not its transpose) and only ``k <= l`` is summed.
     """
     J1 = np.empty(3)
     V1 = np.empty(3)
@@ -333,89 +337,62 @@ def _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
         for g in range(ng):
             sxg = sx[g]
             _rx(q, base, sxg, J1)
-            _rx(v, base, sxg, V1)
-            rate = J1[0] * V1[0] + J1[1] * V1[1] + J1[2] * V1[2]
-            for a in range(3):
-                for b in range(3):
-                    A[3 * a + b] = cv * J1[a] * J1[b] + cq * J1[a] * V1[b]
-                A[4 * a] += cq * rate
-            weg = w[g] * eta
-            for k in range(nk):
-                ck = weg * sxg[k]
-                for l in range(k, nk):
-                    c = ck * sxg[l]
-                    for a in range(3):
-                        for b in range(3):
-                            ke[3 * k + a, 3 * l + b] += c * A[3 * a + b]
-        for k in range(nk):
-            for l in range(k + 1, nk):
+            if b is None:
+                _rx(v, base, sxg, V1)
+                rate = J1[0] * V1[0] + J1[1] * V1[1] + J1[2] * V1[2]
                 for a in range(3):
-                    for b in range(3):
-                        ke[3 * l + a, 3 * k + b] = ke[3 * k + a, 3 * l + b]
+                    for bb in range(3):
+                        A[3 * a + bb] = cv * J1[a] * J1[bb] + cq * J1[a] * V1[bb]
+                    A[4 * a] += cq * rate
+                weg = w[g] * eta
+                for k in range(nk):
+                    ck = weg * sxg[k]
+                    for l in range(k, nk):
+                        c = ck * sxg[l]
+                        for a in range(3):
+                            for bb in range(3):
+                                ke[3 * k + a, 3 * l + bb] += c * A[3 * a + bb]
+            else:
+                e11 = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
+                sig = k_mod * e11 + b[e * ng + g]
+                for k in range(nk):
+                    for l in range(nk):
+                        c = cq * w[g] * sxg[k] * sxg[l]
+                        for a in range(3):
+                            for bb in range(3):
+                                ke[3 * k + a, 3 * l + bb] += c * k_mod * J1[a] * J1[bb]
+                            ke[3 * k + a, 3 * l + a] += c * sig
+        if b is None:
+            for k in range(nk):
+                for l in range(k + 1, nk):
+                    for a in range(3):
+                        for bb in range(3):
+                            ke[3 * l + a, 3 * k + bb] = ke[3 * k + a, 3 * l + bb]
         scatter_band(ke, free_index, base, 1.0, ab, off)
+
+
+@njit(cache=CACHE)
+def kv_force(q, v, n_el, sx, w, eta, out):
+    """Kelvin-Voigt fibre force, stress ``eta de11/dt`` (:func:`_fibre_force`), for Python callers."""
+    _fibre_force(q, v, n_el, sx, w, 0.0, None, eta, out)
 
 
 @njit(cache=CACHE)
 def kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
-    """:func:`_kv_jacobian` for Python callers."""
-    _kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke)
-
-
-@njit(**INNER)
-def _fibre_force(q, n_el, sx, w, k_mod, b, out):
-    """Fibre stress ``sigma = k_mod e11 + b[point]``, ``Q_k -= w sigma J1 s1k``."""
-    J1 = np.empty(3)
-    ng = sx.shape[0]
-    nk = sx.shape[1]
-    stride = 3 * nk // 2
-    for e in range(n_el):
-        base = stride * e
-        for g in range(ng):
-            sxg = sx[g]
-            _rx(q, base, sxg, J1)
-            e11 = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
-            sig = (k_mod * e11 + b[e * ng + g]) * w[g]
-            for k in range(nk):
-                c = sig * sxg[k]
-                for a in range(3):
-                    out[base + 3 * k + a] -= c * J1[a]
+    """:func:`kv_force`'s ``cq K + cv C`` (:func:`_fibre_tangent`), for Python callers."""
+    _fibre_tangent(q, v, n_el, sx, w, 0.0, None, eta, cq, cv, free_index, ab, off, ke)
 
 
 @njit(cache=CACHE)
 def fibre_force(q, n_el, sx, w, k_mod, b, out):
-    """:func:`_fibre_force` for Python callers."""
-    _fibre_force(q, n_el, sx, w, k_mod, b, out)
-
-
-@njit(**INNER)
-def _fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
-    """Add ``cq K`` of :func:`fibre_force`: ``w s1k s1l (k_mod J1 J1^T + sigma I)``."""
-    J1 = np.empty(3)
-    ng = sx.shape[0]
-    nk = sx.shape[1]
-    stride = 3 * nk // 2
-    for e in range(n_el):
-        base = stride * e
-        ke[:, :] = 0.0
-        for g in range(ng):
-            sxg = sx[g]
-            _rx(q, base, sxg, J1)
-            e11 = 0.5 * (J1[0] * J1[0] + J1[1] * J1[1] + J1[2] * J1[2] - 1.0)
-            sig = k_mod * e11 + b[e * ng + g]
-            for k in range(nk):
-                for l in range(nk):
-                    c = cq * w[g] * sxg[k] * sxg[l]
-                    for a in range(3):
-                        for bb in range(3):
-                            ke[3 * k + a, 3 * l + bb] += c * k_mod * J1[a] * J1[bb]
-                        ke[3 * k + a, 3 * l + a] += c * sig
-        scatter_band(ke, free_index, base, 1.0, ab, off)
+    """Fibre stress ``k_mod e11 + b[point]`` (:func:`_fibre_force`), for Python callers."""
+    _fibre_force(q, q, n_el, sx, w, k_mod, b, 0.0, out)
 
 
 @njit(cache=CACHE)
 def fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
-    """:func:`_fibre_tangent` for Python callers."""
-    _fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke)
+    """:func:`fibre_force`'s ``cq K`` (:func:`_fibre_tangent`), for Python callers."""
+    _fibre_tangent(q, q, n_el, sx, w, k_mod, b, 0.0, cq, 0.0, free_index, ab, off, ke)
 
 
 @njit(cache=CACHE)

@@ -47,12 +47,12 @@ class KelvinVoigtData(NamedTuple):
 
 @njit(**INLINE)
 def _kv_force(q, v, n_el, d, out):
-    kernels._kv_force(q, v, n_el, d.sx, d.w, d.eta, out)
+    kernels._fibre_force(q, v, n_el, d.sx, d.w, 0.0, None, d.eta, out)
 
 
 @njit(**INLINE)
 def _kv_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
-    kernels._kv_jacobian(q, v, n_el, d.sx, d.w, d.eta, cq, cv, free_index, ab, off, ke)
+    kernels._fibre_tangent(q, v, n_el, d.sx, d.w, 0.0, None, d.eta, cq, cv, free_index, ab, off, ke)
 
 
 class FibreData(NamedTuple):
@@ -67,13 +67,13 @@ class FibreData(NamedTuple):
 
 @njit(**INLINE)
 def _fibre_force(q, v, n_el, d, out):
-    kernels._fibre_force(q, n_el, d.sx, d.w, d.k, d.b, out)
+    kernels._fibre_force(q, v, n_el, d.sx, d.w, d.k, d.b, 0.0, out)
 
 
 @njit(**INLINE)
 def _fibre_matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
     if cq != 0.0:
-        kernels._fibre_tangent(q, n_el, d.sx, d.w, d.k, d.b, cq, free_index, ab, off, ke)
+        kernels._fibre_tangent(q, v, n_el, d.sx, d.w, d.k, d.b, 0.0, cq, cv, free_index, ab, off, ke)
 
 
 class KelvinVoigtTerm(ForceTerm):
