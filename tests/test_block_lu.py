@@ -138,3 +138,27 @@ def test_newton_matrix_of_a_whipping_yarn():
     ref = band.solve(b)
     res = lambda y: np.max(np.abs(A @ y - b))
     assert res(x) <= 10 * res(ref) + 1e-12
+
+
+def test_nonzeros_matvec_is_the_band_matvec_bit_for_bit():
+    """The mass's nonzeros (``BandMatrix.nonzeros``, the residual's ``M_ff x``) give the band
+    product to the last bit, with its zeros left out (the cable mass at 8 elements: 222 of 972
+    band entries, x, y and z uncoupled)."""
+    from yarn_env.physics.kernels import band_matvec, csr_matvec
+    from yarn_env.physics.model import build_model
+    from yarn_env.scene import load_scene
+    from yarn_env.bundled import bundled_scene
+
+    mass = build_model(load_scene(bundled_scene("paper_piecing"))).mass
+    indptr, indices, values = csr = mass.nonzeros()
+    dense = mass.to_dense()
+    assert values.size == np.count_nonzero(dense) < dense.size
+    assert np.array_equal(dense[np.repeat(np.arange(mass.n), np.diff(indptr)), indices], values)
+    rng = np.random.default_rng(2)
+    for scale in (1.0, 1e6, 1e-9):
+        x = rng.normal(size=mass.n) * scale
+        out_band, out_csr = np.empty(mass.n), np.empty(mass.n)
+        band_matvec(mass.ab, mass.off, x, out_band)
+        csr_matvec(csr, x, out_csr)
+        assert np.array_equal(out_band, out_csr)
+        np.testing.assert_allclose(out_csr, dense @ x, rtol=1e-12, atol=0)

@@ -62,6 +62,16 @@ class BandMatrix:
                 A[i, j] = self.ab[self.off + i - j, j]
         return A
 
+    def nonzeros(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The nonzero entries by rows, ``(indptr (n + 1,), indices (nnz,), values (nnz,))``
+        int64, int64, float64 (CSR, columns ascending): for :func:`~yarn_env.physics.kernels.csr_matvec`
+        on a matrix that no longer changes (the mass). A copy: later changes of ``ab`` are not in it."""
+        A = self.to_dense()
+        nz = A != 0.0
+        indptr = np.zeros(self.n + 1, dtype=np.int64)
+        np.cumsum(nz.sum(axis=1), out=indptr[1:])
+        return indptr, np.nonzero(nz)[1].astype(np.int64), A[nz]
+
     def matvec(self, x: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         out = np.empty(self.n) if out is None else out
         kernels.band_matvec(self.ab, self.off, x, out)

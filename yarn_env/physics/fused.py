@@ -204,11 +204,12 @@ def fused_newton_matrix(q, v, data, mass_ab, cm, cq, cv, free_index, ab, off, ke
 
 
 @njit(cache=CACHE)
-def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_ab, moff, inertia, Q, r, data):
+def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_csr, inertia, Q, r, data):
     """The generalized-alpha residual at the acceleration iterate ``x (n_free,)``.
 
     Sets ``q[free] = q_base + cqx x``, ``v[free] = v_base + cvx x``, evaluates
-    ``Q`` and writes ``r = M_ff x - Q_f + inertia``; returns ``max |r|``.
+    ``Q`` and writes ``r = M_ff x - Q_f + inertia`` (``mass_csr``: ``M_ff``'s nonzeros,
+    :meth:`~yarn_env.linalg.banded.BandMatrix.nonzeros`); returns ``max |r|``.
     """
     n = free.shape[0]
     for i in range(n):
@@ -216,7 +217,7 @@ def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_ab, moff, inert
         q[j] = q_base[i] + cqx * x[i]
         v[j] = v_base[i] + cvx * x[i]
     terms_force(q, v, data, Q)
-    kn.band_matvec(mass_ab, moff, x, r)
+    kn.csr_matvec(mass_csr, x, r)
     big = 0.0
     for i in range(n):
         ri = r[i] - Q[free[i]] + inertia[i]

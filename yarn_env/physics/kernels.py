@@ -243,6 +243,20 @@ def band_matvec(ab, off, x, out):
             out[i] += ab[off + i - j, j] * xj
 
 
+@njit(cache=CACHE)
+def csr_matvec(csr, x, out):
+    """``out = A x`` for the nonzeros ``csr = (indptr (n + 1,), indices (nnz,), values (nnz,))``
+    of a square ``A`` (:meth:`~yarn_env.linalg.banded.BandMatrix.nonzeros`): each row summed
+    over its columns in ascending order, as :func:`band_matvec` sums them, so the two agree
+    bit for bit; the mass of a cable has 222 nonzeros in a band of 972 entries at 8 elements."""
+    indptr, indices, values = csr
+    for i in range(out.shape[0]):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += values[k] * x[indices[k]]
+        out[i] = s
+
+
 # ----------------------------------------------------------------------------
 @njit(**INNER)
 def _scatter_elements(ke_all, free_index, stride, scale, ab, off):

@@ -74,7 +74,8 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
     settings : ``(max_iter, tol, max_corr, theta_refresh, lm_mu0, lm_tries)`` (the
         :class:`~yarn_env.solvers.generalized_alpha.GeneralizedAlpha` attributes)
     sysm, lin, wk : the structs of :mod:`~yarn_env.solvers.ga_advance`: the model's
-        constant arrays ``(free, prescribed, drive, free_index, mass_ab, moff, M_fd)``; the
+        constant arrays ``(free, prescribed, drive, free_index, mass_ab, mass_csr, M_fd)`` (the
+        mass in band layout and its nonzeros); the
         Newton matrix ``ab`` (LAPACK band layout, rebuilt here), ``kl, ku``, its factors
         ``fac`` (:class:`~yarn_env.linalg.block_lu.Factors`) and the element-matrix scratch
         ``ke_all, ke``; the work arrays ``(work, Q, q, v, x, alg_new, inertia, stats)``:
@@ -89,7 +90,7 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
     (a matrix the block LU refuses, a non-finite correction, or no convergence in
     ``max_iter``).
     """
-    free, free_index, mass_ab, moff = sysm[0], sysm[3], sysm[4], sysm[5]
+    free, free_index, mass_ab, mass_csr = sysm[0], sysm[3], sysm[4], sysm[5]
     ab, kl, ku, fac, ke_all, ke = lin
     work, Q, q, v, x, inertia, stats = wk[0], wk[1], wk[2], wk[3], wk[4], wk[6], wk[7]
     q_base, v_base = work[4], work[5]
@@ -103,7 +104,7 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
                         free_index, fac, ke_all, ke):
             return 0
         nf += 1
-    fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
+    fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_csr, inertia, Q, r, data)
     corr = _correction(fac, r, dx, cq)
     n = x.shape[0]
     prev = np.inf
@@ -151,7 +152,7 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
         fused_iterate(q, v, dx, free_index, cq, cv, data, np.int64(2))
         for i in range(n):
             x[i] -= dx[i]
-        fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_ab, moff, inertia, Q, r, data)
+        fused_residual(x, free, q, v, q_base, v_base, cq, cv, mass_csr, inertia, Q, r, data)
         slow = limited
         if not limited:
             corr_new = _correction(fac, r, dxn, cq)

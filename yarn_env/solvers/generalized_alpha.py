@@ -218,7 +218,7 @@ class GeneralizedAlpha(Integrator):
             self._band = band
             n, fused = band.n, model.fused
             self._sysm = (model.free, model.prescribed, model.drive, band.free_index,
-                          model.mass.ab, model.mass.off, np.ascontiguousarray(model.M_fd))
+                          model.mass.ab, model.mass.nonzeros(), np.ascontiguousarray(model.M_fd))
             self._lin = (band.ab, band.kl, band.ku, Factors(model.free_index, model.n_nodes).arrays,
                          fused._ke_all, fused._ke)
             self._wk = (np.zeros((6, n)), np.empty(model.n_dof), np.empty(model.n_dof),
