@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import CACHE, INNER, scatter_band
+from .kernels import CACHE, INLINE, INNER, scatter_band
 
 
 @njit(**INNER)
@@ -62,19 +62,23 @@ def _point_state(q, v, base, Sg, sxg, wind, a, u):
         u[i] = su - wind[i]
 
 
-@njit(**INNER)
-def _point_au(q, v, base, Sg, sxg, wind):
-    """:func:`_point_state` as six scalars ``(a_x, a_y, a_z, u_x, u_y, u_z)`` (kept in
-    registers: no scratch arrays that the compiler must assume may alias ``q, v, out``)."""
+@njit(**INLINE)
+def _point_au(q, v, base, S, sx, p, wind):
+    """:func:`_point_state` at point ``p`` (rows of ``S, sx``) as six scalars ``(a_x, a_y,
+    a_z, u_x, u_y, u_z)``: kept in registers (no scratch arrays that the compiler must
+    assume may alias ``q, v, out``), and the tables indexed in place (a row view ``S[p]``
+    costs a reference count up and down: about half of the paper law's force)."""
     a0 = a1 = a2 = u0 = u1 = u2 = 0.0
-    for k in range(Sg.shape[0]):
+    for k in range(S.shape[1]):
         j = base + 3 * k
-        a0 += sxg[k] * q[j]
-        a1 += sxg[k] * q[j + 1]
-        a2 += sxg[k] * q[j + 2]
-        u0 += Sg[k] * v[j]
-        u1 += Sg[k] * v[j + 1]
-        u2 += Sg[k] * v[j + 2]
+        sk = sx[p, k]
+        tk = S[p, k]
+        a0 += sk * q[j]
+        a1 += sk * q[j + 1]
+        a2 += sk * q[j + 2]
+        u0 += tk * v[j]
+        u1 += tk * v[j + 1]
+        u2 += tk * v[j + 2]
     return a0, a1, a2, u0 - wind[0], u1 - wind[1], u2 - wind[2]
 
 
@@ -200,7 +204,7 @@ def _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
         for e in range(n_el):
             base = stride * e
             for p in range(w.shape[0]):
-                a0, a1, a2, u0, u1, u2 = _point_au(q, v, base, S[p], sx[p], wind)
+                a0, a1, a2, u0, u1, u2 = _point_au(q, v, base, S, sx, p, wind)
                 m = _paper_m(a0, a1, a2, u0, u1, u2, paper[3])[0]
                 g0 = -c * m * u0
                 g1 = -c * m * u1
@@ -292,7 +296,7 @@ def _drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu
         for e in range(n_el):
             base = stride * e
             for p in range(w.shape[0]):
-                a0, a1, a2, u0, u1, u2 = _point_au(q, v, base, S[p], sx[p], wind)
+                a0, a1, a2, u0, u1, u2 = _point_au(q, v, base, S, sx, p, wind)
                 ua = math.sqrt(u0 * u0 + u1 * u1 + u2 * u2)
                 aa = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
                 worst = max(worst, c * ua * (2.0 * abs(cv) * aa + abs(cq) * ua * slope))
