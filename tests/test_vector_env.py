@@ -95,15 +95,15 @@ def test_same_seeds_give_bit_for_bit_the_sync_vector_env(scene, mode, extra, tou
         assert len({e.hook.eye.centre.tobytes() for e in native.envs}) == 3
 
 
-def test_advance_all_is_the_one_physics_call_per_step(monkeypatch):
+def test_step_all_is_the_one_physics_call_per_step(monkeypatch):
     calls = []
-    inner = vector_env.advance_all
+    inner = vector_env.step_all
 
-    def counted(envs, t_targets, pool=None):
+    def counted(envs, actions, pool=None):
         calls.append(len(envs))
-        return inner(envs, t_targets, pool)
+        return inner(envs, actions, pool)
 
-    monkeypatch.setattr(vector_env, "advance_all", counted)
+    monkeypatch.setattr(vector_env, "step_all", counted)
     envs = YarnPiecingVectorEnv(4, **SHORT)
     envs.reset(seed=0)
     for _ in range(4):  # step 4 resets all four (NEXT_STEP): no physics

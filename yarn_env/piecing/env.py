@@ -384,11 +384,15 @@ class YarnPiecingEnv(gym.Env):
         return True
 
     def step(self, action):
-        a = self._check_action(action)
-        reason = self._advance_physics(self._apply_action(a))
-        return self._finish_step(a, reason)
+        return self._step_checked(self._check_action(action))
 
-    # the three parts of a step; :mod:`yarn_env.piecing.vector_env` runs them for N envs
+    # the parts of a step; :mod:`yarn_env.piecing.vector_env` checks the actions of N envs,
+    # then runs their _step_checked side by side
+    def _step_checked(self, a: np.ndarray):
+        """``step`` with the action ``a (3,)`` already checked and clipped (:meth:`_check_action`):
+        the gripper velocity, the physics, then the task (:meth:`_finish_step`)."""
+        return self._finish_step(a, self._advance_physics(self._apply_action(a)))
+
     def _check_action(self, action) -> np.ndarray:
         """The action ``(3,)`` clipped to [-1, 1] (float64); raises before anything
         changes when the episode cannot step or the action is malformed."""

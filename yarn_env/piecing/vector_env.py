@@ -10,11 +10,10 @@
 
 :class:`YarnPiecingVectorEnv` holds N :class:`~yarn_env.piecing.env.YarnPiecingEnv`
 and runs the three parts of their ``step`` (action, physics, task: see
-:meth:`YarnPiecingEnv.step`): the actions of all N are checked and applied,
-then :func:`advance_all` advances all N yarns in one call (on ``threads``
-threads side by side: the compiled step control releases the GIL,
-:mod:`~yarn_env.piecing.advance_pool`), then each env's
-task, reward, observation and info are computed by that env's own code. So
+:meth:`YarnPiecingEnv.step`): the actions of all N are checked, then
+:func:`step_all` steps all N in one call (on ``threads`` threads side by side: the
+compiled step control releases the GIL, :mod:`~yarn_env.piecing.advance_pool`), each
+env's physics, task, reward, observation and info by that env's own code. So
 the same seeds give bit for bit the trajectories of N single envs stepped by
 :class:`gymnasium.vector.SyncVectorEnv` (``gymnasium.make_vec(...,
 vectorization_mode="sync")``), autoresets included.
@@ -50,29 +49,32 @@ from gymnasium.vector.utils import batch_space
 from .advance_pool import AdvancePool, check_threads
 from .env import YarnPiecingEnv
 
-__all__ = ["OBJECT_INFO_KEYS", "YarnPiecingVectorEnv", "add_info", "advance_all"]
+__all__ = ["OBJECT_INFO_KEYS", "YarnPiecingVectorEnv", "add_info", "step_all"]
 
 #: info keys whose value is None in some envs and a dict in others: batched as an
 #: object array (N,) of the values, with their ``_key`` mask
 OBJECT_INFO_KEYS = ("contact",)
 
 
-def advance_all(envs: Sequence[YarnPiecingEnv], t_targets: Sequence[float],
-                pool: AdvancePool | None = None) -> list[str | None]:
-    """Advance the physics of every env in ``envs`` to its ``t_targets[i]`` [s]
-    (the end of its control step; the gripper velocity already applied), with the
-    contact check after every sub-step; returns each env's failure reason or None
-    (:meth:`YarnPiecingEnv._advance_physics`). The one call per control step of
-    :class:`YarnPiecingVectorEnv`.
+def step_all(envs: Sequence[YarnPiecingEnv], actions: Sequence[np.ndarray],
+             pool: AdvancePool | None = None) -> list[tuple]:
+    """Step every env in ``envs`` with its checked action ``actions[i] (3,)``
+    (:meth:`YarnPiecingEnv._check_action`) by :meth:`YarnPiecingEnv._step_checked`: the
+    gripper velocity, the physics to the end of the control step with the contact check
+    after every sub-step, then the task, reward, observation and info; returns each env's
+    5-tuple of ``step``. The one call per control step of :class:`YarnPiecingVectorEnv`.
 
-    With a ``pool`` the envs advance on its threads side by side, those whose
-    integrator releases the GIL (:meth:`~yarn_env.solvers.base.Integrator.releases_gil`:
-    generalized-alpha on a model without internal variables); the others in the
-    calling thread. Each env's advance is its own code on its own state, so the
-    results are those of the loop without a pool, bit for bit."""
-    if len(envs) != len(t_targets):
-        raise ValueError(f"{len(t_targets)} target times for {len(envs)} envs: expected one per env")
-    jobs = [lambda env=env, t=t: env._advance_physics(t) for env, t in zip(envs, t_targets)]
+    With a ``pool`` each env's whole step is one job on its threads, so that the Python of
+    one env's step (it holds the GIL) runs while another env's compiled advance runs on the
+    other core (it releases the GIL). Envs whose integrator does not release it
+    (:meth:`~yarn_env.solvers.base.Integrator.releases_gil`: terms with internal variables,
+    prepared in Python for every attempt) step in the calling thread. Each job is its env's
+    own code on its own state, so the results are those of the loop without a pool, bit
+    for bit.
+    """
+    if len(envs) != len(actions):
+        raise ValueError(f"{len(actions)} actions for {len(envs)} envs: expected one per env")
+    jobs = [lambda env=env, a=a: env._step_checked(a) for env, a in zip(envs, actions)]
     if pool is None:
         return [job() for job in jobs]
     return pool.run(jobs, serial=[not env.integrator.releases_gil(env.model) for env in envs])
@@ -163,7 +165,7 @@ class YarnPiecingVectorEnv(VectorEnv):
     copy : bool
         Return copies of the observation batch (default True, as ``SyncVectorEnv``).
     threads : int or None
-        Threads that advance the N yarns side by side (:func:`advance_all`,
+        Threads that step the N envs side by side (:func:`step_all`,
         :mod:`~yarn_env.piecing.advance_pool`); None: ``min(N, cores)``, 1: one
         after the other in the calling thread. The results do not depend on it.
 
@@ -233,8 +235,7 @@ class YarnPiecingVectorEnv(VectorEnv):
     def step_each(self, indices: Sequence[int], actions) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                                     np.ndarray, list[dict]]:
         """Step the envs ``indices`` (none of which has ended) with ``actions``
-        ``(len(indices), 3)``, the physics of all of them in one :func:`advance_all`
-        call; returns observations ``(len(indices), obs_dim)`` float32, rewards
+        ``(len(indices), 3)``, all of them in one :func:`step_all` call; returns observations ``(len(indices), obs_dim)`` float32, rewards
         float64, terminated and truncated (bool; truncated includes
         ``max_episode_steps``) and the info dicts, in the order of ``indices``.
 
@@ -247,15 +248,15 @@ class YarnPiecingVectorEnv(VectorEnv):
                              "gripper velocity / v_max per stepped env")
         envs = [self.envs[i] for i in indices]
         clipped = [env._check_action(a) for env, a in zip(envs, actions)]
-        reasons = advance_all(envs, [env._apply_action(a) for env, a in zip(envs, clipped)], self._pool)
+        results = step_all(envs, clipped, self._pool)
         m = len(indices)
         obs = np.empty((m, *self.single_observation_space.shape), dtype=np.float32)
         rewards = np.empty(m, dtype=np.float64)
         terminated = np.empty(m, dtype=np.bool_)
         truncated = np.empty(m, dtype=np.bool_)
         infos = []
-        for j, (env, a, reason) in enumerate(zip(envs, clipped, reasons)):
-            obs[j], rewards[j], terminated[j], truncated[j], info = env._finish_step(a, reason)
+        for j, (env, result) in enumerate(zip(envs, results)):
+            obs[j], rewards[j], terminated[j], truncated[j], info = result
             if self.max_episode_steps is not None and env._steps >= self.max_episode_steps:
                 truncated[j] = True  # gymnasium's TimeLimit
             infos.append(info)
