@@ -19,12 +19,14 @@ must: same seeds, same trajectories). Each row is warmed by one step first
 CPU time: ``cpu s / wall s`` is the cores the run got (on a loaded machine
 fewer than its threads).
 
-Last, the share of the CPU time spent in the compiled calls that release the
-GIL (:func:`yarn_env.solvers.ga_advance.ga_advance` and the contact check
-:func:`yarn_env.piecing.contact_kernels.check_intervals`, timed by each
-thread's CPU clock around the calls) for the largest N on one thread, and the
-speed-up on 2 threads that Amdahl's law allows with the rest serial: a measure
-that the machine's load does not change. And the cost of batching one step's
+Last, for the largest N on one thread, the shares of the CPU time (each
+thread's CPU clock around the calls): in the compiled calls that release the GIL
+(:func:`yarn_env.solvers.ga_advance.ga_advance` and the contact check
+:func:`yarn_env.piecing.contact_kernels.check_intervals`), in the rest of the
+pool's jobs (:func:`yarn_env.piecing.vector_env.step_all`: Python that holds the
+GIL) and outside them (the calling thread alone: actions, infos, autoresets);
+and the speed-up on 2 threads that they allow, the jobs sharing two cores and
+one GIL, the rest serial: a measure that the machine's load does not change. And the cost of batching one step's
 infos per env, :func:`yarn_env.piecing.vector_env.add_info` against gymnasium's
 ``VectorEnv._add_info`` (the rule it follows) in the same process.
 """
@@ -65,13 +67,15 @@ def run_vector(mode: str, n: int, steps: int, scene: str, seed: int = 0, threads
 
 
 def nogil_share(n: int, steps: int, scene: str) -> dict:
-    """CPU seconds in the GIL-free compiled calls and in all, for ``n`` envs on one thread."""
-    from yarn_env.piecing import contact_kernels
+    """CPU seconds, for ``n`` envs on one thread: in the GIL-free compiled calls, in the
+    pool's jobs (``step_all``, which holds them) and in all."""
+    from yarn_env.piecing import contact_kernels, vector_env
     from yarn_env.solvers import ga_advance
-    spent = {"ga_advance": 0.0, "check_intervals": 0.0}
+    spent = {"ga_advance": 0.0, "check_intervals": 0.0, "step_all": 0.0}
     lock = threading.Lock()
     originals = {"ga_advance": (ga_advance, ga_advance.ga_advance),
-                 "check_intervals": (contact_kernels, contact_kernels.check_intervals)}
+                 "check_intervals": (contact_kernels, contact_kernels.check_intervals),
+                 "step_all": (vector_env, vector_env.step_all)}
 
     def timed(name, f):
         def call(*args):
@@ -161,10 +165,16 @@ def main(argv=None) -> None:
               f"{rate / base:9.2f}  {same}")
     n = max(args.n)
     share = nogil_share(n, args.steps, args.scene)
-    free = (share["ga_advance"] + share["check_intervals"]) / share["cpu_s"]
-    print(f"N = {n}, 1 thread: {share['cpu_s']:.2f} s CPU, of it GIL-free compiled calls {free:.0%} "
-          f"(ga_advance {share['ga_advance']:.2f} s, check_intervals {share['check_intervals']:.2f} s): "
-          f"at most {1 / ((1 - free) + free / 2):.2f} x on 2 threads (Amdahl)")
+    total = share["cpu_s"]
+    free = share["ga_advance"] + share["check_intervals"]   # in the jobs, without the GIL
+    held = share["step_all"] - free                          # in the jobs, with the GIL
+    serial = total - share["step_all"]                       # the calling thread's own
+    # 2 threads: the jobs share 2 cores and 1 GIL, the rest runs alone
+    bound = total / (serial + max(share["step_all"] / 2, held))
+    print(f"N = {n}, 1 thread: {total:.2f} s CPU, of it GIL-free compiled calls {free / total:.0%} "
+          f"(ga_advance {share['ga_advance']:.2f} s, check_intervals {share['check_intervals']:.2f} s), "
+          f"Python in the pool's jobs {held / total:.0%}, outside them {serial / total:.0%}: "
+          f"at most {bound:.2f} x on 2 threads")
     info_us, gym_us = info_cost(n, args.scene)
     print(f"N = {n}: batching one step's infos {info_us:.1f} us per env (vector_env.add_info) "
           f"against {gym_us:.1f} us by gymnasium's VectorEnv._add_info ({gym_us / info_us:.2f} x)")
