@@ -14,31 +14,51 @@ overrides: ``paper_piecing``, 8 cable elements) at the state after 40 uniform ra
 - the block LU of the band Newton matrix and one solve (``linalg.block_lu``), each also
   through its general path (``mb = 0``: the block size read at run time, not compiled as
   :data:`~yarn_env.linalg.block_lu.FIXED_BLOCK`), the baseline of the fixed-size path;
-- the model's whole force and Newton matrix (``Model.force``, ``Model.newton_matrix``:
-  all terms in one compiled call each, plus the Python call around it).
+- what the compiled Newton iteration calls (:mod:`yarn_env.solvers.ga_kernel`): the
+  generalized-alpha residual (``fused.fused_residual``: all forces and the mass product) and
+  the Newton matrix of all terms (``fused.fused_newton_matrix``: the mass, the element
+  matrices and their scatter into the band, the drag's bound);
+- the model's whole force and Newton matrix from Python (``Model.force``,
+  ``Model.newton_matrix``).
 
-These are the numbers of the README's "Speed" section ("The limit"); the ``flop`` column is
-the count that section gives for one call (8 elements), and ``Gflop/s`` their ratio.
+Each compiled kernel is timed twice: called from a compiled loop (``in loop``: what it costs
+inside the compiled step) and from Python (``from Python``: numba's dispatch of its
+arguments on top, 0.3-1 us). These are the numbers of the README's "Speed" section ("The
+limit"); the ``flop`` column is the count that section gives for one call (8 elements), and
+``Gflop/s`` their ratio to the in-loop time.
 """
 import argparse
 import sys
 
 import gymnasium as gym
 import numpy as np
+from numba import njit
 from timing import best_of_rounds
 
 import yarn_env  # noqa: F401  (registers the environment)
 from yarn_env.linalg import block_lu
 from yarn_env.physics import cable_kernels as ck
 from yarn_env.physics import drag_kernels as dk
+from yarn_env.physics import fused
 
 #: flop per call at 8 elements, as counted in the README ("The limit")
 FLOP_8 = {"joint force": 7.6e3, "drag force": 3.0e3, "block LU factor": 8e3,
-          "Model.newton_matrix (all terms)": 48e3}
+          "residual (all terms, mass)": 11e3, "Newton matrix (all terms)": 48e3}
+
+
+def compiled_loop(kernel, n_args: int):
+    """A compiled ``loop(n, args)`` that calls ``kernel(*args)`` ``n`` times (``args`` a tuple
+    of ``n_args``; written out, as numba calls no closure with ``*args``)."""
+    names = "".join(f"a{i}, " for i in range(n_args))
+    namespace = {"kernel": kernel}
+    exec(f"def loop(n, args):\n    {names}= args\n    for _ in range(n):\n        kernel({names})\n",
+         namespace)
+    return njit(namespace["loop"])
 
 
 def _state(overrides):
-    """The environment's model and the state ``(q, v)`` after 40 random actions."""
+    """The environment's model, the state ``(q, v)`` after 40 random actions and its
+    integrator (whose structs hold the model's)."""
     env = gym.make("yarn_env/YarnPiecing-v0", overrides=tuple(overrides))
     rng = np.random.default_rng(0)
     env.reset(seed=0)
@@ -47,7 +67,7 @@ def _state(overrides):
         if terminated or truncated:
             env.reset()
     u = env.unwrapped
-    return u.model, u.state.q.copy(), u.state.v.copy()
+    return u.model, u.state.q.copy(), u.state.v.copy(), u.integrator
 
 
 def main(argv=None):
@@ -56,7 +76,7 @@ def main(argv=None):
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="SECTION.KEY=VALUE", help="scene override (repeatable)")
     args = ap.parse_args(argv)
-    model, q, v = _state(args.overrides)
+    model, q, v, it = _state(args.overrides)
     n_el = model.n_el
     terms = {t.name: t for t in model.terms}
     el, kv, drag = terms["elastic"], terms["viscosity"], terms["drag"]
@@ -73,30 +93,44 @@ def main(argv=None):
     b = np.ones(band.n)
     x = np.zeros(band.n)
     block_lu.factor(ab, band.kl, band.ku, fac)
-    rows = {
-        "joint force": lambda: ck.viscoelastic_force(q, v, n_el, ax, bd, el.EA, el.EI, kv.etaA,
-                                                     kv.etaI, kv.delta2, out),
-        "drag force": lambda: dk.drag_force(q, v, n_el, d.S, d.sx, d.w, d.paper, d.crossflow,
-                                            d.wind, out),
-        "joint Newton matrix": lambda: ck.viscoelastic_tangents(q, v, n_el, ax, bd, el.EA,
-                                                                el.EI, kv.etaA, kv.etaI,
-                                                                kv.delta2, cq, cv, ke, nm),
-        "block LU factor": lambda: block_lu.factor(ab, band.kl, band.ku, fac),
-        "  general block size (mb = 0)": lambda: block_lu.block_lu_factor(ab, band.kl, band.ku,
-                                                                         *fac[:6], 0),
-        "block LU solve": lambda: block_lu.solve(fac, b, x),
-        "  general block size (mb = 0) ": lambda: block_lu.block_lu_solve(*fac[:6], b, x, 0),
-        "Model.force (all terms)": lambda: model.force(q, v, 0.0, out),
-        "Model.newton_matrix (all terms)": lambda: model.newton_matrix(band, q, v, 0.0, 1.0,
-                                                                       cq, cv),
-    }
+    free, _, _, free_index, mass_ab, mass_csr, _ = it._sysm
+    wq, wv = q.copy(), v.copy()
+    xf, r, Q = np.zeros(band.n), np.empty(band.n), np.empty(model.n_dof)
+    qb, vb = q[free].copy(), v[free].copy()
+    fused.fused_iterate(wq, wv, xf, free_index, cq, cv, it._data, np.int64(1))
+    # (name, compiled kernel and its arguments) or (name, a Python callable)
+    rows = [
+        ("joint force", ck.viscoelastic_force,
+         (q, v, n_el, ax, bd, el.EA, el.EI, kv.etaA, kv.etaI, kv.delta2, out)),
+        ("drag force", dk.drag_force, (q, v, n_el, d.S, d.sx, d.w, d.paper, d.crossflow, d.wind, out)),
+        ("joint Newton matrix", ck.viscoelastic_tangents,
+         (q, v, n_el, ax, bd, el.EA, el.EI, kv.etaA, kv.etaI, kv.delta2, cq, cv, ke, nm)),
+        ("block LU factor", block_lu.factor, (ab, band.kl, band.ku, fac)),
+        ("  general block size (mb = 0)", block_lu.block_lu_factor, (ab, band.kl, band.ku, *fac[:6], 0)),
+        ("block LU solve", block_lu.solve, (fac, b, x)),
+        ("  general block size (mb = 0) ", block_lu.block_lu_solve, (*fac[:6], b, x, 0)),
+        ("residual (all terms, mass)", fused.fused_residual,
+         (xf, free, wq, wv, qb, vb, cq, cv, mass_csr, np.zeros(band.n), Q, r, it._data)),
+        ("Newton matrix (all terms)", fused.fused_newton_matrix,
+         (wq, wv, it._data, mass_ab, 1.0, cq, cv, free_index, it._lin[0], band.kl + band.ku,
+          it._lin[4], it._lin[5])),
+        ("Model.force (all terms)", lambda: model.force(q, v, 0.0, out)),
+        ("Model.newton_matrix (all terms)", lambda: model.newton_matrix(band, q, v, 0.0, 1.0, cq, cv)),
+    ]
     print(f"{n_el} elements, {model.n_dof} coordinates, state after 40 random actions")
-    print(f"{'kernel':<32} {'us/call':>8} {'flop':>8} {'Gflop/s':>8}")
-    for name, fn in rows.items():
-        us = best_of_rounds(fn, args.repeat)
+    print(f"{'kernel':<32} {'in loop':>8} {'from Python':>12} {'flop':>8} {'Gflop/s':>8}   [us per call]")
+    for name, *call in rows:
+        if len(call) == 2:
+            kernel, kargs = call
+            loop = compiled_loop(kernel, len(kargs))
+            in_loop = best_of_rounds(lambda: loop(args.repeat, kargs), 1) / args.repeat
+            python = best_of_rounds(lambda: kernel(*kargs), args.repeat)
+        else:
+            in_loop, python = None, best_of_rounds(call[0], args.repeat)
         flop = FLOP_8.get(name) if n_el == 8 else None
-        rate = f"{flop / us / 1e3:8.2f}" if flop else f"{'':>8}"
-        print(f"{name:<32} {us:8.2f} {'' if flop is None else f'{flop:.0f}':>8} {rate}")
+        rate = f"{flop / in_loop / 1e3:8.2f}" if flop and in_loop else f"{'':>8}"
+        loop_text = f"{in_loop:8.2f}" if in_loop is not None else f"{'-':>8}"
+        print(f"{name:<32} {loop_text} {python:12.2f} {'' if flop is None else f'{flop:.0f}':>8} {rate}")
     return 0
 
 
