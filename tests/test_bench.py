@@ -137,3 +137,22 @@ def test_the_accuracy_sweep_has_the_element_as_an_axis(tmp_path, runs):
     bench.save_reference(paths["cable"], runs[8])                 # a cable run (the default)
     assert bench.load_reference(paths["cable"], short(4)) is not None
     assert bench.load_reference(paths["cable"], short(4, extra=['model.element="beam"'])) is None
+
+
+def test_the_effects_table_runs_every_variant_and_notes_the_two_section_laws(tmp_path):
+    """``yarn-env bench effects --quick`` end to end (Case 1, one repeat each, about 5 s): a
+    row per variant, the bundled scene 0 m from itself, dropping an effect moves the yarn,
+    and the note gives the distance between the two section laws at nu 0.3."""
+    from yarn_env.bench.effects import CONTINUUM_NU03, EFFECT_VARIANTS, bench_effects
+
+    rows = bench_effects(True, tmp_path)
+    assert [r["variant"] for r in rows] == [label for label, _, _ in EFFECT_VARIANTS]
+    assert all(r["status"] == "ok" for r in rows)
+    by = {r["variant"]: r for r in rows}
+    assert by["bundled scene"]["diff_to_bundled_m"] == 0.0
+    assert by["gravity only"]["diff_to_bundled_m"] > 1e-3
+    note = by[CONTINUUM_NU03]["note"]
+    assert note.endswith("m from ecm at nu 0.3") and float(note.split()[0]) > 0.0
+    assert by["beam element (nodal)"]["formulation"] == "nodal"
+    with open(tmp_path / "effects.csv") as f:
+        assert len(list(csv.DictReader(f))) == len(EFFECT_VARIANTS)

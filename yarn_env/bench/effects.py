@@ -4,8 +4,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-
-
 from .core import (CASE, EFFECTS_COLUMNS, NU03, Report, _effects_text, _progress,
                    format_table, load_reference, node_difference, reference_path, timed,
                    trajectory_error, variant, warm_up, write_csv)
@@ -14,6 +12,11 @@ from .core import (CASE, EFFECTS_COLUMNS, NU03, Report, _effects_text, _progress
 # ----------------------------------------------------------------------------
 # bench effects
 # ----------------------------------------------------------------------------
+
+#: the two variants whose distance from each other is the table's note: the paper's
+#: discretization (ecm) and the continuum section law, both at the paper's Poisson ratio
+ECM_NU03 = "beam element, formulation ecm, nu 0.3"
+CONTINUUM_NU03 = "beam element, formulation continuum, nu 0.3"
 
 EFFECT_VARIANTS = (
     # label, overrides, dropped effects
@@ -31,8 +34,8 @@ EFFECT_VARIANTS = (
                                                      'model.formulation="ecm"'], ()),
     ("beam element, formulation continuum, nu 0", ['model.element="beam"',
                                                    'model.formulation="continuum"'], ()),
-    ("beam element, formulation ecm, nu 0.3", NU03 + ['model.formulation="ecm"'], ()),
-    ("beam element, formulation continuum, nu 0.3", NU03 + ['model.formulation="continuum"'], ()),
+    (ECM_NU03, NU03 + ['model.formulation="ecm"'], ()),
+    (CONTINUUM_NU03, NU03 + ['model.formulation="continuum"'], ()),
 )
 
 
@@ -73,11 +76,11 @@ def bench_effects(quick: bool, out: Path) -> list[dict]:
             row["step_cost_vs_gravity_only"] = (r.wall_s / r.steps) / g_step
             row["diff_to_bundled_m"] = node_difference(r, bundled)
         rows.append(row)
-    ecm3, cont3 = runs["formulation ecm, nu 0.3"], runs["formulation continuum, nu 0.3"]
+    ecm3, cont3 = runs[ECM_NU03], runs[CONTINUUM_NU03]
     if ecm3.ok and cont3.ok:
         d = node_difference(cont3, ecm3)
         for row in rows:
-            if row["variant"] == "formulation continuum, nu 0.3":
+            if row["variant"] == CONTINUUM_NU03:
                 row["note"] = f"{d:.3g} m from ecm at nu 0.3"
     rep()
     rep(format_table(("variant", "wall_s", "rep", "steps", "ms/step", "newton/step",
