@@ -235,9 +235,10 @@ class YarnPiecingVectorEnv(VectorEnv):
     def step_each(self, indices: Sequence[int], actions) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                                     np.ndarray, list[dict]]:
         """Step the envs ``indices`` (none of which has ended) with ``actions``
-        ``(len(indices), 3)``, all of them in one :func:`step_all` call; returns observations ``(len(indices), obs_dim)`` float32, rewards
-        float64, terminated and truncated (bool; truncated includes
-        ``max_episode_steps``) and the info dicts, in the order of ``indices``.
+        ``(len(indices), 3)``, all of them in one :func:`step_all` call; returns
+        observations ``(len(indices), obs_dim)`` float32, rewards float64, terminated and
+        truncated (bool; truncated includes ``max_episode_steps``) and the info dicts, in
+        the order of ``indices``.
 
         Every action is checked before any env changes (``ValueError`` /
         ``RuntimeError`` as the single env's ``step``)."""
