@@ -23,7 +23,8 @@ overrides: ``paper_piecing``, 8 cable elements) at the state after 40 uniform ra
 
 Each compiled kernel is timed twice: called from a compiled loop (``in loop``: what it costs
 inside the compiled step) and from Python (``from Python``: numba's dispatch of its
-arguments on top, 0.3-1 us). These are the numbers of the README's "Speed" section ("The
+arguments on top: 0.3-6 us, the most for the kernels that take the model's nested
+tuples). These are the numbers of the README's "Speed" section ("The
 limit"); the ``flop`` column is the count that section gives for one call (8 elements), and
 ``Gflop/s`` their ratio to the in-loop time.
 """

@@ -26,8 +26,9 @@ thread's CPU clock around the calls): in the compiled calls that release the GIL
 pool's jobs (:func:`yarn_env.piecing.vector_env.step_all`: Python that holds the
 GIL) and outside them (the calling thread alone: actions, infos, autoresets);
 and the speed-up on 2 threads that they allow, the jobs sharing two cores and
-one GIL, the rest serial: a measure that the machine's load does not change. And the cost of batching one step's
-infos per env, :func:`yarn_env.piecing.vector_env.add_info` against gymnasium's
+one GIL, the rest serial: a measure that the machine's load does not change.
+And the cost of batching one step's infos per env,
+:func:`yarn_env.piecing.vector_env.add_info` against gymnasium's
 ``VectorEnv._add_info`` (the rule it follows) in the same process.
 """
 from __future__ import annotations
