@@ -43,6 +43,12 @@ def _add_scene_args(p: argparse.ArgumentParser) -> None:
                    help="override a scene value; the value in TOML syntax (repeatable)")
 
 
+def _centre_coords(scene) -> int:
+    """The centre-line coordinates of ``scene``'s model (the first part of ``q``)."""
+    from .physics.elements import element_of
+    return element_of(scene).node_dof * (scene.model.elements + 1)
+
+
 def _check_out(path: str | None, force: bool, suffix: str = "") -> Path | None:
     """The output path, refused if it exists (without ``force``), is a folder or has
     no folder to go in. ``suffix`` is appended when missing (``np.savez`` adds ``.npz``,
@@ -79,8 +85,8 @@ def cmd_simulate(args) -> int:
     if out is not None:
         try:
             np.savez_compressed(out, t=traj.times, q=traj.q, v=traj.v,
-                                positions=traj.q.reshape(traj.q.shape[0], scene.model.elements + 1,
-                                                         -1)[:, :, :3],
+                                positions=traj.q[:, :_centre_coords(scene)].reshape(
+                                    traj.q.shape[0], scene.model.elements + 1, -1)[:, :, :3],
                                 report_times=traj.report_times, snapshots=traj.snapshots)
         except OSError as exc:
             raise YarnEnvError(f"--out {out}: cannot write it ({exc.strerror or exc})") from None
@@ -95,8 +101,9 @@ def cmd_simulate(args) -> int:
         "effects": list(scene.effects.names()),
         "warnings": traj.warnings,
         "validity": traj.validity,
-        "snapshots": [{"t": float(t), "positions": p.tolist()}
-                      for t, p in zip(traj.report_times, traj.snapshots)],
+        "snapshots": [{"t": float(t), "positions": p.tolist(), "energy": e, "momentum": mo}
+                      for t, p, e, mo in zip(traj.report_times, traj.snapshots, traj.energies,
+                                             traj.momenta)],
     }
     for text in traj.warnings:
         print(f"yarn-env: warning: {text}", file=sys.stderr)

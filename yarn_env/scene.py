@@ -36,9 +36,63 @@ DEFAULT_FORMULATION = "tied"
 DEFAULT_ELEMENT = "cable"
 INTEGRATORS = ("generalized-alpha", "rk45")
 SECTIONS = ("name", "description", "yarn", "model", "effects", "ends", "gripper",
-            "solver", "run", "static", "hook", "env", "random")
+            "solver", "run", "static", "initial", "hook", "env", "random")
 #: sections kept as raw tables for other modules (checked here only to be tables)
 RAW_SECTIONS = ("hook", "env", "random")
+
+
+#: relative tolerance of ``[yarn] path``'s length against ``yarn.length``
+PATH_LENGTH_TOL = 1e-3
+
+
+def _path(t, length: float) -> tuple:
+    """``[yarn] path``: at least two points, no zero-length segment, of length ``length``."""
+    raw = t["path"]
+    name = "yarn.path"
+    if not isinstance(raw, list) or len(raw) < 2:
+        raise SceneError(name, raw, "a list of at least 2 points [[x, y, z], ...] [m]")
+    pts = []
+    for i, p in enumerate(raw):
+        ok = (isinstance(p, list) and len(p) == 3
+              and all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                      and _finite_float(x) is not None and abs(x) <= 100.0 for x in p))
+        if not ok:
+            raise SceneError(f"{name}[{i}]", p, "a point [x, y, z] of finite numbers within "
+                             "100 m")
+        pts.append(tuple(float(x) for x in p))
+    seg = [math.dist(a, b) for a, b in zip(pts, pts[1:])]
+    if min(seg) <= 1e-12:
+        i = seg.index(min(seg))
+        raise SceneError(f"{name}[{i + 1}]", list(pts[i + 1]), "a point apart from the one "
+                         "before it (no zero-length segment)")
+    total = sum(seg)
+    if abs(total - length) > PATH_LENGTH_TOL * length:
+        raise SceneError(name, f"a polyline of length {total:.6g} m",
+                         f"a length equal to yarn.length = {length:g} m within "
+                         f"{PATH_LENGTH_TOL:g} relative")
+    return tuple(pts)
+
+
+@dataclass(frozen=True)
+class InitialSpec:
+    """``[initial]``: a rigid initial velocity field, ``velocity`` (3,) [m/s] and
+    ``angular_velocity`` (3,) [rad/s] about the yarn's centre of mass (right-hand rule);
+    both zero by default (the yarn at rest). Only for a yarn whose ends are both free."""
+
+    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    angular_velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @classmethod
+    def parse(cls, t):
+        s = "initial"
+        _check_keys(s, t, ("velocity", "angular_velocity"))
+        return cls(_vec3(s, t, "velocity", default=(0.0, 0.0, 0.0), unit="m/s", bound=100.0),
+                   _vec3(s, t, "angular_velocity", default=(0.0, 0.0, 0.0), unit="rad/s",
+                         bound=1e4))
+
+    @property
+    def at_rest(self) -> bool:
+        return not any(self.velocity) and not any(self.angular_velocity)
 
 
 @dataclass(frozen=True)
@@ -53,6 +107,10 @@ class YarnSpec:
     E_L, E_T : float [Pa]; nu_LT, nu_TT : float [-]; G_LT, G_TT : float or None [Pa]
         Transversely isotropic law; ``None`` shear moduli follow the paper's relations.
     start : (3,) [m]; direction : (3,) unit vector of the straight initial yarn.
+    path : None, or the initial centre line as a polyline of points ``(k, 3)`` [m]
+        (``[yarn] path``, exclusive with ``start``/``direction``): the yarn starts at rest
+        laid along it at arc length, its natural state still straight; the polyline's
+        length equals ``length`` to :data:`PATH_LENGTH_TOL`.
     """
 
     length: float
@@ -66,9 +124,10 @@ class YarnSpec:
     G_TT: float | None
     start: tuple[float, float, float]
     direction: tuple[float, float, float]
+    path: tuple[tuple[float, float, float], ...] | None = None
 
     KEYS = ("length", "diameter", "linear_density", "E_L", "E_T", "nu_LT", "nu_TT",
-            "G_LT", "G_TT", "start", "direction")
+            "G_LT", "G_TT", "start", "direction", "path")
 
     @classmethod
     def parse(cls, t: Mapping[str, Any]) -> "YarnSpec":
@@ -88,9 +147,19 @@ class YarnSpec:
         nu_TT = _float(s, t, "nu_TT", default=0.0, lo=-0.99, hi=0.99)
         G_LT = _float(s, t, "G_LT", lo=1e2, hi=1e13, unit="Pa") if "G_LT" in t else None
         G_TT = _float(s, t, "G_TT", lo=1e2, hi=1e13, unit="Pa") if "G_TT" in t else None
-        start = _vec3(s, t, "start", default=(0.0, 0.0, 0.0), unit="m", bound=100.0)
-        direction = _unit(s, _vec3(s, t, "direction", default=(1.0, 0.0, 0.0)), "direction")
-        spec = cls(length, diameter, lam, E_L, E_T, nu_LT, nu_TT, G_LT, G_TT, start, direction)
+        path = _path(t, length) if "path" in t else None
+        if path is not None:
+            both = [k for k in ("start", "direction") if k in t]
+            if both:
+                raise SceneError(f"yarn.{both[0]}", t[both[0]],
+                                 "no start or direction beside yarn.path (the path sets both)")
+            start = path[0]
+            direction = _unit(s, tuple(b - a for a, b in zip(path[0], path[1])), "path")
+        else:
+            start = _vec3(s, t, "start", default=(0.0, 0.0, 0.0), unit="m", bound=100.0)
+            direction = _unit(s, _vec3(s, t, "direction", default=(1.0, 0.0, 0.0)), "direction")
+        spec = cls(length, diameter, lam, E_L, E_T, nu_LT, nu_TT, G_LT, G_TT, start, direction,
+                   path)
         if not spec.material().is_positive_definite():
             raise SceneError("yarn.nu_LT", nu_LT,
                              "Poisson ratios that give a positive definite compliance "
@@ -425,11 +494,34 @@ class Scene:
     run: RunSpec
     static: StaticSpec
     source: str | None = None
+    initial: InitialSpec = field(default_factory=InitialSpec)
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
     def element_length(self) -> float:
         return self.yarn.length / self.model.elements
+
+
+def _table(data, key):
+    t = data.get(key, {})
+    if not isinstance(t, Mapping):
+        raise SceneError(key, t, f"a table (e.g. [{key}])")
+    return t
+
+
+def _check_bending(scene: Scene) -> None:
+    """``effects.viscosity.bending`` must be a rate the scene's element has."""
+    visc = scene.effects.viscosity
+    if visc is None or visc.bending is None:
+        return
+    element = scene.model.element
+    allowed = {"rod": ("material",), "cable": ("vector", "objective")}
+    ok = allowed.get(element, BENDING_RATES)
+    if visc.bending not in ok:
+        raise SceneError("effects.viscosity.bending", visc.bending,
+                         f"{' or '.join(repr(b) for b in ok)} with model.element = {element!r}",
+                         "the rod damps bending in its material frame; 'vector' and "
+                         "'objective' are the cable element's rates (neither is objective in 3D)")
 
 
 def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None = None) -> Scene:
@@ -469,8 +561,14 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
         run=RunSpec.parse(data.get("run", {})),
         static=StaticSpec.parse(data.get("static", {})),
         source=source,
+        initial=InitialSpec.parse(_table(data, "initial")),
         raw=data,
     )
+    _check_bending(scene)
+    if not scene.initial.at_rest and (scene.ends.start != "free" or scene.ends.end != "free"):
+        raise SceneError("initial", data.get("initial"),
+                         "a rigid initial velocity for a yarn with both ends free "
+                         f"(ends are {scene.ends.start!r} / {scene.ends.end!r})")
     moving = [ph for ph in scene.gripper.schedule if any(c != 0.0 for c in ph.velocity)]
     if moving and scene.ends.gripper_end is None:
         raise SceneError("gripper.schedule", [list(ph.velocity) for ph in moving],

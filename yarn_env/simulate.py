@@ -17,6 +17,7 @@ import numpy as np
 
 from . import warmup
 from .solvers import make_integrator
+from .physics.budget import EnergyBudget, momentum
 from .physics.model import Model, State, build_model
 from .scene import Scene
 from .validity import ValidityMonitor
@@ -38,6 +39,12 @@ class Trajectory:
         Where the run left the model's validity (:mod:`yarn_env.validity`); empty if nowhere.
     validity : dict
         ``max_strain`` [-] and ``max_step_turn`` [rad] over the run.
+    energies : list of dict, one per report time
+        ``{kinetic, strain, gravity, dissipated, work}`` [J]
+        (:class:`~yarn_env.physics.budget.EnergyBudget`; ``dissipated`` and the gripper's
+        ``work`` cumulative since ``t = 0``).
+    momenta : list of dict, one per report time
+        ``{linear (3,) [kg m/s], angular (3,) [kg m^2/s] about the origin}``.
     """
 
     times: np.ndarray
@@ -51,6 +58,8 @@ class Trajectory:
     stats: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
     validity: dict = field(default_factory=dict)
+    energies: list = field(default_factory=list)
+    momenta: list = field(default_factory=list)
 
 
 def stop_times(commands, stops, t_end: float) -> list[float]:
@@ -135,11 +144,21 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         from tqdm import tqdm
         bar = tqdm(total=t_end, unit="s sim", leave=False, disable=None, bar_format="{l_bar}{bar}| {n:.3f}/{total:.3f} s")
 
-    monitor = ValidityMonitor(model.n_nodes, model.l, getattr(integrator, "reports_every_step", True))
+    monitor = ValidityMonitor(model.n_nodes, model.l, getattr(integrator, "reports_every_step", True),
+                               model.node_dof)
     monitor.reset(state.q)
+    budget = EnergyBudget(model)
+    commands = scene.gripper.commands()
+    energies, momenta = {}, {}
+
+    def jump_at(s: State):
+        cmd = _command_at(commands, s.t)
+        if cmd is not None and cmd[1] == 0.0 and model.drive.size:
+            budget.jump(s, cmd[0])
 
     def on_step(s: State):
         monitor.observe(s, integrator.steps)
+        budget.step(s)
         if record:
             times.append(s.t)
             qs.append(s.q.copy())
@@ -149,12 +168,24 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
 
     start = time.perf_counter()
     integrator.prepare(model, state)
+    budget.start(state)
+
+    def keep(s: State):
+        snaps[s.t] = model.positions(s.q)
+        energies[s.t] = budget.snapshot(s)
+        m = momentum(model, s.q, s.v)
+        momenta[s.t] = {k: [float(x) for x in val] for k, val in m.items()}
+
     if 0.0 in report:
-        snaps[0.0] = model.positions(state.q)
+        keep(state)
+    if state.t < t_end:
+        jump_at(state)
 
     def on_event(s: State):
         if s.t in report:
-            snaps[s.t] = model.positions(s.q)
+            keep(s)
+        if s.t < t_end:
+            jump_at(s)
 
     try:
         drive_to(model, integrator, scene, state, t_end, on_step, on_event)
@@ -169,4 +200,5 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         report_times=np.array(report), snapshots=np.array([snaps[t] for t in report]),
         steps=integrator.steps, rejected=integrator.rejected, wall_time_s=wall, stats=stats,
         warnings=monitor.warnings(), validity=monitor.summary(),
+        energies=[energies[t] for t in report], momenta=[momenta[t] for t in report],
     )

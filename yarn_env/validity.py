@@ -53,9 +53,11 @@ class ValidityMonitor:
     max_turn : float [rad] largest ``|r_x|`` change in a step, at ``turn_t`` [s]
     """
 
-    def __init__(self, n_nodes: int, l: float, check_steps: bool = True):
+    def __init__(self, n_nodes: int, l: float, check_steps: bool = True, node_dof: int = 0):
         self.n_nodes = int(n_nodes)
         self.l = float(l)
+        #: centre-line coordinates per node (0: all of ``n_dof / n_nodes``)
+        self.node_dof = int(node_dof)
         self.check_steps = bool(check_steps)
         self.reset()
 
@@ -67,7 +69,8 @@ class ValidityMonitor:
         self._no_rx = np.zeros((0, 3))
 
     def _gradients(self, q) -> np.ndarray:
-        return q.reshape(self.n_nodes, -1)[:, 3:6]
+        s = self.node_dof or q.shape[-1] // self.n_nodes
+        return q[:s * self.n_nodes].reshape(self.n_nodes, -1)[:, 3:6]
 
     def bounds(self, q) -> tuple:
         """``(peak (n,), element (n,), turn (n,))`` of the states ``q (n, n_dof)``
@@ -83,7 +86,8 @@ class ValidityMonitor:
         """:meth:`bounds` of ``q (n, n_dof)`` float64 C-contiguous into ``peak, k_el, turn (n,)``;
         returns :meth:`first_invalid`."""
         prev = self._rx if self._rx is not None else self._no_rx
-        return frame_bounds(q, self.n_nodes, self.l, prev, STRAIN_LIMIT, peak, k_el, turn)
+        s = self.node_dof or q.shape[1] // self.n_nodes
+        return frame_bounds(q, self.n_nodes, s, self.l, prev, STRAIN_LIMIT, peak, k_el, turn)
 
     def first_invalid(self, q, bounds=None) -> int:
         """Index of the first of the states ``q (n_frames, n_dof)`` beyond

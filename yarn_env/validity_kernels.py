@@ -10,14 +10,15 @@ from .physics.kernels import CACHE
 
 
 @njit(cache=CACHE, nogil=True)
-def frame_bounds(q, n_nodes, l, rx_prev, limit, peak, k_el, turn):
+def frame_bounds(q, n_nodes, s, l, rx_prev, limit, peak, k_el, turn):
     """Chord stretch and gradient turn of the states ``q (n, n_dof)``; returns the index of
     the first state whose stretch is beyond ``limit`` [-] (``n``: none).
 
     Parameters
     ----------
-    q : (n, n_dof) accepted states; node ``i`` is ``q[:, s i: s (i + 1)]``, ``s = n_dof / n_nodes``,
-        its position coordinates 0-2 and its axial gradient ``r_x`` coordinates 3-5
+    q : (n, n_dof) accepted states; node ``i`` is ``q[:, s i: s (i + 1)]`` (``s`` the
+        centre-line coordinates per node), its position coordinates 0-2 and its axial
+        gradient ``r_x`` coordinates 3-5
     l : float [m] element length
     rx_prev : (n_nodes, 3) ``r_x`` of the state before the first (not read when empty)
     limit : float [-] the stretch of the returned index
@@ -26,7 +27,6 @@ def frame_bounds(q, n_nodes, l, rx_prev, limit, peak, k_el, turn):
     turn : (n,) out: ``max_i |r_x,i - r_x,i(previous state)|`` [rad] (0 without ``rx_prev``)
     """
     n = q.shape[0]
-    s = q.shape[1] // n_nodes
     have_prev = rx_prev.shape[0] == n_nodes
     first = n
     for f in range(n):

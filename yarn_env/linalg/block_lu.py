@@ -264,15 +264,17 @@ def block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x, mb=0):
 
 
 class Factors:
-    """Work arrays of :func:`factor` / :func:`solve` for a matrix on ``free_index``.
+    """Work arrays of :func:`factor` / :func:`solve` for a matrix on ``free_index``
+    (node-major blocks, or the block offsets ``bo`` of a model with extra coordinates,
+    :attr:`~yarn_env.physics.model.Model.block_offsets`).
 
     ``arrays`` is the tuple the kernels take: ``(bo, Dlu, Dpiv, G, Lb, s)`` of
     :func:`block_lu_factor` and the layout marker ``(0,)``, of dtype :data:`FIXED_LAYOUT`
     where every block has :data:`FIXED_BLOCK` coordinates, else :data:`GENERAL_LAYOUT`.
     """
 
-    def __init__(self, free_index, n_nodes):
-        bo = node_blocks(free_index, n_nodes)
+    def __init__(self, free_index, n_nodes, bo=None):
+        bo = node_blocks(free_index, n_nodes) if bo is None else np.asarray(bo, dtype=np.int64)
         nb = bo.size - 1
         sizes = np.diff(bo)
         m = int(sizes.max())

@@ -15,7 +15,14 @@ beam      12           the paper's fully parameterized element (Yakoub-Shabana):
                        ``[r, r_x, r_y, r_z]``, continuum strain over the section
 cable     6            the gradient-deficient ANCF cable (Gerstmayr & Shabana 2006):
                        ``[r, r_x]``, axial strain and curvature of the centre line
+rod       6 + 3        the cable's centre line with a material director ``m`` per node
+                       (appended after the centre line): torsion, and bending damped
+                       in the material frame (:mod:`yarn_env.physics.rod`)
 ========  ==========  ==================================================================
+
+Coordinates: ``node_dof`` per node, node-major, then ``extra_dof`` per node for the
+kinds that carry more than the centre line (the rod's directors), from
+``node_dof * n_nodes`` on; the centre-line kernels see the first part only.
 
 Adding a kind: one module with its constants and kernels, its term classes, and
 one :class:`ElementKind` subclass registered in :data:`ELEMENTS`.
@@ -55,6 +62,25 @@ class ElementKind:
     name = ""
     node_dof = 0
     n_shape = 0
+    #: coordinates per node after the centre-line part (0: none)
+    extra_dof = 0
+
+    def n_dof(self, n_el: int) -> int:
+        """Coordinates of a mesh of ``n_el`` elements."""
+        return (self.node_dof + self.extra_dof) * (n_el + 1)
+
+    def reference_extras(self, frame: np.ndarray) -> np.ndarray:
+        """A node's extra coordinates ``(extra_dof,)`` on the straight yarn of ``frame``."""
+        return np.zeros(0)
+
+    def extra_mass(self, l: float, linear_density: float, diameter: float) -> np.ndarray:
+        """Consistent mass of an element's extra coordinates in shape form ``(2, 2)``
+        (``kron(m, I_{extra_dof})``); only for kinds with ``extra_dof``."""
+        raise NotImplementedError
+
+    def extra_terms(self, scene, n_el: int, l: float) -> list:
+        """Terms of the element's own beyond its elastic term (the rod's twist)."""
+        return []
 
     def reference_gradients(self, frame: np.ndarray) -> np.ndarray:
         """The non-position coordinates of a node of the straight yarn, ``(node_dof - 3,)``;
@@ -187,8 +213,42 @@ class CableElement(ElementKind):
         return build_cable_viscosity(spec, scene, n_el, l, self, self.axial_points(scene))
 
 
+class RodElement(CableElement):
+    """The cable's centre line with a material director per node (:mod:`yarn_env.physics.rod`)."""
+
+    name = "rod"
+    extra_dof = 3
+
+    def reference_extras(self, frame):
+        from .rod import DIRECTOR_LENGTH
+        return DIRECTOR_LENGTH * frame[:, 1]            # the director: along n1
+
+    def extra_mass(self, l, linear_density, diameter):
+        from .rod import director_mass
+        return director_mass(l, linear_density, diameter)
+
+    def extra_terms(self, scene, n_el, l):
+        from .rod import DIRECTOR_LENGTH, penalty_stiffness, torsional_stiffness
+        from .terms.rod import RodFrameTerm
+        return [RodFrameTerm(n_el, 6 * (n_el + 1), l, torsional_stiffness(scene),
+                             penalty_stiffness(scene), length=DIRECTOR_LENGTH)]
+
+    def viscosity_term(self, spec, scene, n_el, l):
+        from .terms.cable import build_cable_viscosity
+        from .terms.rod import RodBendingDampingTerm
+        axial = build_cable_viscosity(spec, scene, n_el, l, self, self.axial_points(scene),
+                                      bending=False)
+        if spec.model != "continuum":
+            return axial
+        from .cable import DEFAULT_BENDING_POINTS
+        I = np.pi * scene.yarn.diameter**4 / 64.0
+        return (axial, RodBendingDampingTerm(n_el, 6 * (n_el + 1), l, spec.eta * I,
+                                             DEFAULT_BENDING_POINTS))
+
+
 #: the element kinds by scene name (``model.element``)
-ELEMENTS: dict[str, ElementKind] = {k.name: k for k in (BeamElement(), CableElement())}
+ELEMENTS: dict[str, ElementKind] = {k.name: k for k in (BeamElement(), CableElement(),
+                                                        RodElement())}
 
 
 def element_of(scene) -> ElementKind:

@@ -456,4 +456,10 @@ def state_extremes(q, v, node_dof):
                 a = abs(qi)
                 if a > gmax:
                     gmax = a
+    for i in range(n * node_dof, q.shape[0]):     # a rest of extra coordinates
+        if not (np.isfinite(q[i]) and np.isfinite(v[i])):
+            finite = False
+        a = abs(q[i])
+        if a > gmax:
+            gmax = a
     return finite, vmax, gmax

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from ..linalg.banded import BandMatrix, half_bandwidth
+from ..linalg.banded import BandMatrix
 from ..scene import Scene
 from .elements import ElementKind, element_of
 from .effects import EFFECTS
@@ -74,10 +74,20 @@ def section_frame(direction) -> np.ndarray:
     return np.column_stack([t, n1, n2])
 
 
-def end_dofs(node: int, kind: str, clamp: bool, node_dof: int):
-    """Prescribed coordinates of an end: (held, driven) lists of full indices."""
+def node_coordinates(node: int, n_nodes: int, node_dof: int, extra_dof: int = 0) -> list[int]:
+    """Full indices of a node's coordinates: its centre-line part, then its extras."""
+    return ([node_dof * node + i for i in range(node_dof)]
+            + [node_dof * n_nodes + extra_dof * node + i for i in range(extra_dof)])
+
+
+def end_dofs(node: int, kind: str, clamp: bool, node_dof: int, n_nodes: int | None = None,
+             extra_dof: int = 0):
+    """Prescribed coordinates of an end: (held, driven) lists of full indices. The gradients
+    a clamp holds include the node's extra coordinates (the rod's director)."""
     pos = [node_dof * node + i for i in range(3)]
     grad = [node_dof * node + i for i in range(3, node_dof)]
+    if extra_dof:
+        grad += node_coordinates(node, n_nodes, node_dof, extra_dof)[node_dof:]
     if kind == "free":
         return [], []
     if kind == "pinned":
@@ -100,6 +110,8 @@ class Model:
     n_el, n_nodes, n_dof : int
     l : float [m] element length
     q0 : (n_dof,) straight reference configuration
+    q_init : (n_dof,) the initial configuration (``q0``, or the yarn laid along
+        ``[yarn] path``); None: ``q0``
     free, prescribed : int arrays of full coordinate indices
     free_index : (n_dof,) int, free index of each coordinate or -1
     drive : (3,) int or empty, the gripper's position coordinates
@@ -132,6 +144,7 @@ class Model:
     M_fd: np.ndarray | None = None
     fused: object = None
     aux_index: tuple = ()
+    q_init: np.ndarray | None = None
 
     @property
     def node_dof(self) -> int:
@@ -139,10 +152,24 @@ class Model:
         return self.element.node_dof
 
     @property
+    def n_centre(self) -> int:
+        """Coordinates of the centre line, ``node_dof * n_nodes``: the first part of ``q``."""
+        return self.node_dof * self.n_nodes
+
+    @property
+    def block_offsets(self) -> np.ndarray:
+        """Offsets ``(n_blocks + 1,)`` of the nodes' free coordinates in the free ordering
+        (nodes without free coordinates left out)."""
+        counts = [int((self.free_index[node_coordinates(n, self.n_nodes, self.node_dof,
+                                                         self.element.extra_dof)] >= 0).sum())
+                  for n in range(self.n_nodes)]
+        return np.array([0] + list(np.cumsum([c for c in counts if c])), dtype=np.int64)
+
+    @property
     def free_sel(self):
         """The free coordinates as a slice when they are contiguous (fast views), else indices."""
         f = self.free
-        if f.size and f[-1] - f[0] + 1 == f.size:
+        if f.size and f[-1] - f[0] + 1 == f.size and np.all(np.diff(f) == 1):
             return slice(int(f[0]), int(f[-1]) + 1)
         return f
 
@@ -245,12 +272,12 @@ class Model:
     # -- geometry -----------------------------------------------------------
     def positions(self, q) -> np.ndarray:
         """Node positions ``(n_nodes, 3)`` [m], from the start end."""
-        return q.reshape(self.n_nodes, self.node_dof)[:, :3].copy()
+        return q[:self.n_centre].reshape(self.n_nodes, self.node_dof)[:, :3].copy()
 
     def element_blocks(self, q) -> np.ndarray:
         """The elements' shape blocks ``(n_el, n_shape, 3)`` of ``q (n_dof,)`` (a view)."""
         s = self.node_dof
-        E = np.lib.stride_tricks.sliding_window_view(q, 2 * s)[::s]   # (n_el, 2 s)
+        E = np.lib.stride_tricks.sliding_window_view(q[:self.n_centre], 2 * s)[::s]
         return E.reshape(self.n_el, self.element.n_shape, 3)
 
     def centreline(self, q, per_element: int = 4) -> np.ndarray:
@@ -260,7 +287,8 @@ class Model:
         S = self.element.centre_shape(x, self.l)           # (p, n_shape)
         pts = np.einsum("pk,ekc->epc", S, self.element_blocks(q)).reshape(-1, 3)
         s = self.node_dof
-        return np.vstack([pts, q[-s:-s + 3]])
+        end = self.n_centre - s
+        return np.vstack([pts, q[end:end + 3]])
 
     def arc_length(self, q, per_element: int = 16) -> float:
         """Length of the deformed centre-line [m] (Gauss quadrature of ``|r_x|``)."""
@@ -272,10 +300,17 @@ class Model:
 
     # -- state --------------------------------------------------------------
     def initial_state(self) -> State:
-        """The straight yarn at rest (the gripper not yet moving), ``t = 0``."""
-        aux = [term.initial_aux(self.q0) for term, _ in self.aux_terms]
+        """The yarn at ``t = 0``: straight (or laid along ``[yarn] path``), at rest or with
+        the rigid velocity of ``[initial]``, the gripper not yet moving."""
+        q = (self.q0 if self.q_init is None else self.q_init).copy()
+        aux = [term.initial_aux(q) for term, _ in self.aux_terms]
         aux = np.concatenate(aux) if aux else np.zeros(0)
-        return State(0.0, self.q0.copy(), np.zeros(self.n_dof), None, aux)
+        v = np.zeros(self.n_dof)
+        init = self.scene.initial
+        if not init.at_rest:
+            from .budget import rigid_velocity
+            v = rigid_velocity(self, q, init.velocity, init.angular_velocity)
+        return State(0.0, q, v, None, aux)
 
     def set_drive_velocity(self, state: State, velocity, ramp: float = 0.0) -> None:
         """Command the gripper velocity (3,) [m/s] from the current time on.
@@ -325,47 +360,72 @@ class Model:
 
 
 def build_terms(scene: Scene, n_el: int, l: float) -> list[ForceTerm]:
-    """The force terms a scene asks for, and nothing else: the element's elastic term, then
-    one term per effect switched on, in registry order (:mod:`yarn_env.physics.effects`)."""
+    """The force terms a scene asks for, and nothing else: the element's elastic term and
+    its own (the rod's twist), then the terms of each effect switched on, in registry order
+    (:mod:`yarn_env.physics.effects`; an effect may build more than one term)."""
     element = element_of(scene)
     terms: list[ForceTerm] = [element.elastic_term(scene, n_el, l)]
+    terms += element.extra_terms(scene, n_el, l)
     for key, spec in scene.effects.specs:
-        terms.append(EFFECTS[key].build(spec, scene, n_el, l, element))
+        built = EFFECTS[key].build(spec, scene, n_el, l, element)
+        terms += list(built) if isinstance(built, (tuple, list)) else [built]
     return terms
+
+
+def yarn_frame(scene: Scene) -> np.ndarray:
+    """The straight yarn's frame ``[t, n1, n2]`` (columns)."""
+    return section_frame(scene.yarn.direction)
 
 
 def build_model(scene: Scene) -> Model:
     """Discretize ``scene`` into a :class:`Model`."""
     element = element_of(scene)
-    s = element.node_dof
+    s, x = element.node_dof, element.extra_dof
     n_el = scene.model.elements
     n_nodes = n_el + 1
-    n_dof = s * n_nodes
+    n_dof = element.n_dof(n_el)
     l = scene.yarn.length / n_el
-    frame = section_frame(scene.yarn.direction)
+    frame = yarn_frame(scene)
     start = np.asarray(scene.yarn.start)
     q0 = np.zeros(n_dof)
     grads = element.reference_gradients(frame)
+    extras = element.reference_extras(frame)
     for n in range(n_nodes):
         q0[s * n: s * n + 3] = start + n * l * frame[:, 0]
         q0[s * n + 3: s * n + s] = grads
+        q0[s * n_nodes + x * n: s * n_nodes + x * (n + 1)] = extras
+
+    q_init = None if scene.yarn.path is None else lay_along_path(element, scene, n_el)
 
     held, driven = [], []
     for node, kind in ((0, scene.ends.start), (n_el, scene.ends.end)):
-        h, d = end_dofs(node, kind, scene.gripper.clamp, s)
+        h, d = end_dofs(node, kind, scene.gripper.clamp, s, n_nodes, x)
         held += h
         driven += d
     prescribed = np.array(sorted(held + driven), dtype=np.int64)
-    free = np.setdiff1d(np.arange(n_dof), prescribed).astype(np.int64)
+    held_set = set(prescribed.tolist())
+    # the free ordering: node by node, its centre-line coordinates then its extras, so
+    # that every matrix is banded (block tridiagonal over the nodes)
+    free = np.array([i for n in range(n_nodes) for i in node_coordinates(n, n_nodes, s, x)
+                     if i not in held_set], dtype=np.int64)
     free_index = -np.ones(n_dof, dtype=np.int64)
     free_index[free] = np.arange(free.size)
     if free.size == 0:
         from ..errors import SceneError
         raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
                          "ends that leave the yarn some freedom")
-    half = half_bandwidth(free_index, n_el)
+    element_idx = [np.array(node_coordinates(e, n_nodes, s, x)
+                            + node_coordinates(e + 1, n_nodes, s, x)) for e in range(n_el)]
+    half = 0
+    for idx in element_idx:
+        fi = free_index[idx]
+        fi = fi[fi >= 0]
+        if fi.size:
+            half = max(half, int(fi.max() - fi.min()))
 
     me = np.kron(element.mass(l, scene.yarn.linear_density, scene.yarn.diameter), np.eye(3))
+    mx = (np.kron(element.extra_mass(l, scene.yarn.linear_density, scene.yarn.diameter),
+                  np.eye(x)) if x else None)
     ne = 2 * s
     rows, cols, vals = [], [], []
     for e in range(n_el):
@@ -373,6 +433,11 @@ def build_model(scene: Scene) -> Model:
         rows.append(np.repeat(idx, ne))
         cols.append(np.tile(idx, ne))
         vals.append(me.ravel())
+        if x:
+            idx = np.arange(s * n_nodes + x * e, s * n_nodes + x * e + 2 * x)
+            rows.append(np.repeat(idx, 2 * x))
+            cols.append(np.tile(idx, 2 * x))
+            vals.append(mx.ravel())
     M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                       shape=(n_dof, n_dof))
     mass = BandMatrix(free_index, half)
@@ -395,4 +460,52 @@ def build_model(scene: Scene) -> Model:
                  M=M, M_fp=M_fp, half=half, aux_terms=tuple(aux_terms),
                  M_fd=(M[free][:, driven].toarray() if driven else np.zeros((free.size, 0))),
                  fused=FusedTerms.build(n_el, n_dof, s, terms),
-                 aux_index=tuple(terms.index(term) for term, _ in aux_terms))
+                 aux_index=tuple(terms.index(term) for term, _ in aux_terms), q_init=q_init)
+
+
+def _transport(d, t0, t1):
+    """``d`` carried from tangent ``t0`` to ``t1`` by the smallest rotation."""
+    c = float(t0 @ t1)
+    k = np.cross(t0, t1)
+    return c * d + np.cross(k, d) + (k @ d) / (1.0 + c) * k
+
+
+def lay_along_path(element: ElementKind, scene: Scene, n_el: int) -> np.ndarray:
+    """The coordinates ``(n_dof,)`` of the yarn laid along ``scene.yarn.path`` at arc length:
+    node ``n`` at arc length ``n L / n_el`` of the polyline (scaled to the yarn's length),
+    its gradients the unit tangent there (the mean of the two segments at a vertex) and,
+    for the beam, the section vectors and, for the rod, the director carried along from
+    the first segment's frame by the smallest rotations between the nodes' tangents (no
+    twist)."""
+    pts = np.asarray(scene.yarn.path, dtype=float)
+    seg = np.diff(pts, axis=0)
+    seg_len = np.linalg.norm(seg, axis=1)
+    dirs = seg / seg_len[:, None]
+    cum = np.concatenate([[0.0], np.cumsum(seg_len)])
+    cum *= scene.yarn.length / cum[-1]
+    s, x = element.node_dof, element.extra_dof
+    n_nodes = n_el + 1
+    q = np.zeros(element.n_dof(n_el))
+    frame = section_frame(dirs[0])
+    normal = frame[:, 1].copy()
+    t_prev = dirs[0]
+    tol = 1e-9 * scene.yarn.length
+    for n in range(n_nodes):
+        a = n * scene.yarn.length / n_el
+        i = int(np.clip(np.searchsorted(cum, a, side="right") - 1, 0, len(seg) - 1))
+        r = pts[i] + (a - cum[i]) / (cum[i + 1] - cum[i]) * seg[i]
+        t = dirs[i]
+        if abs(a - cum[i]) <= tol and i > 0:
+            t = dirs[i - 1] + dirs[i]
+        elif abs(a - cum[i + 1]) <= tol and i + 1 < len(seg):
+            t = dirs[i] + dirs[i + 1]
+        t = t / np.linalg.norm(t)
+        normal = _transport(normal, t_prev, t)
+        normal -= (normal @ t) * t
+        normal /= np.linalg.norm(normal)
+        t_prev = t
+        f = np.column_stack([t, normal, np.cross(t, normal)])
+        q[s * n: s * n + 3] = r
+        q[s * n + 3: s * n + s] = element.reference_gradients(f)
+        q[s * n_nodes + x * n: s * n_nodes + x * (n + 1)] = element.reference_extras(f)
+    return q

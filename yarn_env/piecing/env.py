@@ -299,7 +299,8 @@ class YarnPiecingEnv(gym.Env):
         self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
                                 self.settings.success_min_time)
         self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
-        self.validity = ValidityMonitor(self.model.n_nodes, self.model.l, self.integrator.reports_every_step)
+        self.validity = ValidityMonitor(self.model.n_nodes, self.model.l,
+                                         self.integrator.reports_every_step, self.model.node_dof)
         self._record = StepRecord(RECORD_CAPACITY, self.model.n_dof)
         # the samples of the current state (row 0, ``_points``) and of the recorded sub-steps
         self._frames = np.empty((RECORD_CAPACITY + 1, self.sampler.n_samples, 3))
@@ -469,12 +470,12 @@ class YarnPiecingEnv(gym.Env):
     def _observation(self) -> np.ndarray:
         n = self.model.n_nodes
         s = self.model.node_dof
-        q = self.state.q.reshape(n, s)
+        q = self.state.q[:n * s].reshape(n, s)
         obs = np.empty(self._obs_low.shape, dtype=np.float32)
         obs[: 3 * n].reshape(n, 3)[...] = q[:, :3]
         i = 3 * n
         if self.observe_velocities:
-            obs[i: i + 3 * n].reshape(n, 3)[...] = self.state.v.reshape(n, s)[:, :3]
+            obs[i: i + 3 * n].reshape(n, 3)[...] = self.state.v[:n * s].reshape(n, s)[:, :3]
             i += 3 * n
         if self.observe_hook:
             obs[i: i + 3] = self.hook.eye.centre

@@ -219,8 +219,8 @@ class GeneralizedAlpha(Integrator):
             n, fused = band.n, model.fused
             self._sysm = (model.free, model.prescribed, model.drive, band.free_index,
                           model.mass.ab, model.mass.nonzeros(), np.ascontiguousarray(model.M_fd))
-            self._lin = (band.ab, band.kl, band.ku, Factors(model.free_index, model.n_nodes).arrays,
-                         fused._ke_all, fused._ke)
+            factors = Factors(model.free_index, model.n_nodes, model.block_offsets)
+            self._lin = (band.ab, band.kl, band.ku, factors.arrays, fused._ke_all, fused._ke)
             self._wk = (np.zeros((6, n)), np.empty(model.n_dof), np.empty(model.n_dof),
                         np.empty(model.n_dof), np.empty(n), np.empty(n), np.zeros(n), np.zeros(2))
             self._acc_prev = np.zeros(n)

@@ -238,16 +238,18 @@ class CableKelvinVoigtTerm(ForceTerm):
         return -float(Q @ v)
 
 
-def build_cable_viscosity(spec, scene, n_el: int, l: float, element, axial_points: int):
-    """The cable's term for a :class:`~yarn_env.scene.ViscositySpec`."""
+def build_cable_viscosity(spec, scene, n_el: int, l: float, element, axial_points: int,
+                          bending: bool = True):
+    """The cable's term for a :class:`~yarn_env.scene.ViscositySpec`; ``bending=False``:
+    the axial part alone (the rod damps bending in its material frame)."""
     A, I = _section(scene.yarn.diameter)
     if spec.model == "relaxation":
         from .viscosity import RelaxationTerm
         return RelaxationTerm(n_el, element.axis_rule(l, A, axial_points), spec.eta,
                               scene.yarn.E_L)
     quad = cable.CableQuadrature(l, axial_points)
-    etaI = spec.eta * I if spec.model == "continuum" else 0.0
-    delta2 = (cable.VECTOR_FORM if spec.bending == "vector"
+    etaI = spec.eta * I if spec.model == "continuum" and bending else 0.0
+    delta2 = (cable.VECTOR_FORM if spec.bending_for("cable") != "objective"
               else cable.curvature_scale(scene.yarn.length) ** 2)
     return CableKelvinVoigtTerm(n_el, quad, spec.eta * A, etaI, spec.model, delta2)
 

@@ -43,7 +43,7 @@ class GravityTerm(ForceTerm):
         self.g = np.asarray(g, dtype=float)
         qe = np.kron(element.load_integral(l, linear_density), self.g)
         s = element.node_dof
-        Q = np.zeros(s * (n_el + 1))
+        Q = np.zeros(element.n_dof(n_el))
         for e in range(n_el):
             Q[s * e: s * e + 2 * s] += qe
         self.Q = Q

@@ -33,7 +33,14 @@ from ..kernels import INLINE
 from .base import ForceTerm
 
 VISCOSITY_MODELS = ("continuum", "axial", "relaxation")
-BENDING_RATES = ("vector", "objective")
+#: ``effects.viscosity.bending``: ``"material"`` the rod element's rate of curvature in the
+#: material frame (objective: zero for every rigid motion, every bending rate damped);
+#: the cable element's ``"vector"`` (the rate of the curvature vector, which brakes a
+#: rigid rotation of a bent yarn: not objective) and ``"objective"`` (the rate of
+#: ``|k|``, which leaves the turn of the bending plane undamped)
+BENDING_RATES = ("material", "vector", "objective")
+#: the bending rate of each element kind where a scene names none
+DEFAULT_BENDING = {"rod": "material", "cable": "vector", "beam": "material"}
 
 
 class KelvinVoigtData(NamedTuple):
@@ -225,13 +232,15 @@ def build_viscosity(spec, scene, n_el: int, l: float, n_ax: int) -> ForceTerm:
 @dataclass(frozen=True)
 class ViscositySpec:
     """Longitudinal viscosity ``eta`` [Pa s] with one of :data:`VISCOSITY_MODELS`;
-    ``bending`` (one of :data:`BENDING_RATES`): the rate of curvature the cable
-    element's ``"continuum"`` reading damps (``"vector"``: of the curvature vector;
-    ``"objective"``: of its length, dissipating nothing in a rigid motion)."""
+    ``bending`` (one of :data:`BENDING_RATES`, or None for the element's
+    :data:`DEFAULT_BENDING`): the rate of curvature the ``"continuum"`` reading damps
+    (``"material"``: in the rod's material frame; the cable's ``"vector"``: of the
+    curvature vector, not objective; ``"objective"``: of its length, which leaves the
+    turn of the bending plane undamped). The beam damps ``e11`` itself (objective)."""
 
     eta: float
     model: str
-    bending: str = "vector"
+    bending: str | None = None
 
     @classmethod
     def parse(cls, t):
@@ -239,7 +248,11 @@ class ViscositySpec:
         _check_keys(s, t, ("eta", "model", "bending"))
         return cls(_float(s, t, "eta", lo=0, hi=1e12, unit="Pa s"),
                    _choice(s, t, "model", VISCOSITY_MODELS, default="axial"),
-                   _choice(s, t, "bending", BENDING_RATES, default="vector"))
+                   (_choice(s, t, "bending", BENDING_RATES) if "bending" in t else None))
+
+    def bending_for(self, element: str) -> str:
+        """The bending rate in force on ``element`` (a kind's name)."""
+        return DEFAULT_BENDING.get(element, "material") if self.bending is None else self.bending
 
 
 register_effect("viscosity", ViscositySpec,
