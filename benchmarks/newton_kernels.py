@@ -89,7 +89,7 @@ def main(argv=None):
     cq, cv = 1e-6, 1e-3                    # about beta h^2 and gamma h at dt 2e-3 s
     band = model.new_band()
     model.newton_matrix(band, q, v, 0.0, 1.0, cq, cv)
-    fac = block_lu.Factors(model.free_index, model.n_nodes).arrays
+    fac = block_lu.Factors(model.free_index, model.n_nodes, model.block_offsets).arrays
     ab = band.ab.copy()
     b = np.ones(band.n)
     x = np.zeros(band.n)

@@ -24,8 +24,8 @@ def test_randomized_scene_is_seeded_and_varies():
     assert a.raw["hook"]["position"] == b.raw["hook"]["position"]
     assert a.yarn == b.yarn
     assert a.raw["hook"]["position"] != c.raw["hook"]["position"]
-    lo = np.array([0.2154, -0.0527, 0.0347])    # the scene's [random] hook.position range
-    hi = np.array([0.2314, -0.0367, 0.0507])
+    lo = np.array([0.2765, 0.0091, 0.079])      # the scene's [random] hook.position range
+    hi = np.array([0.2925, 0.0251, 0.095])
     assert np.all(lo <= a.raw["hook"]["position"]) and np.all(a.raw["hook"]["position"] <= hi)
     assert 1.8e8 <= a.yarn.E_L <= 3.0e8
 
@@ -71,9 +71,9 @@ def test_table3_agent_through_the_shared_loop():
 
 
 def test_planner_improves_on_its_start():
-    """Seed 1 of piecing_random: Table 3 touches the eye; the planner finds a better schedule."""
+    """Seed 2 of piecing_random: Table 3 touches the eye; the planner finds a better schedule."""
     env = make_env("scenes/piecing_random.toml")
-    env.reset(seed=1)
+    env.reset(seed=2)
     from yarn_env.piecing.schedules import SCHEDULES
     from yarn_env.planning import Scorer
     start = Scorer(env.unwrapped.scene).score(SCHEDULES["table3"])

@@ -128,7 +128,7 @@ def test_newton_matrix_of_a_whipping_yarn():
     bp = integ.beta * (1 - integ.alpha_f) / (1 - integ.alpha_m)
     gp = integ.gamma * (1 - integ.alpha_f) / (1 - integ.alpha_m)
     m.newton_matrix(band, state.q, state.v, state.t, 1.0, h * h * bp, h * gp)
-    fac = Factors(m.free_index, m.n_nodes).arrays
+    fac = Factors(m.free_index, m.n_nodes, m.block_offsets).arrays
     assert factor(band.ab, band.kl, band.ku, fac)
     A = band.to_dense()
     b = np.random.default_rng(0).normal(size=band.n)

@@ -243,10 +243,10 @@ def test_recorded_motions_compiled_against_fcl(scene, table3, random_motion):
         for checker in (compiled, reference):
             got = assert_frames_equal_loop(checker, xs, stop_at_contact=False)
         touched += got.first_contact is not None
-        if name == "table3":  # scenes/paper_piecing.toml hooks 1.436 mm from the wire
+        if name == "table3":  # scenes/paper_piecing.toml hooks 1.335 mm from the wire
             # (yarn-env replay --agent table3 at the scene's dt 2e-3 s; 1.445 mm at 1e-3 s)
             assert got.first_contact is None
-            assert got.min_clearance["eye"] == pytest.approx(1.436e-3, abs=0.01e-3)
+            assert got.min_clearance["eye"] == pytest.approx(1.335e-3, abs=0.01e-3)
         if name == "random":
             assert got.first_contact is None
     assert touched >= 2  # shifted by 2-4 mm the pass through the 8 mm eye touches the wire

@@ -241,7 +241,11 @@ def test_paper_piecing_undamped_bending_without_step_failures(viscosity, drag):
     LAPACK's; the step is then halved and the run goes on)."""
     from yarn_env.scene import load_scene
     from yarn_env.simulate import simulate
-    sc = load_scene("scenes/paper_piecing.toml", [f'effects.viscosity.model="{viscosity}"',
+    # on the cable element: with bending undamped the whip folds elements past the rod's
+    # twist measure (the parallel transport between a node's tangents), where its Newton
+    # iteration fails (README, "Objective damping in 3D")
+    sc = load_scene("scenes/paper_piecing.toml", ['model.element="cable"',
+                                                  f'effects.viscosity.model="{viscosity}"',
                                                   f'effects.drag.model="{drag}"'])
     tr = simulate(sc, record=False)
     assert tr.rejected <= 1 and np.all(np.isfinite(tr.snapshots))

@@ -231,7 +231,9 @@ def test_the_trained_start_is_the_shipped_agents_rollout(capsys):
         pytest.skip("no trained agent shipped")
     scene = load_scene("piecing_random")
     phases, info = shipped_rollout(nominal_scene(scene))
-    assert start_phases("trained", scene) == phases and len(phases) == info["t"] / 0.01 > 3
+    # one phase per step until the episode ends or the agent's gate stops it (the rest of
+    # the episode is then the schedule's end: the gripper at rest)
+    assert start_phases("trained", scene) == phases and 3 < len(phases) <= info["t"] / 0.01
     res = plan_schedule(scene, "trained", CEMSettings(iterations=0), check_draws=0)
     assert res.start == "trained" and res.outcome.success == bool(info["is_success"])
     for part, c in info["min_clearance"].items():

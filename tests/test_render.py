@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from agents import get_agent
+from yarn_env.piecing.schedules import ScheduleAgent
 from yarn_env.cli import main
 from yarn_env.piecing import render
 from yarn_env.piecing.env import YarnPiecingEnv
@@ -20,11 +21,18 @@ PIECING = SCENES / "paper_piecing.toml"
 MAGENTA = np.array([255, 0, 255])  # the contact mark's face colour
 
 
+#: Table 3 with phase 1 cut to 0.06 s: phase 2 sweeps the yarn into the hook's support arm
+#: (at t = 0.174 s); Table 3 hooks, table3_late misses the eye
+STRIKING = (((0.0, 1.5, 1.5), 0.06), ((0.0, -4.0, 1.0), 0.05), ((0.0, -2.0, -0.4), 0.05))
+
+
 def _episode(agent_name: str):
-    """The bundled Case 2 scene played by a schedule, a frame after reset and each step;
-    with the yarn's node and centre-line positions and the limits at each frame."""
+    """The bundled Case 2 scene played by a schedule (a name, or ``"striking"``:
+    :data:`STRIKING`), a frame after reset and each step; with the yarn's node and
+    centre-line positions and the limits at each frame."""
     env = YarnPiecingEnv(render_mode="rgb_array")
-    agent = get_agent(agent_name, env.control_dt, env.v_max)
+    agent = (ScheduleAgent(STRIKING, env.control_dt, env.v_max) if agent_name == "striking"
+             else get_agent(agent_name, env.control_dt, env.v_max))
     obs, _ = env.reset(seed=0)
     agent.reset()
     rows = []
@@ -50,7 +58,7 @@ def table3():
 
 @pytest.fixture(scope="module")
 def late():
-    env, rows = _episode("table3_late")
+    env, rows = _episode("striking")
     yield env, rows
     env.close()
 
@@ -108,7 +116,7 @@ def test_legend_and_title_are_inside_the_frame(table3):
 
 
 def test_contact_point_is_drawn_on_the_failing_episode(late):
-    """table3_late strikes the support arm: the mark sits at the task's contact point,
+    """The striking schedule hits the support arm: the mark sits at the task's contact point,
     on the arm's surface, and appears in the frames from the contact on only."""
     env, rows = late
     contact = rows[-1]["contact"]

@@ -41,13 +41,13 @@ def test_table3_threads_the_yarn_through_the_eye(capsys):
     assert result["wall_time_s"] > 0
 
 
-def test_late_schedule_strikes_the_support_arm():
+def test_late_schedule_misses_the_eye():
+    """Phase 1 held to 0.11 s lifts the yarn past the eye: no success, no touch, the episode
+    runs to its time limit (22 mm from the eye's wire, 12 mm from the arm at its closest)."""
     result = replay(LATE, "scene")
     assert result["success"] is False
-    assert result["contact"]["part"] == "arm"
-    assert 0.16 < result["contact"]["t"] < 0.21  # during phase 2 / 3 of the late schedule
-    assert result["reason"] == "contact: arm"
-    assert result["min_clearance_m"]["arm"] == 0.0
+    assert result["contact"] is None and result["reason"] == "time_limit"
+    assert result["min_clearance_m"]["eye"] > 0.01 and result["min_clearance_m"]["arm"] > 0.005
 
 
 def test_cli_exit_code_on_failure(monkeypatch, capsys):

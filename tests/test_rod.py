@@ -162,7 +162,7 @@ def test_free_bent_yarn_spun_keeps_its_angular_momentum(radius, axis):
 
 def test_the_cable_vector_rate_brakes_the_spin():
     """The defect the rod removes: the cable's default rate damps the rigid spin about the
-    chord (it keeps 3 % of the angular momentum after 20 ms, dissipating 690 /s)."""
+    chord (it keeps 0.3 % of the angular momentum after 20 ms, dissipating 690 /s)."""
     rate, drift = _spin(_spin_scene(0.15, (1, 0, 0), element="cable"))
     assert rate > 100.0 and drift > 0.9
 

@@ -95,7 +95,7 @@ def test_two_decisions_replay_bit_for_bit_through_policy_agent_and_schedule_env(
         assert len(agent.phases) == 3 and agent.phases[1] == (pytest.approx((0.0, -3.9, 0.95)), 0.06)
     else:                                             # the clean miss: phase 0 only
         assert agent.phases == agent.phases[:1] and not info["is_success"]
-        assert info["contact"] is None and min(info["min_clearance"].values()) > 0.02
+        assert info["contact"] is None and min(info["min_clearance"].values()) > 0.008
     venv = schedule_vec_env("piecing_random", 1, 1003, decider=d, observe_hook=True)
     obs = venv.reset()
     np.testing.assert_array_equal(obs[0], policy.calls[0])

@@ -20,7 +20,7 @@ from yarn_env.piecing.schedules import SCHEDULES, ScheduleAgent  # noqa: E402
 from yarn_env.policy import PolicyAgent, shipped_dir  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent
-EYE = (0.2234, -0.0447, 0.0427)  # scenes/paper_piecing.toml [hook] position
+EYE = (0.2845, 0.0171, 0.0870)  # scenes/paper_piecing.toml [hook] position
 
 
 def _play(env, agent, seed=None):

@@ -67,17 +67,18 @@ def test_make_vec_gives_the_native_vector_env_with_batched_spaces():
     envs.close()
 
 
-# touches: episodes these seeds end on the hook (the contact info batched too)
-@pytest.mark.parametrize("scene, mode, extra, touches", [
-    ("paper_piecing", AutoresetMode.NEXT_STEP, {}, 1),
-    ("piecing_random", AutoresetMode.NEXT_STEP, {}, 2),
-    ("piecing_random", AutoresetMode.SAME_STEP, {}, 0),
-    ("paper_piecing", AutoresetMode.NEXT_STEP, {"max_episode_steps": 2}, 1),  # TimeLimit before the env's own
+# touches: episodes these seeds end on the hook (the contact info batched too); the
+# actions' seed chosen so that some do
+@pytest.mark.parametrize("scene, mode, extra, action_seed, touches", [
+    ("paper_piecing", AutoresetMode.NEXT_STEP, {}, 4, 1),
+    ("piecing_random", AutoresetMode.NEXT_STEP, {}, 2, 1),
+    ("piecing_random", AutoresetMode.SAME_STEP, {}, 2, 0),
+    ("paper_piecing", AutoresetMode.NEXT_STEP, {"max_episode_steps": 2}, 4, 1),  # TimeLimit before the env's own
 ])
-def test_same_seeds_give_bit_for_bit_the_sync_vector_env(scene, mode, extra, touches):
+def test_same_seeds_give_bit_for_bit_the_sync_vector_env(scene, mode, extra, action_seed, touches):
     native, sync = _pair(3, mode, scene=scene, **SHORT, **extra)
     _same(native.reset(seed=7), sync.reset(seed=7), "reset")
-    rng = np.random.default_rng(1)
+    rng = np.random.default_rng(action_seed)
     ended = contacts = 0
     for k in range(8):
         actions = rng.uniform(-1.2, 1.2, (3, 3)).astype(np.float32)  # beyond the bounds: clipped
@@ -90,7 +91,7 @@ def test_same_seeds_give_bit_for_bit_the_sync_vector_env(scene, mode, extra, tou
             _same(native.reset(seed=[11, None, None], options={"reset_mask": mask}),
                   sync.reset(seed=[11, None, None], options={"reset_mask": mask}), "masked reset")
     assert ended >= 5  # the comparison crossed autoresets
-    assert contacts == touches
+    assert contacts == touches, contacts
     if scene == "piecing_random":  # each env drew its own scene
         assert len({e.hook.eye.centre.tobytes() for e in native.envs}) == 3
 

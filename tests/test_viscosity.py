@@ -255,7 +255,8 @@ def test_joint_viscoelastic_part_equals_the_two_terms(viscosity, bending, rng):
     from yarn_env.physics import cable_kernels as cb
     from yarn_env.physics.kernels import scatter_elements
     from yarn_env.scene import load_scene
-    sc = load_scene("scenes/paper_piecing.toml", [f'effects.viscosity.model="{viscosity}"',
+    sc = load_scene("scenes/paper_piecing.toml", ['model.element="cable"',
+                                                  f'effects.viscosity.model="{viscosity}"',
                                                   f'effects.viscosity.bending="{bending}"'])
     m = build_model(sc)
     names = [type(p).__name__ for p in m.fused.data()[1]]
