@@ -69,20 +69,22 @@ def compile_all() -> dict[str, set]:
     from .piecing.contact_kernels import CompiledChains
     from .solvers.ga_kernel import _correction
     from .validity import ValidityMonitor
-    # block LU of a 3-node, 6-coordinate band (the generalized-alpha struct's types)
-    n_nodes, dpn = 3, 6
-    n = n_nodes * dpn
-    kl = ku = 2 * dpn - 1
-    fac = Factors(np.arange(n, dtype=np.int64), n_nodes).arrays
-    ab = np.zeros((2 * kl + ku + 1, n))
-    ab[kl + ku] = 1.0
-    factor(ab, kl, ku, fac)
-    r, dx = np.ones(n), np.empty(n)
-    _correction(fac, r, dx, 1.0)
-    state_extremes(np.zeros(n), np.zeros(n), dpn)
-    monitor = ValidityMonitor(n_nodes, 0.01, True)
+    # block LU of 3-node bands of the cable's 6-coordinate blocks (Case 1) and of the rod's 9
+    # (the piecing scenes), with the generalized-alpha struct's types
+    n_nodes = 3
+    for dpn in (6, 9):
+        n = n_nodes * dpn
+        kl = ku = 2 * dpn - 1
+        fac = Factors(np.arange(n, dtype=np.int64), n_nodes).arrays
+        ab = np.zeros((2 * kl + ku + 1, n))
+        ab[kl + ku] = 1.0
+        factor(ab, kl, ku, fac)
+        r, dx = np.ones(n), np.empty(n)
+        _correction(fac, r, dx, 1.0)
+    state_extremes(np.zeros(n), np.zeros(n), 6)
+    monitor = ValidityMonitor(n_nodes, 0.01, True, 6)
     q = np.zeros((2, n))
-    q[:, 3::dpn] = 1.0
+    q[:, 3:6 * n_nodes:6] = 1.0
     monitor.reset(q[0])
     monitor.bounds(q)
     # the contact scan of one capsule chain against a yarn far away

@@ -36,10 +36,14 @@ BLOCK_PIVOT_MIN = 1e-8
 #: block have a known trip count and the compiler unrolls them (the same operations in the
 #: same order: the same factors, bit for bit, in about 60 % of the time)
 FIXED_BLOCK = 6
+#: the rod element's block (6 centre-line coordinates and a director of 3), compiled as a
+#: constant the same way
+ROD_BLOCK = 9
 #: the dtype of the :class:`Factors` layout marker: every block of :data:`FIXED_BLOCK`
-#: coordinates, or any sizes. The layout is part of the tuple's type, so a kernel is compiled
-#: for the one its model has (the unrolled path costs a few seconds of compilation)
-FIXED_LAYOUT, GENERAL_LAYOUT = np.uint8, np.int8
+#: coordinates, every block of :data:`ROD_BLOCK`, or any sizes. The layout is part of the
+#: tuple's type, so a kernel is compiled for the one its model has (an unrolled path costs a
+#: few seconds of compilation)
+FIXED_LAYOUT, ROD_LAYOUT, GENERAL_LAYOUT = np.uint8, np.uint16, np.int8
 
 
 def node_blocks(free_index, n_nodes):
@@ -153,7 +157,7 @@ def _size(bo, b, mb):
 
 def _block_size(layout):
     """``mb`` of :func:`block_lu_factor` for a :class:`Factors` layout marker (compiled code
-    only: :data:`FIXED_BLOCK` or 0, a constant at compile time)."""
+    only: :data:`FIXED_BLOCK`, :data:`ROD_BLOCK` or 0, a constant at compile time)."""
     raise NotImplementedError
 
 
@@ -163,6 +167,8 @@ def _block_size_impl(layout):
         return None
     if layout.dtype == types.uint8:
         return lambda layout: FIXED_BLOCK
+    if layout.dtype == types.uint16:
+        return lambda layout: ROD_BLOCK
     return lambda layout: 0
 
 
@@ -270,7 +276,8 @@ class Factors:
 
     ``arrays`` is the tuple the kernels take: ``(bo, Dlu, Dpiv, G, Lb, s)`` of
     :func:`block_lu_factor` and the layout marker ``(0,)``, of dtype :data:`FIXED_LAYOUT`
-    where every block has :data:`FIXED_BLOCK` coordinates, else :data:`GENERAL_LAYOUT`.
+    where every block has :data:`FIXED_BLOCK` coordinates, :data:`ROD_LAYOUT` where every
+    block has :data:`ROD_BLOCK`, else :data:`GENERAL_LAYOUT`.
     """
 
     def __init__(self, free_index, n_nodes, bo=None):
@@ -278,10 +285,11 @@ class Factors:
         nb = bo.size - 1
         sizes = np.diff(bo)
         m = int(sizes.max())
-        fixed = bool(np.all(sizes == FIXED_BLOCK))
+        layout = (FIXED_LAYOUT if np.all(sizes == FIXED_BLOCK) else
+                  ROD_LAYOUT if np.all(sizes == ROD_BLOCK) else GENERAL_LAYOUT)
         self.arrays = (bo, np.zeros((nb, m, m)), np.zeros((nb, m), dtype=np.int64),
                        np.zeros((nb, m, m)), np.zeros((nb, m, m)), np.ones(int(bo[-1])),
-                       np.zeros(0, dtype=FIXED_LAYOUT if fixed else GENERAL_LAYOUT))
+                       np.zeros(0, dtype=layout))
 
 
 @njit(cache=CACHE)

@@ -47,6 +47,21 @@ def _gidx(e, i, dbase):
     return dbase + 3 * e + (i - 12)
 
 
+@njit(**INNER, inline="always")
+def _frame_scalars(q, ia, im):
+    """``(t0, t1, t2, b0, b1, b2, |a|, |p|, m.t)`` of the node with ``a = q[ia:ia+3]``
+    and director ``m = q[im:im+3]`` (see :func:`_node_frame`)."""
+    a0, a1, a2 = q[ia], q[ia + 1], q[ia + 2]
+    na = math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+    t0, t1, t2 = a0 / na, a1 / na, a2 / na
+    m0, m1, m2 = q[im], q[im + 1], q[im + 2]
+    mt = m0 * t0 + m1 * t1 + m2 * t2
+    p0, p1, p2 = m0 - mt * t0, m1 - mt * t1, m2 - mt * t2
+    np_ = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    d0, d1, d2 = p0 / np_, p1 / np_, p2 / np_
+    return (t0, t1, t2, t1 * d2 - t2 * d1, t2 * d0 - t0 * d2, t0 * d1 - t1 * d0, na, np_, mt)
+
+
 @njit(**INNER)
 def _node_frame(q, v, ia, im, fr):
     """Frame of a node into ``fr (5, 3)`` and its scalars, from ``a = q[ia:ia+3]`` and the
@@ -81,21 +96,16 @@ def _node_frame(q, v, ia, im, fr):
 def _twist_gradient(q, e, dbase, g):
     """The twist ``Theta`` [rad] of element ``e`` and its gradient ``g (18,)`` in the
     element's local coordinates."""
-    fa = np.empty((5, 3))
-    fb = np.empty((5, 3))
-    ia, ib = 6 * e + 3, 6 * e + 9
-    ma, mb = dbase + 3 * e, dbase + 3 * e + 3
-    naa, npa, mta = _node_frame(q, q, ia, ma, fa)
-    nab, npb, mtb = _node_frame(q, q, ib, mb, fb)
-    ta0, ta1, ta2 = fa[0, 0], fa[0, 1], fa[0, 2]
-    tb0, tb1, tb2 = fb[0, 0], fb[0, 1], fb[0, 2]
+    ta0, ta1, ta2, ba0, ba1, ba2, naa, npa, mta = _frame_scalars(q, 6 * e + 3, dbase + 3 * e)
+    tb0, tb1, tb2, bb0, bb1, bb2, nab, npb, mtb = _frame_scalars(q, 6 * e + 9,
+                                                                 dbase + 3 * e + 3)
     # d = b x t (b = t x d, d normal to t)
-    da0 = fa[1, 1] * ta2 - fa[1, 2] * ta1
-    da1 = fa[1, 2] * ta0 - fa[1, 0] * ta2
-    da2 = fa[1, 0] * ta1 - fa[1, 1] * ta0
-    db0 = fb[1, 1] * tb2 - fb[1, 2] * tb1
-    db1 = fb[1, 2] * tb0 - fb[1, 0] * tb2
-    db2 = fb[1, 0] * tb1 - fb[1, 1] * tb0
+    da0 = ba1 * ta2 - ba2 * ta1
+    da1 = ba2 * ta0 - ba0 * ta2
+    da2 = ba0 * ta1 - ba1 * ta0
+    db0 = bb1 * tb2 - bb2 * tb1
+    db1 = bb2 * tb0 - bb0 * tb2
+    db2 = bb0 * tb1 - bb1 * tb0
     c = ta0 * tb0 + ta1 * tb1 + ta2 * tb2
     k0 = ta1 * tb2 - ta2 * tb1
     k1 = ta2 * tb0 - ta0 * tb2
@@ -113,14 +123,17 @@ def _twist_gradient(q, e, dbase, g):
     sn = x0 * tb0 + x1 * tb1 + x2 * tb2
     theta = math.atan2(sn, cs)
     h = 1.0 / (1.0 + c)         # kb / 2 = k / (1 + c)
+    ba = (ba0, ba1, ba2)
+    bb = (bb0, bb1, bb2)
+    kk = (k0, k1, k2)
     for j in range(3):
-        kbj = (k0, k1, k2)[j] * h
+        kbj = kk[j] * h
         g[j] = 0.0
         g[6 + j] = 0.0
-        g[3 + j] = (kbj + mta * fa[1, j] / npa) / naa
-        g[9 + j] = (kbj - mtb * fb[1, j] / npb) / nab
-        g[12 + j] = -fa[1, j] / npa
-        g[15 + j] = fb[1, j] / npb
+        g[3 + j] = (kbj + mta * ba[j] / npa) / naa
+        g[9 + j] = (kbj - mtb * bb[j] / npb) / nab
+        g[12 + j] = -ba[j] / npa
+        g[15 + j] = bb[j] / npb
     return theta
 
 
@@ -319,42 +332,28 @@ def _bend_rate(q, v, e, dbase, sxp, sxxp, NA, NB, fa, fb, sa, sb, B, with_b):
                 B[1, lm + c] -= g1 * hm
                 B[2, lm + c] -= g2 * hm
     if with_b:
-        # P Ka = P (-[b]x / |a|^3 - 3 (a x b) a^T / |a|^5),  P Kb = P [a]x / |a|^3
-        Ka = np.empty((3, 3))
-        Kb = np.empty((3, 3))
-        bb = (b0, b1, b2)
-        aa = (a0, a1, a2)
-        cc = (c0, c1, c2)
-        for i in range(3):
-            for j in range(3):
-                # [x]x[i, j] = -eps_ijk x_k
-                bx = 0.0
-                ax = 0.0
-                if i == 0 and j == 1:
-                    bx, ax = -bb[2], -aa[2]
-                elif i == 0 and j == 2:
-                    bx, ax = bb[1], aa[1]
-                elif i == 1 and j == 0:
-                    bx, ax = bb[2], aa[2]
-                elif i == 1 and j == 2:
-                    bx, ax = -bb[0], -aa[0]
-                elif i == 2 and j == 0:
-                    bx, ax = -bb[1], -aa[1]
-                elif i == 2 and j == 1:
-                    bx, ax = bb[0], aa[0]
-                Ka[i, j] = -bx * i3 - 3.0 * cc[i] * aa[j] * i5
-                Kb[i, j] = ax * i3
-        tt = (t0, t1, t2)
+        # column j of P Ka = P (-[b]x / |a|^3 - 3 (a x b) a^T / |a|^5) and of
+        # P Kb = P [a]x / |a|^3, with [x]x e_j = x x e_j
         for j in range(3):
-            sa_ = tt[0] * Ka[0, j] + tt[1] * Ka[1, j] + tt[2] * Ka[2, j]
-            sb_ = tt[0] * Kb[0, j] + tt[1] * Kb[1, j] + tt[2] * Kb[2, j]
-            for i in range(3):
-                Ka[i, j] -= tt[i] * sa_
-                Kb[i, j] -= tt[i] * sb_
-        for k in range(4):
-            for i in range(3):
-                for j in range(3):
-                    B[i, 3 * k + j] += Ka[i, j] * sxp[k] + Kb[i, j] * sxxp[k]
+            e0 = 1.0 if j == 0 else 0.0
+            e1 = 1.0 if j == 1 else 0.0
+            e2 = 1.0 if j == 2 else 0.0
+            aj = a0 if j == 0 else (a1 if j == 1 else a2)
+            x0 = -(b1 * e2 - b2 * e1) * i3 - 3.0 * c0 * aj * i5
+            x1 = -(b2 * e0 - b0 * e2) * i3 - 3.0 * c1 * aj * i5
+            x2 = -(b0 * e1 - b1 * e0) * i3 - 3.0 * c2 * aj * i5
+            y0 = (a1 * e2 - a2 * e1) * i3
+            y1 = (a2 * e0 - a0 * e2) * i3
+            y2 = (a0 * e1 - a1 * e0) * i3
+            tx = t0 * x0 + t1 * x1 + t2 * x2
+            ty = t0 * y0 + t1 * y1 + t2 * y2
+            x0, x1, x2 = x0 - tx * t0, x1 - tx * t1, x2 - tx * t2
+            y0, y1, y2 = y0 - ty * t0, y1 - ty * t1, y2 - ty * t2
+            for k in range(4):
+                s1, s2 = sxp[k], sxxp[k]
+                B[0, 3 * k + j] += x0 * s1 + y0 * s2
+                B[1, 3 * k + j] += x1 * s1 + y1 * s2
+                B[2, 3 * k + j] += x2 * s1 + y2 * s2
     return u0 - wt * g0, u1 - wt * g1, u2 - wt * g2, g0, g1, g2, a0, a1, a2, b0, b1, b2
 
 
