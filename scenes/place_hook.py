@@ -1,6 +1,6 @@
 """Place the guide hook of a piecing scene on the simulated Table 3 motion.
 
-    python scenes/place_hook.py scenes/paper_piecing.toml [--arc 0.10] [--gap-angle -65]
+    python scenes/place_hook.py scenes/paper_piecing.toml [--arc 0.06] [--gap-angle -100]
         [--set model.elements=32 ...]
 
 The paper gives no hook dimensions or pose. This script derives the pose the
@@ -112,8 +112,10 @@ def place(scene, arc: float, gap_angle_deg: float):
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("scene")
-    ap.add_argument("--arc", type=float, default=0.10, help="arc from the free end [m]")
-    ap.add_argument("--gap-angle", type=float, default=-65.0, help="gap angle from the arm [deg]")
+    # the defaults are the bundled piecing scenes' (their [hook] comments)
+    ap.add_argument("--arc", type=float, default=0.06, help="arc from the free end [m]")
+    ap.add_argument("--gap-angle", type=float, default=-100.0,
+                    help="gap angle from the arm [deg]")
     ap.add_argument("--set", dest="overrides", action="append", default=[],
                     metavar="SECTION.KEY=VALUE",
                     help="override a scene value (e.g. a finer mesh to place the hook on the "
