@@ -241,3 +241,21 @@ def test_the_trained_start_is_the_shipped_agents_rollout(capsys):
     rc, out, _ = run_cli(capsys, "plan", "piecing_random", "--start", "trained", "--iterations", "0",
                          "--check-draws", "0", "--json")
     assert json.loads(out)["schedule"][0]["duration"] == 0.01
+
+
+def test_batch_beyond_the_episodes_played_at_once_is_capped(capsys, monkeypatch):
+    """``--batch 1000`` with a population of 3 builds no vector env of more than the
+    episodes a scorer plays at once (3, and 2 x 2 check draws), and says so."""
+    import yarn_env.planning as planning
+    sizes = []
+    real = planning.Scorer.__init__
+
+    def record(self, scene, seeds=None, batch=1):
+        sizes.append(batch)
+        real(self, scene, seeds, batch)
+    monkeypatch.setattr(planning.Scorer, "__init__", record)
+    rc = main(["plan", "piecing_random", "--population", "3", "--iterations", "1",
+               "--check-draws", "2", "--batch", "1000", "--json"])
+    err = capsys.readouterr().err
+    assert rc in (0, 1) and sizes == [3, 4]
+    assert "--batch 1000 is more than the 4 episodes played at once" in err

@@ -286,3 +286,21 @@ def test_replay_refuses_a_bad_slowdown(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--gif-slowdown = 0.0" in err
     assert not (tmp_path / "x.gif").exists()
+
+
+def test_a_gif_slowdown_beyond_the_format_fails_before_the_episode(tmp_path, capsys, monkeypatch):
+    """``--gif-slowdown 1e5``: a 10 ms step would show 1000 s, past the GIF's 655.35 s (a
+    16-bit count of 1/100 s). A clean error naming the flag and the largest value, before
+    the episode runs, and no file."""
+    import yarn_env.piecing.replay as rp
+    with pytest.raises(ValueError, match=r"slowdown = 100000.0: expected at most 65535"):
+        gif_timing(0.01, 1e5)
+    assert gif_timing(0.01, 65535)[1] == 655350
+    ran = []
+    monkeypatch.setattr(rp, "_episode", lambda *a, **k: ran.append(1) or (_ for _ in ()).throw(
+        AssertionError("the episode ran")))
+    out = tmp_path / "slow.gif"
+    rc = main(["replay", "paper_piecing", "--agent", "table3", "--gif", str(out),
+               "--gif-slowdown", "1e5"])
+    assert rc != 0 and not ran and not out.exists()
+    assert "--gif-slowdown" in capsys.readouterr().err

@@ -181,6 +181,13 @@ def cmd_plan(args) -> int:
                                iterations=args.iterations, seed=args.seed,
                                good_clearance=args.stop_clearance, velocity_decimals=3)
         scene = load_scene(args.scene, args.overrides)
+        from .planning import useful_batch
+        most = max(useful_batch(settings, args.robust, args.draws, args.check_draws).values())
+        if isinstance(args.batch, int) and args.batch > most:
+            print(f"yarn-env plan: --batch {args.batch} is more than the {most} episodes played "
+                  f"at once (population {args.population}"
+                  + (f" x {args.draws} draws" if args.robust else "")
+                  + f", {args.check_draws} check draws): {most} envs are used", file=sys.stderr)
         res = plan_schedule(scene, args.start, settings, robust=args.robust, draws=args.draws,
                             check_draws=args.check_draws, progress=not args.json, batch=args.batch)
     except PlanSettingError as exc:

@@ -377,6 +377,16 @@ def _rate(outcomes) -> float | None:
     return sum(o.success for o in outcomes) / len(outcomes) if outcomes else None
 
 
+def useful_batch(settings, robust: bool, draws: int, check_draws: int) -> dict:
+    """The most episodes that each of :func:`plan_schedule`'s scorers plays at once, so the
+    most envs a ``batch`` of it can use: ``nominal`` a population, ``search`` a population
+    on each of the ``draws`` (with ``robust``), ``check`` the plan and Table 3 on the
+    ``check_draws``. More envs only cost their set-up and memory."""
+    pop = int(settings.population)
+    return {"nominal": pop, "search": pop * int(draws) if robust else pop,
+            "check": max(1, 2 * int(check_draws))}
+
+
 def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
                   settings: CEMSettings = CEMSettings(), robust: bool = False, draws: int = 8,
                   check_draws: int = 20, progress: bool = False, batch: int = 1) -> PlanResult:
@@ -401,8 +411,9 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
     progress : bool
         tqdm bars.
     batch : int >= 1
-        Envs that play a population's schedules at once (:class:`Scorer`); the plan
-        does not depend on it.
+        Envs that play a population's schedules at once (:class:`Scorer`), each scorer's
+        capped at the episodes it plays at once (:func:`useful_batch`); the plan does not
+        depend on it.
     """
     from .piecing.randomize import parse_ranges
 
@@ -417,7 +428,10 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
                          "(scenes/piecing_random.toml has some)")
     name = start if isinstance(start, str) else "phases"
     first = start_phases(start, scene) if isinstance(start, str) else tuple(start)
-    nominal = Scorer(scene, batch=batch)
+    if not _is_int(batch) or batch < 1:
+        raise PlanSettingError("batch", batch, "an integer >= 1 (envs playing schedules at once)")
+    caps = useful_batch(settings, robust, draws, check_draws if randomized else 0)
+    nominal = Scorer(scene, batch=min(batch, caps["nominal"]))
     try:
         env = nominal.env
         try:
@@ -426,8 +440,8 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
             raise UsageError(f"--start {name}: {exc}") from None
         space = SearchSpace(first, env.control_dt, env.v_max, settings.max_phase_steps,
                             settings.velocity_decimals)
-        search = (Scorer(scene, [DRAW_SEED_OFFSET + i for i in range(draws)], batch) if robust
-                  else nominal)
+        search = (Scorer(scene, [DRAW_SEED_OFFSET + i for i in range(draws)],
+                         min(batch, caps["search"])) if robust else nominal)
         try:
             res = cem(lambda x: search.score(space.phases(x)), space.initial(), space.sigma(settings),
                       settings, search.target(settings.good_clearance), progress,
@@ -443,7 +457,7 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
         nominal.close()
     check = baseline_check = ()
     if randomized and check_draws:
-        checker = Scorer(scene, range(check_draws), batch)
+        checker = Scorer(scene, range(check_draws), min(batch, caps["check"]))
         try:
             check, baseline_check = checker.outcomes_many([phases, SCHEDULES[BASELINE]])
         finally:

@@ -50,6 +50,8 @@ _DPI = 80
 #: shortest GIF frame delay [ms]: GIF delays are in 1/100 s, and players show
 #: shorter delays (0 or 10 ms) as 100 ms
 GIF_MIN_DELAY_MS = 20
+#: the longest a GIF frame can show: the format's delay is a 16-bit count of 1/100 s
+GIF_MAX_DELAY_MS = 655350
 #: matplotlib backends that draw no window
 _NO_WINDOW = {"agg", "cairo", "pdf", "pgf", "ps", "svg", "template"}
 
@@ -455,7 +457,8 @@ def gif_timing(frame_dt: float, slowdown: float = 1.0) -> tuple[int, int, float]
     Returns ``(stride, delay_ms, slowdown)``: keep every ``stride``-th frame,
     show each for ``delay_ms`` (a whole number of 1/100 s, at least
     :data:`GIF_MIN_DELAY_MS`), which plays ``slowdown`` (returned: the one
-    achieved) times slower than real time.
+    achieved) times slower than real time. Raises ValueError for a ``slowdown`` whose
+    frames would show longer than :data:`GIF_MAX_DELAY_MS`, which the format cannot hold.
     """
     if not (math.isfinite(frame_dt) and frame_dt > 0):
         raise ValueError(f"frame_dt = {frame_dt!r}: expected a number > 0 [s]")
@@ -464,6 +467,11 @@ def gif_timing(frame_dt: float, slowdown: float = 1.0) -> tuple[int, int, float]
     wanted_ms = 1000.0 * frame_dt * slowdown
     stride = max(1, math.ceil(GIF_MIN_DELAY_MS / wanted_ms - 1e-9))
     delay_ms = max(GIF_MIN_DELAY_MS, 10 * round(stride * wanted_ms / 10))
+    if delay_ms > GIF_MAX_DELAY_MS:
+        most = GIF_MAX_DELAY_MS / (1000.0 * frame_dt)
+        raise ValueError(f"slowdown = {slowdown!r}: expected at most {most:g} for frames "
+                         f"{frame_dt:g} s apart (a GIF frame shows at most "
+                         f"{GIF_MAX_DELAY_MS / 1000:g} s)")
     return stride, delay_ms, delay_ms / (1000.0 * stride * frame_dt)
 
 

@@ -35,7 +35,12 @@ def make_agent(name: str, env):
             phases = [(ph.velocity, ph.duration) for ph in env.scene.gripper.schedule]
             return ScheduleAgent(phases, env.control_dt, env.v_max)
         return get_agent(name, env.control_dt, env.v_max)
-    except (KeyError, ValueError) as exc:  # an unknown name, a schedule the scene cannot play
+    except KeyError as exc:  # an unknown name: every name replay takes, and the hint
+        from .schedules import SCHEDULES
+        message = str(exc.args[0]).replace(str(sorted(SCHEDULES)),
+                                           str([*sorted(SCHEDULES), "scene", "trained"]))
+        raise YarnEnvError(f"--agent {name}: {message}") from None
+    except ValueError as exc:  # a schedule the scene cannot play
         message = exc.args[0] if exc.args else str(exc)
         raise YarnEnvError(f"--agent {name}: {message}") from None
 
@@ -201,6 +206,12 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
     env = YarnPiecingEnv(scene=scene_path, overrides=tuple(overrides or ()),
                          render_mode="rgb_array" if gif else None, **kwargs)
     try:
+        if gif:   # a GIF the format cannot hold fails here, before the episode runs
+            from .render import gif_timing
+            try:
+                gif_timing(env.control_dt, gif_slowdown)
+            except ValueError as exc:
+                raise YarnEnvError(f"--gif-slowdown: {exc}") from None
         agent = make_agent(agent_name, env) if policy is None else _policy_agent(policy, env)
         info, total, steps, reached = _episode(env, agent)
         wall = time.perf_counter() - start
