@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from yarn_env.cli import main
@@ -534,3 +535,91 @@ def test_the_out_of_plane_case_is_stopped_as_outside_the_model():
     with pytest.raises(ValidityError) as info:
         simulate(scene, record=False)
     assert 0.01 < info.value.t < 0.02 and info.value.value > 1.0
+
+
+@pytest.mark.parametrize("argv", [
+    ["simulate", "{long}.toml"],
+    ["static", "{long}.toml"],
+    ["simulate", DROP, "--out", "{long}.npz"] + CHEAP,
+    ["replay", PIECING, "--agent", "table3", "--gif", "{long}.gif"],
+    ["plot", DROP, "--out", "{long}.png"],
+    ["bench", "speed", "--quick", "--out", "{long}"],
+])
+def test_a_file_name_too_long_is_one_clean_line(capsys, tmp_path, argv):
+    """A 300-character file name (the scene, --out, --gif, bench --out): one line naming
+    the length and the limit, exit 2, no traceback."""
+    long = str(tmp_path / ("a" * 300))
+    assert main([a.format(long=long) for a in argv]) == 2
+    assert "the file name is too long (30" in one_error_line(capsys)
+
+
+def test_malformed_policy_folders_name_the_file_and_what_is_missing(tmp_path):
+    """A policy.npz without its arrays, a config.json that is a list: one clean error each."""
+    import json as _json
+    import shutil
+    import numpy as np
+    from yarn_env.errors import YarnEnvError
+    from yarn_env.policy import load_policy, shipped_dir
+    if not (shipped_dir() / "policy.npz").is_file():
+        pytest.skip("no trained agent shipped")
+    bad = tmp_path / "bad"
+    bad.mkdir()
+    np.savez(bad / "policy.npz", format=np.array(1))
+    with pytest.raises(YarnEnvError, match=r"policy\.npz: no n_layers, activations"):
+        load_policy(bad)
+    listed = tmp_path / "listed"
+    shutil.copytree(shipped_dir(), listed)
+    (listed / "config.json").write_text(_json.dumps([1, 2]))
+    with pytest.raises(YarnEnvError, match=r"config\.json: a JSON list: expected an object"):
+        load_policy(listed)
+    layers = tmp_path / "layers"
+    shutil.copytree(shipped_dir(), layers)
+    with np.load(layers / "policy.npz") as data:
+        arrays = {k: data[k] for k in data.files if k != "W1"}
+    np.savez(layers / "policy.npz", **arrays)
+    with pytest.raises(YarnEnvError, match=r"policy\.npz: no W1"):
+        load_policy(layers)
+
+
+def test_simulate_out_refuses_a_recording_that_would_not_fit(capsys, tmp_path):
+    """``run.t_end = 1e4`` s with ``--out``: about 3 GiB of states, refused before it runs,
+    naming the size; nothing written."""
+    out = tmp_path / "long.npz"
+    assert main(["simulate", DROP, "--out", str(out), "--set", "run.t_end=1e4",
+                 "--set", "run.report_times=[1e4]"]) == 2
+    line = one_error_line(capsys)
+    assert "GiB: expected at most 2 GiB" in line and "run.t_end = 10000 s" in line
+    assert not out.exists()
+
+
+def test_messages_name_the_flag_the_user_gave(capsys, tmp_path):
+    """``plan --start trained`` on another mesh says ``--start``, an existing ``--gif`` says
+    ``--gif``, and a failed static solve has no time and step."""
+    from yarn_env.policy import shipped_dir
+    if (shipped_dir() / "policy.npz").is_file():
+        assert main(["plan", "piecing_random", "--start", "trained", "--set", "model.elements=16",
+                     "--iterations", "0", "--check-draws", "0"]) == 2
+        assert one_error_line(capsys).startswith("--start trained: the policy observes")
+    gif = tmp_path / "there.gif"
+    gif.write_bytes(b"GIF89a")
+    assert main(["replay", PIECING, "--agent", "table3", "--gif", str(gif)]) == 2
+    assert one_error_line(capsys).startswith(f"--gif {gif}: the file exists")
+    assert gif.read_bytes() == b"GIF89a"
+    assert main(["static", str(ROOT / "scenes" / "cantilever.toml"), "--set",
+                 "static.max_iter=1"]) == 2
+    line = one_error_line(capsys)
+    assert "static Newton failed" in line and "t = 0 s" not in line and "load steps" in line
+
+
+@pytest.mark.parametrize("action", [[1 + 2j, 0, 0], np.array([0.5j, 0, 0]), [None, 0.0, 0.0]])
+def test_a_complex_or_missing_action_component_is_refused(action):
+    """Not a warning and a dropped imaginary part, nor "contains NaN" for a None: the dtype,
+    and nothing stepped."""
+    import gymnasium as gym
+    env = gym.make("yarn_env/YarnPiecing-v0").unwrapped
+    env.reset(seed=0)
+    t = env.state.t
+    with pytest.raises(ValueError, match=r"of dtype (complex128|object): expected 3 real numbers"):
+        env.step(action)
+    assert env.state.t == t
+    env.close()

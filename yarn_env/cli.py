@@ -21,6 +21,7 @@ blow-up) print one line on stderr and exit with status 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import logging
 import math
@@ -43,36 +44,56 @@ def _add_scene_args(p: argparse.ArgumentParser) -> None:
                    help="override a scene value; the value in TOML syntax (repeatable)")
 
 
+#: the most memory [bytes] a recorded trajectory (``simulate --out``) may take
+RECORD_LIMIT = 2 * 1024**3
+
+
+def _check_record_size(scene) -> None:
+    """Refuse, before it runs, a ``simulate --out`` whose recorded trajectory (every accepted
+    step's ``q`` and ``v``, at least ``t_end / dt`` steps) would pass :data:`RECORD_LIMIT`."""
+    from .physics.elements import element_of
+    n_dof = element_of(scene).n_dof(scene.model.elements)
+    steps = math.ceil(scene.run.t_end / scene.solver.dt) + 1
+    size = steps * (2 * n_dof + 1) * 8
+    if size > RECORD_LIMIT:
+        raise YarnEnvError(
+            f"--out: run.t_end = {scene.run.t_end:g} s at solver.dt = {scene.solver.dt:g} s "
+            f"records at least {steps} steps of {n_dof} coordinates, {size / 1024**3:.1f} GiB: "
+            f"expected at most {RECORD_LIMIT / 1024**3:g} GiB (a shorter run.t_end, or no --out: "
+            "--json reports the report times)")
+
+
 def _centre_coords(scene) -> int:
     """The centre-line coordinates of ``scene``'s model (the first part of ``q``)."""
     from .physics.elements import element_of
     return element_of(scene).node_dof * (scene.model.elements + 1)
 
 
-def _check_out(path: str | None, force: bool, suffix: str = "") -> Path | None:
+def _check_out(path: str | None, force: bool, suffix: str = "", flag: str = "--out") -> Path | None:
     """The output path, refused if it exists (without ``force``), is a folder or has
     no folder to go in. ``suffix`` is appended when missing (``np.savez`` adds ``.npz``,
-    so the check must look at the file that will really be written)."""
+    so the check must look at the file that will really be written). ``flag`` names the
+    option in the messages."""
     if path is None:
         return None
     out = Path(path)
-    _check_not_special(out)
+    _check_not_special(out, flag)
     if suffix and not out.name.endswith(suffix):
         out = out.with_name(out.name + suffix)
-        _check_not_special(out)
+        _check_not_special(out, flag)
     if out.exists() and not force:
-        raise YarnEnvError(f"--out {out}: the file exists; pass --force to overwrite it")
+        raise YarnEnvError(f"{flag} {out}: the file exists; pass --force to overwrite it")
     if not out.parent.exists():
-        raise YarnEnvError(f"--out {out}: the folder {out.parent} does not exist")
+        raise YarnEnvError(f"{flag} {out}: the folder {out.parent} does not exist")
     return out
 
 
-def _check_not_special(out: Path) -> None:
+def _check_not_special(out: Path, flag: str = "--out") -> None:
     """Refuse a folder, a device, a pipe or a socket as an output file."""
     if out.is_dir():
-        raise YarnEnvError(f"--out {out}: is a folder; give a file name")
+        raise YarnEnvError(f"{flag} {out}: is a folder; give a file name")
     if out.exists() and not out.is_file():
-        raise YarnEnvError(f"--out {out}: is not a regular file (a device, pipe or socket); "
+        raise YarnEnvError(f"{flag} {out}: is not a regular file (a device, pipe or socket); "
                            "give a file name")
 
 
@@ -81,6 +102,8 @@ def cmd_simulate(args) -> int:
     from .simulate import simulate
     out = _check_out(args.out, args.force, suffix=".npz")
     scene = load_scene(args.scene, args.overrides)
+    if out is not None:
+        _check_record_size(scene)
     traj = simulate(scene, record=out is not None, progress=not args.json)
     if out is not None:
         try:
@@ -148,7 +171,7 @@ def cmd_plot(args) -> int:
 
 def cmd_replay(args) -> int:
     from .piecing.replay import replay
-    gif = _check_out(args.gif, args.force) if args.gif else None
+    gif = _check_out(args.gif, args.force, flag="--gif") if args.gif else None
     slowdown = args.gif_slowdown
     if not (math.isfinite(slowdown) and slowdown > 0):
         raise YarnEnvError(f"--gif-slowdown = {slowdown!r}: expected a number > 0 "
@@ -343,6 +366,15 @@ def main(argv=None) -> int:
     except BrokenPipeError:  # pragma: no cover - output piped into `head` and the like
         sys.stderr.close()
         return 0
+    except OSError as exc:
+        if exc.errno != errno.ENAMETOOLONG:
+            raise
+        name = str(exc.filename)
+        longest = max((len(part) for part in Path(name).parts), default=len(name))
+        print(f"yarn-env: error: {name[:60]}...: the file name is too long ({longest} "
+              f"characters in one name of the path; file systems take at most 255)",
+              file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -65,20 +65,24 @@ class SimulationError(YarnEnvError, RuntimeError):
         The last accepted state (generalized coordinates and velocities).
     """
 
-    def __init__(self, message: str, t: float, step: int, q=None, v=None):
+    def __init__(self, message: str, t: float, step: int, q=None, v=None, where: str | None = None):
         self.t = float(t)
         self.step = int(step)
         self.q = None if q is None else np.array(q, copy=True)
         self.v = None if v is None else np.array(v, copy=True)
-        super().__init__(f"{message} (t = {self.t:.6g} s, step {self.step})")
+        where = f"t = {self.t:.6g} s, step {self.step}" if where is None else where
+        super().__init__(f"{message} ({where})")
 
 
 class ConvergenceError(SimulationError):
-    """Newton's method did not converge even at the smallest allowed step."""
+    """Newton's method did not converge even at the smallest allowed step.
 
-    def __init__(self, message: str, t: float, step: int, residual: float, q=None, v=None):
+    ``where`` replaces the message's ``t = ..., step ...`` (a static solve has no time)."""
+
+    def __init__(self, message: str, t: float, step: int, residual: float, q=None, v=None,
+                 where: str | None = None):
         self.residual = float(residual)
-        super().__init__(f"{message}; last correction norm {residual:.3e}", t, step, q, v)
+        super().__init__(f"{message}; last correction norm {residual:.3e}", t, step, q, v, where)
 
 
 class BlowUpError(SimulationError):

@@ -39,7 +39,7 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from .episodes import Outcome, play, play_batch
-from .errors import UsageError
+from .errors import UsageError, YarnEnvError
 from .piecing.schedules import SCHEDULES, Phase, ScheduleAgent, phases_from_actions
 from .scene import Scene
 
@@ -317,7 +317,10 @@ def start_phases(name: str, scene: Scene) -> tuple[Phase, ...]:
     if name == "trained":
         from .piecing.randomize import nominal_scene
         from .piecing.replay import shipped_rollout
-        return shipped_rollout(nominal_scene(scene) if "random" in scene.raw else scene)[0]
+        try:
+            return shipped_rollout(nominal_scene(scene) if "random" in scene.raw else scene)[0]
+        except YarnEnvError as exc:      # the replay's words name its own flag
+            raise UsageError(str(exc).replace("--agent trained", "--start trained", 1)) from None
     if name == "scene":
         phases = tuple((tuple(ph.velocity), ph.duration) for ph in scene.gripper.schedule)
         if not phases:

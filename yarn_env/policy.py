@@ -205,6 +205,21 @@ class PolicyAgent:
         return action, state
 
 
+def _missing_arrays(arrays) -> list[str]:
+    """The arrays of the table above that ``arrays`` lacks."""
+    need = ["n_layers", "activations", "squash", "action_low", "action_high", "normalize"]
+    missing = [k for k in need if k not in arrays]
+    if "n_layers" in arrays:
+        try:
+            n = int(arrays["n_layers"])
+        except (TypeError, ValueError):
+            return ["an integer n_layers"]
+        missing += [f"{k}{i}" for i in range(n) for k in ("W", "b") if f"{k}{i}" not in arrays]
+    if bool(arrays.get("normalize", False)):
+        missing += [k for k in ("obs_mean", "obs_var", "obs_epsilon", "obs_clip") if k not in arrays]
+    return missing
+
+
 def load_policy(folder: str | Path | None = None) -> NumpyPolicy:
     """The policy of ``folder`` (``policy.npz`` and ``config.json``); None or ``"trained"``:
     the shipped one (:func:`shipped_dir`). Raises :class:`~yarn_env.errors.YarnEnvError`
@@ -224,10 +239,20 @@ def load_policy(folder: str | Path | None = None) -> NumpyPolicy:
         config = json.loads(cfg_path.read_text()) if cfg_path.is_file() else {}
     except (OSError, ValueError) as exc:
         raise YarnEnvError(f"{path / POLICY_FILE}: not a readable policy ({exc})") from None
+    if not isinstance(config, dict):
+        raise YarnEnvError(f"{path / CONFIG_FILE}: a JSON {type(config).__name__}: expected an "
+                           "object (the training run's settings)")
     if int(arrays.get("format", -1)) != 1:
         raise YarnEnvError(f"{path / POLICY_FILE}: format {arrays.get('format')!r}: expected 1")
+    missing = _missing_arrays(arrays)
+    if missing:
+        raise YarnEnvError(f"{path / POLICY_FILE}: no {', '.join(missing)} (the arrays "
+                           "python -m agents.export writes: yarn_env/policy.py's table)")
     from .piecing.abort_gate import load_gate
-    policy = NumpyPolicy(arrays, config)
+    try:
+        policy = NumpyPolicy(arrays, config)
+    except (ValueError, IndexError, TypeError) as exc:
+        raise YarnEnvError(f"{path / POLICY_FILE}: not a readable policy ({exc})") from None
     policy.gate = load_gate(path, config)
     if policy.gate is not None and policy.gate.obs_dim != policy.obs_dim:
         raise YarnEnvError(f"{path}: the gate reads observations of {policy.gate.obs_dim} values, the policy "

@@ -401,7 +401,11 @@ class YarnPiecingEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         if self._done:
             raise RuntimeError("the episode has ended (terminated or truncated): call reset()")
-        a = np.asarray(action, dtype=np.float64)
+        raw = np.asarray(action)
+        if raw.dtype.kind == "c" or raw.dtype == object:
+            raise ValueError(f"action {raw.tolist()!r} of dtype {raw.dtype}: expected 3 real numbers "
+                             "in [-1, 1] (the gripper velocity / v_max)")
+        a = np.asarray(raw, dtype=np.float64)
         if a.shape != (3,):
             raise ValueError(f"action of shape {a.shape}: expected (3,), the gripper velocity / v_max")
         x, y, z = a.tolist()

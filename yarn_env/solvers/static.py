@@ -104,7 +104,8 @@ def solve_static(scene: Scene, model: Model | None = None) -> StaticResult:
             if dlam < min_dlam:
                 raise ConvergenceError(f"static Newton failed at load factor {target:.4g}"
                                        + (f" ({support})" if support else ""),
-                                       0.0, steps, residual, q)
+                                       0.0, steps, residual, q,
+                                       where=f"after {steps} accepted load steps")
             continue
         q, lam = q_new, target
         steps += 1
