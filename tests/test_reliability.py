@@ -623,3 +623,31 @@ def test_a_complex_or_missing_action_component_is_refused(action):
         env.step(action)
     assert env.state.t == t
     env.close()
+
+
+def test_one_override_as_a_string_is_one_override():
+    """``overrides="model.elements=4"`` is that override, not its characters."""
+    from yarn_env.scene import load_scene
+    assert load_scene("paper_drop", "model.elements=4").model.elements == 4
+    assert load_scene("paper_drop", ["model.elements=4"]).model.elements == 4
+
+
+def test_the_numpy_policy_refuses_a_nan_observation():
+    from yarn_env.policy import load_policy, shipped_dir
+    if not (shipped_dir() / "policy.npz").is_file():
+        pytest.skip("no trained agent shipped")
+    policy = load_policy()
+    obs = np.zeros(policy.obs_dim)
+    assert np.all(np.isfinite(policy.predict(obs)[0]))
+    obs[2] = np.nan
+    with pytest.raises(ValueError, match=r"non-finite entries \(at \[\[2\]\]\)"):
+        policy.predict(obs)
+
+
+@pytest.mark.parametrize("command", ["simulate", "static"])
+@pytest.mark.parametrize("override, field", [('hook.type="donut"', "hook.type"),
+                                             ("env.control_dt=-1", "env.control_dt")])
+def test_every_section_is_validated_whichever_command_reads_the_scene(capsys, command, override,
+                                                                      field):
+    assert main([command, PIECING, "--set", override] + CHEAP) == 2
+    assert one_error_line(capsys).startswith(field)

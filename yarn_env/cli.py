@@ -63,6 +63,21 @@ def _check_record_size(scene) -> None:
             "--json reports the report times)")
 
 
+def _check_task_sections(scene) -> None:
+    """Validate the sections a command that does not use them still holds (``[hook]``,
+    ``[env]``, ``[random]``): a wrong value is an error whichever command reads the scene."""
+    raw = scene.raw
+    if "hook" in raw:
+        from .piecing.env_settings import load_hook
+        load_hook(scene)
+    if "env" in raw:
+        from .piecing.env_settings import EnvSettings
+        EnvSettings.from_table(raw["env"])
+    if "random" in raw:
+        from .piecing.randomize import parse_ranges
+        parse_ranges(raw["random"])
+
+
 def _centre_coords(scene) -> int:
     """The centre-line coordinates of ``scene``'s model (the first part of ``q``)."""
     from .physics.elements import element_of
@@ -102,6 +117,7 @@ def cmd_simulate(args) -> int:
     from .simulate import simulate
     out = _check_out(args.out, args.force, suffix=".npz")
     scene = load_scene(args.scene, args.overrides)
+    _check_task_sections(scene)
     if out is not None:
         _check_record_size(scene)
     traj = simulate(scene, record=out is not None, progress=not args.json)
@@ -148,6 +164,7 @@ def cmd_static(args) -> int:
     from .scene import load_scene
     from .solvers.static import solve_static
     scene = load_scene(args.scene, args.overrides)
+    _check_task_sections(scene)
     res = solve_static(scene)
     if args.json:
         print(json.dumps({"scene": scene.name, "elements": scene.model.elements,

@@ -118,8 +118,14 @@ class NumpyPolicy:
 
     def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
         """SB3's ``predict``: ``(action, state)`` for a raw observation ``(obs_dim,)`` or a
-        batch ``(n, obs_dim)``; always the deterministic action."""
-        return self.act_normalized(self.normalize_obs(observation)), state
+        batch ``(n, obs_dim)``; always the deterministic action. Raises ValueError for a
+        non-finite observation (its action would be NaN)."""
+        obs = np.asarray(observation, dtype=np.float64)
+        if not np.all(np.isfinite(obs)):
+            bad = np.argwhere(~np.isfinite(obs))[:3].tolist()
+            raise ValueError(f"observation with non-finite entries (at {bad}): expected finite "
+                             "numbers (the environment's observation)")
+        return self.act_normalized(self.normalize_obs(obs)), state
 
     def reset(self) -> None:
         """Nothing to reset (the policy has no memory)."""

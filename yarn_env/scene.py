@@ -596,9 +596,12 @@ def parse_override(text: str) -> tuple[list[str], Any]:
 
 
 def apply_overrides(data: Mapping[str, Any], overrides) -> dict:
-    """Copy of ``data`` with each ``section.key=value`` override applied."""
+    """Copy of ``data`` with each ``section.key=value`` override applied (``overrides``: a
+    sequence of them, or one string)."""
     import copy
     out = copy.deepcopy(dict(data))
+    if isinstance(overrides, str):   # one override, not its characters
+        overrides = [overrides]
     for text in overrides or ():
         keys, value = parse_override(text)
         if keys[0] not in SECTIONS:
