@@ -62,6 +62,16 @@ class PiecingVecEnv(EnvAccess, VecEnv):
         self.metadata = {**venv.metadata, **self.metadata}
         self._actions: np.ndarray | None = None
 
+    def seed(self, seed: int | None = None):
+        """SB3's ``seed``: env ``i`` is seeded ``seed + i`` at the next reset. A seed that
+        NumPy's generators refuse (negative, or not an integer) is refused here, not at that
+        reset."""
+        if seed is not None and (isinstance(seed, bool) or not isinstance(seed, (int, np.integer))
+                                 or seed < 0):
+            raise ValueError(f"seed = {seed!r}: expected None or an integer >= 0 (env i is "
+                             "seeded seed + i)")
+        return super().seed(seed)
+
     def reset(self) -> np.ndarray:
         obs = np.empty((self.num_envs, *self.observation_space.shape), dtype=np.float32)
         for i in range(self.num_envs):

@@ -211,3 +211,15 @@ def test_an_episode_truncates_at_max_episode_steps_in_both_limits():
     assert trunc and not term and info["reason"] == "time_limit"   # the env's own reason: its limit
     assert info["t"] == pytest.approx(0.4)
     env.close()
+
+
+def test_the_readme_names_every_bundled_scene():
+    """The README's "Bundled:" paragraph and its example error list the scenes of the
+    scenes folder, all of them and no other."""
+    import re
+    from yarn_env.bundled import bundled_scenes
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    para = text[text.index("Bundled ("):text.index("They live in `scenes/`")]
+    named = set(re.findall(r"`([a-z_0-9]+)`", para)) - {"yarn_env"}
+    assert named == set(bundled_scenes())
+    assert f"bundled scene ({', '.join(bundled_scenes())})" in text

@@ -651,3 +651,13 @@ def test_every_section_is_validated_whichever_command_reads_the_scene(capsys, co
                                                                       field):
     assert main([command, PIECING, "--set", override] + CHEAP) == 2
     assert one_error_line(capsys).startswith(field)
+
+
+@pytest.mark.parametrize("seed", [-1, 1.5, "3"])
+def test_the_sb3_adapter_refuses_a_bad_seed_when_given(seed):
+    from agents.vec import piecing_vec_env
+    venv = piecing_vec_env("paper_piecing", n_envs=1)
+    with pytest.raises(ValueError, match=r"seed = .*: expected None or an integer >= 0"):
+        venv.seed(seed)
+    assert venv.seed(3) == [3]
+    venv.close()
