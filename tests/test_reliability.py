@@ -661,3 +661,21 @@ def test_the_sb3_adapter_refuses_a_bad_seed_when_given(seed):
         venv.seed(seed)
     assert venv.seed(3) == [3]
     venv.close()
+
+
+@pytest.mark.parametrize("position, message", [
+    ("[0.16, 0.0, 0.004]", "touches the hook's eye at t = 0"),
+    ("[0.16, 0.0, 0.0]", "already threads the eye at t = 0"),
+])
+def test_a_yarn_that_starts_in_contact_or_threaded_is_refused_at_reset(position, message):
+    """A degenerate set-up, not an episode that reports a contact at t = 0 or succeeds on its
+    first step."""
+    import gymnasium as gym
+    from yarn_env.errors import SceneError
+    env = gym.make("yarn_env/YarnPiecing-v0", overrides=(
+        f"hook.position={position}", "hook.normal=[1.0, 0.0, 0.0]",
+        "hook.arm_direction=[0.0, 0.0, 1.0]")).unwrapped
+    with pytest.raises(SceneError, match=message) as err:
+        env.reset(seed=0)
+    assert err.value.field == "hook.position"
+    env.close()

@@ -319,6 +319,20 @@ class YarnPiecingEnv(gym.Env):
             self._build(draw_scene(self.base_scene, self.ranges, self.np_random))
         return self.model.initial_state()
 
+    def _check_start(self) -> None:
+        """Refuse a scene whose yarn starts touching the hook or already through its eye: a
+        set-up error (an episode would end, or succeed, before its first action)."""
+        from ..errors import SceneError
+        from .eye import crosses_eye
+        where = [round(float(x), 6) for x in self.hook.eye.centre]
+        if self.task.contact is not None:
+            part = self.task.contact["part"]
+            raise SceneError("hook.position", where, "a hook clear of the yarn's start",
+                             f"the yarn touches the hook's {part} at t = 0")
+        if crosses_eye(self.hook, self._points, self.task.yarn_radius):
+            raise SceneError("hook.position", where, "a yarn that starts outside the eye",
+                             "the yarn's start already threads the eye at t = 0")
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self.state = self._initial_state()
@@ -328,6 +342,7 @@ class YarnPiecingEnv(gym.Env):
         self._steps = 0
         self._done = False
         self.task.reset_episode(self.sampler(self.state.q, out=self._points))
+        self._check_start()
         obs = self._observation()
         self._last_obs = obs
         if self._renderer is not None:  # a randomized scene has a new hook and yarn
