@@ -75,7 +75,6 @@ def _node_frame(q, v, ia, im, fr):
     for c in range(3):
         fr[0, c] = q[ia + c] / na
         mt += q[im + c] * fr[0, c]
-    pp = 0.0
     p0 = q[im] - mt * fr[0, 0]
     p1 = q[im + 1] - mt * fr[0, 1]
     p2 = q[im + 2] - mt * fr[0, 2]
