@@ -679,3 +679,23 @@ def test_a_yarn_that_starts_in_contact_or_threaded_is_refused_at_reset(position,
         env.reset(seed=0)
     assert err.value.field == "hook.position"
     env.close()
+
+
+def test_an_unreachable_ray_address_fails_before_the_work(capsys, tmp_path):
+    """``--ray-address 127.0.0.1:1`` (nothing listens there): one clean line within the
+    connection timeout, before any run and with no output folder, instead of Ray's
+    minutes of retries."""
+    import time
+    from yarn_env.errors import UsageError
+    from yarn_env.parallel import check_reachable, parallel_map
+    start = time.perf_counter()
+    with pytest.raises(UsageError, match=r"--ray-address 127\.0\.0\.1:1: no Ray cluster answers"):
+        check_reachable("127.0.0.1:1", timeout=5.0)
+    with pytest.raises(UsageError):
+        parallel_map(abs, [1, 2], workers=2, address="ray://127.0.0.1:1")
+    check_reachable("auto")                      # left to Ray
+    out = tmp_path / "bench"
+    assert main(["bench", "accuracy", "--quick", "--ray-address", "127.0.0.1:1",
+                 "--out", str(out)]) == 2
+    assert "no Ray cluster answers there" in one_error_line(capsys) and not out.exists()
+    assert time.perf_counter() - start < 20.0

@@ -40,12 +40,15 @@ RAY_INSTALL_HINT = "pip install 'yarn_env[ray]'"
 
 def check_workers(workers, address: str | None = None) -> int:
     """``workers`` as an int >= 1; :class:`~yarn_env.errors.UsageError` naming the
-    value otherwise (also for an empty ``address``)."""
+    value otherwise (also for an empty ``address``, or one where no cluster answers:
+    :func:`check_reachable`, so that a command fails before its work, not after)."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise UsageError(f"workers = {workers!r}: expected an integer >= 1")
     if address is not None and (not isinstance(address, str) or not address.strip()):
         raise UsageError(f"ray address = {address!r}: expected 'auto', 'HOST:PORT' or "
                          "'ray://HOST:PORT'")
+    if address is not None:
+        check_reachable(address)
     return workers
 
 
@@ -57,6 +60,31 @@ def _positive_int(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"{text!r}: expected an integer >= 1")
     return value
+
+
+#: how long [s] a cluster address may take to accept a connection before it is given up
+RAY_CONNECT_TIMEOUT = 30.0
+
+
+def check_reachable(address: str, timeout: float = RAY_CONNECT_TIMEOUT) -> None:
+    """Raise :class:`~yarn_env.errors.UsageError` when nothing accepts a TCP connection at a
+    ``HOST:PORT`` or ``ray://HOST:PORT`` cluster address within ``timeout`` [s] (Ray's own
+    connection retries for minutes); ``"auto"`` and other forms are left to Ray."""
+    import socket
+    text = address.strip()
+    if text.startswith("ray://"):
+        text = text[len("ray://"):]
+    host, sep, port = text.rpartition(":")
+    if not sep or not host or not port.isdigit():
+        return
+    try:
+        with socket.create_connection((host.strip("[]"), int(port)), timeout=timeout):
+            pass
+    except OSError as exc:
+        reason = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
+        raise UsageError(f"--ray-address {address}: no Ray cluster answers there within "
+                         f"{timeout:g} s ({reason}); start one with `ray start --head` or "
+                         "leave the option out for a local instance") from None
 
 
 def add_worker_args(parser: argparse.ArgumentParser) -> None:
@@ -116,7 +144,7 @@ def parallel_map(fn: Callable[[T], R], items: Iterable[T], workers: int = 1,
         if address is None:
             ray.init(num_cpus=workers, include_dashboard=False, logging_level=logging.WARNING,
                      _temp_dir=tempfile.mkdtemp(prefix="yarn_env_ray_"), log_to_driver=False)
-        else:
+        else:   # check_workers has found it reachable
             ray.init(address=address, logging_level=logging.WARNING, log_to_driver=False)
         started = True
     try:
