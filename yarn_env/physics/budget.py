@@ -98,8 +98,11 @@ def gripper_power(model, state, Q=None) -> float:
     a_p = np.zeros(p.size)
     if state.ramping and model.drive.size:
         a_p[np.searchsorted(p, model.drive)] = state.drive_acc
-    M = model.M.tocsr()
-    reaction = M[p][:, model.free] @ state.acc + M[p][:, p] @ a_p - Q[p]
+    cache = model.__dict__.setdefault("_budget_cache", {})
+    if "M_pp" not in cache:
+        cache["M_pp"] = model.M.tocsr()[p][:, p]
+    # M_pf = M_fp^T (the model's coupling of the free and prescribed coordinates)
+    reaction = model.M_fp.T @ state.acc + cache["M_pp"] @ a_p - Q[p]
     return float(reaction @ state.v[p])
 
 

@@ -36,6 +36,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .cable_point_kernels import _gather3
 from .kernels import CACHE, INNER
 
 
@@ -66,24 +67,10 @@ def _frame_scalars(q, ia, im):
 def _node_frame(q, v, ia, im, fr):
     """Frame of a node into ``fr (5, 3)`` and its scalars, from ``a = q[ia:ia+3]`` and the
     director ``m = q[im:im+3]``: rows ``t, b, m, a_dot, m_dot``; returns
-    ``(|a|, |p|, m.t)``."""
-    na = 0.0
-    for c in range(3):
-        na += q[ia + c] * q[ia + c]
-    na = math.sqrt(na)
-    mt = 0.0
-    for c in range(3):
-        fr[0, c] = q[ia + c] / na
-        mt += q[im + c] * fr[0, c]
-    p0 = q[im] - mt * fr[0, 0]
-    p1 = q[im + 1] - mt * fr[0, 1]
-    p2 = q[im + 2] - mt * fr[0, 2]
-    np_ = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
-    d0, d1, d2 = p0 / np_, p1 / np_, p2 / np_
-    t0, t1, t2 = fr[0, 0], fr[0, 1], fr[0, 2]
-    fr[1, 0] = t1 * d2 - t2 * d1
-    fr[1, 1] = t2 * d0 - t0 * d2
-    fr[1, 2] = t0 * d1 - t1 * d0
+    ``(|a|, |p|, m.t)`` (:func:`_frame_scalars`)."""
+    t0, t1, t2, b0, b1, b2, na, np_, mt = _frame_scalars(q, ia, im)
+    fr[0, 0], fr[0, 1], fr[0, 2] = t0, t1, t2
+    fr[1, 0], fr[1, 1], fr[1, 2] = b0, b1, b2
     for c in range(3):
         fr[2, c] = q[im + c]
         fr[3, c] = v[ia + c]
@@ -265,23 +252,10 @@ def _bend_rate(q, v, e, dbase, sxp, sxxp, NA, NB, fa, fb, sa, sb, B, with_b):
     (:func:`_node_frame`).
     """
     base = 6 * e
-    a0 = a1 = a2 = b0 = b1 = b2 = 0.0
-    ad0 = ad1 = ad2 = bd0 = bd1 = bd2 = 0.0
-    for k in range(4):
-        o = base + 3 * k
-        s1, s2 = sxp[k], sxxp[k]
-        a0 += s1 * q[o]
-        a1 += s1 * q[o + 1]
-        a2 += s1 * q[o + 2]
-        b0 += s2 * q[o]
-        b1 += s2 * q[o + 1]
-        b2 += s2 * q[o + 2]
-        ad0 += s1 * v[o]
-        ad1 += s1 * v[o + 1]
-        ad2 += s1 * v[o + 2]
-        bd0 += s2 * v[o]
-        bd1 += s2 * v[o + 1]
-        bd2 += s2 * v[o + 2]
+    a0, a1, a2 = _gather3(q, base, sxp)          # r', r'' and their rates at the point
+    b0, b1, b2 = _gather3(q, base, sxxp)
+    ad0, ad1, ad2 = _gather3(v, base, sxp)
+    bd0, bd1, bd2 = _gather3(v, base, sxxp)
     n2 = a0 * a0 + a1 * a1 + a2 * a2
     na = math.sqrt(n2)
     i3 = 1.0 / (n2 * na)
