@@ -67,12 +67,12 @@ BAD = [
     (("model", "elements"), 0, "model.elements", "an integer in [1, 512]"),
     (("model", "elements"), 4.0, "model.elements", "an integer"),
     (("model", "elements"), "8", "model.elements", "an integer"),
-    (("effects", "magnetism"), {}, "effects.magnetism", "one of drag, gravity, viscosity"),
+    (("effects", "magnetism"), {}, "effects.magnetism", "one of contact, drag, gravity, viscosity"),
     (("effects", "viscosity"), {"eta": 3.7e8, "model": "maxwell"}, "effects.viscosity.model",
      "'continuum', 'axial', 'relaxation'"),
     (("yarn", "lenght"), 0.32, "yarn.lenght", "did you mean 'length'?"),
     (("solver", "dtt"), 1e-3, "solver.dtt", "did you mean 'dt'?"),
-    (("materials",), {"E": 1e8}, "materials", "one of description, effects"),
+    (("materials",), {"E": 1e8}, "materials", "one of bodies, description, effects"),
     # unit slips of 1e3: mm for m, tex (g/km) for kg/m
     (("yarn", "length"), 320, "yarn.length", "looks like millimetres"),
     (("yarn", "diameter"), 0.92, "yarn.diameter", "looks like millimetres"),
@@ -189,7 +189,7 @@ def test_a_bad_value_in_a_file_names_the_field(tmp_path):
     ("yarn.length=0.32\nyarn = 3", "--set yarn.length", "one value only"),
     ("model.elements", "--set", "section.key=value"),
     ("yarn=5", "--set", "section.key=value"),
-    ("material.E=1e8", "material", "one of description, effects"),
+    ("material.E=1e8", "material", "one of bodies, description, effects"),
 ])
 def test_bad_override(override, field, allowed):
     with pytest.raises(SceneError) as info:

@@ -95,6 +95,7 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
     import numba
 
     import yarn_env.physics.cable_kernels as ve  # the cable kernels of the viscosity
+    import yarn_env.physics.contact_kernels as ck
     import yarn_env.physics.drag_kernels as dk
     import yarn_env.physics.fused as fused
     import yarn_env.physics.kernels as k
@@ -109,9 +110,11 @@ def test_scene_without_an_effect_never_runs_its_code(monkeypatch):
     for name in ("kv_force", "kv_jacobian", "fibre_force", "fibre_tangent", "_fibre_force",
                  "_fibre_tangent"):
         monkeypatch.setattr(k, name, boom)
-    for name in dir(dk):
-        if callable(getattr(dk, name)) and not name.startswith("__") and name != "njit":
-            monkeypatch.setattr(dk, name, boom)
+    for mod in (dk, ck):
+        for name in dir(mod):
+            if (callable(getattr(mod, name)) and not name.startswith("__")
+                    and getattr(getattr(mod, name), "__module__", None) == mod.__name__):
+                monkeypatch.setattr(mod, name, boom)
     sc = make_scene(effects={"gravity": {"g": [0, 0, -9.81]}},
                     ends={"start": "free", "end": "gripper"},
                     gripper={"schedule": [{"velocity": [0.1, 0, 0], "duration": 0.01}]},

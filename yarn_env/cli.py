@@ -140,10 +140,14 @@ def cmd_simulate(args) -> int:
         "effects": list(scene.effects.names()),
         "warnings": traj.warnings,
         "validity": traj.validity,
-        "snapshots": [{"t": float(t), "positions": p.tolist(), "energy": e, "momentum": mo}
-                      for t, p, e, mo in zip(traj.report_times, traj.snapshots, traj.energies,
-                                             traj.momenta)],
+        "snapshots": [{"t": float(t), "positions": p.tolist(), "energy": e, "momentum": mo,
+                       "gripper_force": g, "contacts": c}
+                      for t, p, e, mo, g, c in zip(traj.report_times, traj.snapshots,
+                                                   traj.energies, traj.momenta,
+                                                   traj.gripper_forces, traj.contacts)],
     }
+    if traj.contact is not None:
+        result["contact"] = traj.contact
     for text in traj.warnings:
         print(f"yarn-env: warning: {text}", file=sys.stderr)
     if args.json:

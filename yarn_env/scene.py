@@ -14,11 +14,13 @@ from __future__ import annotations
 
 import math
 import tomllib
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
 import numpy as np
 
+from .bodies.spec import parse_bodies
 from .bundled import resolve_scene
 from .errors import SceneError, unknown_key_error
 from .physics.effects import EFFECTS
@@ -36,7 +38,7 @@ DEFAULT_FORMULATION = "tied"
 DEFAULT_ELEMENT = "cable"
 INTEGRATORS = ("generalized-alpha", "rk45")
 SECTIONS = ("name", "description", "yarn", "model", "effects", "ends", "gripper",
-            "solver", "run", "static", "initial", "hook", "env", "random")
+            "solver", "run", "static", "initial", "hook", "bodies", "env", "random")
 #: sections kept as raw tables for other modules (checked here only to be tables)
 RAW_SECTIONS = ("hook", "env", "random")
 
@@ -495,6 +497,8 @@ class Scene:
     static: StaticSpec
     source: str | None = None
     initial: InitialSpec = field(default_factory=InitialSpec)
+    #: the rigid bodies of ``[[bodies]]`` (:class:`~yarn_env.bodies.spec.BodySpec`)
+    bodies: tuple = ()
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
@@ -522,6 +526,19 @@ def _check_bending(scene: Scene) -> None:
                          f"{' or '.join(repr(b) for b in ok)} with model.element = {element!r}",
                          "the rod damps bending in its material frame; 'vector' and "
                          "'objective' are the cable element's rates (neither is objective in 3D)")
+
+
+def _check_contact(scene: Scene) -> None:
+    """Contact needs a body to touch and the implicit integrator (its penalty is stiff)."""
+    if scene.effects.contact is None:
+        return
+    if not scene.bodies and "hook" not in scene.raw:
+        raise SceneError("effects.contact", scene.raw["effects"]["contact"],
+                         "a scene with bodies to touch ([[bodies]] or [hook])")
+    if scene.solver.integrator != "generalized-alpha":
+        raise SceneError("solver.integrator", scene.solver.integrator,
+                         "'generalized-alpha' with effects.contact",
+                         "the contact law is too stiff for an explicit integrator")
 
 
 def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None = None) -> Scene:
@@ -562,9 +579,12 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
         static=StaticSpec.parse(data.get("static", {})),
         source=source,
         initial=InitialSpec.parse(_table(data, "initial")),
+        bodies=parse_bodies(data.get("bodies"),
+                            Path(source).resolve().parent if source else None),
         raw=data,
     )
     _check_bending(scene)
+    _check_contact(scene)
     if not scene.initial.at_rest and (scene.ends.start != "free" or scene.ends.end != "free"):
         raise SceneError("initial", data.get("initial"),
                          "a rigid initial velocity for a yarn with both ends free "

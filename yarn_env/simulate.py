@@ -17,7 +17,8 @@ import numpy as np
 
 from . import warmup
 from .solvers import make_integrator
-from .physics.budget import EnergyBudget, momentum
+from .physics.budget import EnergyBudget, gripper_force, momentum
+from .physics.terms.contact import contact_term
 from .physics.model import Model, State, build_model
 from .scene import Scene
 from .validity import ValidityMonitor
@@ -45,6 +46,13 @@ class Trajectory:
         ``work`` cumulative since ``t = 0``).
     momenta : list of dict, one per report time
         ``{linear (3,) [kg m/s], angular (3,) [kg m^2/s] about the origin}``.
+    gripper_forces : list of (3,) lists [N], one per report time: the force the gripper
+        exerts on the yarn (:func:`~yarn_env.physics.budget.gripper_force`).
+    contacts : list of lists of dict, one per report time: the contact patches
+        (:func:`~yarn_env.physics.terms.contact.patches`); empty without contact.
+    contact : dict or None
+        Over every accepted step: ``max_penetration`` [m] and ``bodies_touched`` (names);
+        None for a scene without ``effects.contact``.
     """
 
     times: np.ndarray
@@ -60,6 +68,9 @@ class Trajectory:
     validity: dict = field(default_factory=dict)
     energies: list = field(default_factory=list)
     momenta: list = field(default_factory=list)
+    gripper_forces: list = field(default_factory=list)
+    contacts: list = field(default_factory=list)
+    contact: dict | None = None
 
 
 def stop_times(commands, stops, t_end: float) -> list[float]:
@@ -149,7 +160,8 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
     monitor.reset(state.q)
     budget = EnergyBudget(model)
     commands = scene.gripper.commands()
-    energies, momenta = {}, {}
+    energies, momenta, grips, touches = {}, {}, {}, {}
+    touch = ContactLog(model)
 
     def jump_at(s: State):
         cmd = _command_at(commands, s.t)
@@ -159,6 +171,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
     def on_step(s: State):
         monitor.observe(s, integrator.steps)
         budget.step(s)
+        touch.observe(s)
         if record:
             times.append(s.t)
             qs.append(s.q.copy())
@@ -175,6 +188,8 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         energies[s.t] = budget.snapshot(s)
         m = momentum(model, s.q, s.v)
         momenta[s.t] = {k: [float(x) for x in val] for k, val in m.items()}
+        grips[s.t] = [float(x) for x in gripper_force(model, s)]
+        touches[s.t] = touch.contacts(s)
 
     if 0.0 in report:
         keep(state)
@@ -201,4 +216,34 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         steps=integrator.steps, rejected=integrator.rejected, wall_time_s=wall, stats=stats,
         warnings=monitor.warnings(), validity=monitor.summary(),
         energies=[energies[t] for t in report], momenta=[momenta[t] for t in report],
+        gripper_forces=[grips[t] for t in report], contacts=[touches[t] for t in report],
+        contact=touch.summary(),
     )
+
+
+class ContactLog:
+    """The deepest penetration and the bodies touched over a run's accepted steps (a model
+    without contact logs nothing)."""
+
+    def __init__(self, model):
+        self.term = contact_term(model)
+        self.max_penetration = 0.0
+        self.touched: set[str] = set()
+
+    def observe(self, state) -> None:
+        if self.term is None:
+            return
+        rows = self.term.points(state.q, state.v)
+        if len(rows):
+            self.max_penetration = max(self.max_penetration, float(rows[:, 6].max()))
+            self.touched.update(self.term.geometry.names[int(b)] for b in np.unique(rows[:, 0]))
+
+    def contacts(self, state) -> list:
+        return [] if self.term is None else self.term.contacts(state.q, state.v)
+
+    def summary(self) -> dict | None:
+        if self.term is None:
+            return None
+        names = self.term.geometry.names
+        return {"max_penetration": self.max_penetration,
+                "bodies_touched": [n for n in names if n in self.touched]}

@@ -31,16 +31,13 @@ import numpy as np
 
 def energy_parts(model, q, v) -> dict:
     """``{"kinetic", "strain", "gravity"}`` [J] at ``q, v (n_dof,)``: ``1/2 v M v``, the
-    potential of the conservative internal terms, and that of the loads (gravity)."""
-    strain = gravity = 0.0
+    potential of the conservative internal terms, and that of the loads (gravity); with
+    contact also ``"contact"``, the normal law's potential."""
+    out = {"kinetic": model.kinetic_energy(v), "strain": 0.0, "gravity": 0.0}
     for term in model.terms:
-        u = term.potential_energy(q)
-        if term.is_load:
-            gravity += u
-        else:
-            strain += u
-    return {"kinetic": model.kinetic_energy(v), "strain": float(strain),
-            "gravity": float(gravity)}
+        kind = getattr(term, "energy_kind", "gravity" if term.is_load else "strain")
+        out[kind] = out.get(kind, 0.0) + float(term.potential_energy(q))
+    return out
 
 
 def _vector_mass(model) -> np.ndarray:
@@ -86,12 +83,13 @@ def dissipation_power(model, q, v, t: float = 0.0) -> float:
     return float(sum(term.dissipation(q, v, t) for term in model.terms))
 
 
-def gripper_power(model, state, Q=None) -> float:
-    """Power [W] of the force the prescribed coordinates exert on the yarn,
-    ``(M a - Q)_p . v_p``, at ``state`` (its ``acc`` the free coordinates' acceleration)."""
+def gripper_reaction(model, state, Q=None) -> np.ndarray:
+    """The generalized force the prescribed coordinates exert on the yarn, ``(M a - Q)_p``
+    ``(n_prescribed,)`` [N, N m], at ``state`` (its ``acc`` the free coordinates'
+    acceleration); zeros before the first step."""
     p = model.prescribed
     if p.size == 0 or state.acc is None:
-        return 0.0
+        return np.zeros(p.size)
     if Q is None:
         aux = {"aux": state.aux} if model.aux_terms else {}
         Q = model.force(state.q, state.v, state.t, **aux)
@@ -102,8 +100,27 @@ def gripper_power(model, state, Q=None) -> float:
     if "M_pp" not in cache:
         cache["M_pp"] = model.M.tocsr()[p][:, p]
     # M_pf = M_fp^T (the model's coupling of the free and prescribed coordinates)
-    reaction = model.M_fp.T @ state.acc + cache["M_pp"] @ a_p - Q[p]
-    return float(reaction @ state.v[p])
+    return model.M_fp.T @ state.acc + cache["M_pp"] @ a_p - Q[p]
+
+
+def gripper_power(model, state, Q=None) -> float:
+    """Power [W] of the force the prescribed coordinates exert on the yarn,
+    ``(M a - Q)_p . v_p`` (:func:`gripper_reaction`)."""
+    if model.prescribed.size == 0 or state.acc is None:
+        return 0.0
+    return float(gripper_reaction(model, state, Q) @ state.v[model.prescribed])
+
+
+def gripper_force(model, state, Q=None) -> np.ndarray:
+    """``(3,)`` [N]: the force the gripper exerts on the yarn, the reaction on its node's
+    position coordinates (zeros for a scene without a gripper or before the first step)."""
+    end = model.scene.ends.gripper_end
+    if end is None:
+        return np.zeros(3)
+    node = 0 if end == "start" else model.n_el
+    pos = model.node_dof * node + np.arange(3)
+    reaction = gripper_reaction(model, state, Q)
+    return reaction[np.searchsorted(model.prescribed, pos)]
 
 
 @dataclass

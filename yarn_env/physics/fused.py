@@ -55,6 +55,13 @@ class Slot:
     iterate : compiled ``iterate(q, v, dx, free_index, cq, cv, n_el, part, mode)`` or None:
         sets the stresses that the part's Newton matrix uses from the Newton iterate
         (:func:`fused_iterate`), for a term whose matrix has a geometric part
+    step_ok : compiled ``step_ok(q0, q1, n_el, part) -> bool`` or None: False where a step
+        from ``q0`` to ``q1`` is too long for the term (contact: a point could pass
+        through a body), so the step control cuts it (:func:`fused_step_ok`)
+    tolerance : compiled ``tolerance(q, v, n_el, part, tol) -> float`` or None: the Newton
+        tolerance [m] the term needs at the iterate ``q, v`` (at most ``tol``; contact: a
+        tighter one while a point is in contact, whose penetration is far below the
+        solver's tolerance), :func:`fused_tolerance`
     """
 
     name: str
@@ -62,6 +69,8 @@ class Slot:
     force: Callable
     matrix: Callable | None = None
     iterate: Callable | None = None
+    step_ok: Callable | None = None
+    tolerance: Callable | None = None
 
 
 #: the registered slots by name, in registration order
@@ -69,13 +78,14 @@ SLOTS: dict[str, Slot] = {}
 _BY_DATA: dict[type, Slot] = {}
 
 
-def register_slot(name: str, data: type, force, matrix=None, iterate=None) -> str:
+def register_slot(name: str, data: type, force, matrix=None, iterate=None, step_ok=None,
+                  tolerance=None) -> str:
     """Register a term's compiled part (see :class:`Slot`); returns ``name``, the value of
     the term class's ``fused_slot``."""
     if name in SLOTS and SLOTS[name].data is not data:
         raise ValueError(f"compiled slot {name!r} is registered already "
                          f"(for {SLOTS[name].data.__qualname__})")
-    slot = Slot(name, data, force, matrix, iterate)
+    slot = Slot(name, data, force, matrix, iterate, step_ok, tolerance)
     SLOTS[name] = slot
     _BY_DATA[data] = slot
     return name
@@ -118,6 +128,17 @@ def _parts_matrix(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, ke):
     raise NotImplementedError
 
 
+def _generated(args: str, line: str, last: str, kernels, label: str) -> Callable:
+    """A function of ``args`` made of ``line`` once per kernel that is not None (``{i}`` its
+    index, ``k{i}`` the kernel), then ``last``: the compiled sums' bodies, unrolled over a
+    tuple of part types."""
+    lines = [line.format(i=i) for i, k in enumerate(kernels) if k is not None]
+    src = f"def impl({args}):\n" + "\n".join(lines + [last]) + "\n"
+    env = {f"k{i}": k for i, k in enumerate(kernels)}
+    exec(compile(src, f"<yarn_env.physics.fused {label}>", "exec"), env)
+    return env["impl"]
+
+
 def _unrolled(args: str, part_arg: str, kernels) -> Callable:
     """A function of ``args`` that calls ``kernels[i]`` with ``parts[i]`` in place of
     ``part_arg``, one after the other (None: skipped). One flat function per tuple of part
@@ -125,17 +146,55 @@ def _unrolled(args: str, part_arg: str, kernels) -> Callable:
     kernels are, :data:`~yarn_env.physics.kernels.INLINE`): the sum links each term's
     kernel directly, compiled once, not inlined into nested sums."""
     call_args = args.replace(part_arg, "parts[{i}]")
-    lines = [f"    k{i}({call_args.format(i=i)})" for i, k in enumerate(kernels) if k is not None]
-    src = f"def impl({args}):\n" + "\n".join(lines + ["    return None"]) + "\n"
-    env = {f"k{i}": k for i, k in enumerate(kernels)}
-    exec(compile(src, "<yarn_env.physics.fused unrolled sum>", "exec"), env)
-    return env["impl"]
+    return _generated(args, "    k{i}(" + call_args + ")", "    return None", kernels,
+                      "unrolled sum")
 
 
 def _parts_iterate(q, v, dx, free_index, cq, cv, n_el, parts, mode):
     """Call the ``iterate`` kernel of every part of ``parts`` that has one (compiled code
     only)."""
     raise NotImplementedError
+
+
+def _parts_step_ok(q0, q1, n_el, parts):
+    """True when every part with a ``step_ok`` kernel accepts the step (compiled code
+    only)."""
+    raise NotImplementedError
+
+
+def _all_of(kernels) -> Callable:
+    """A function of ``(q0, q1, n_el, parts)`` that is True when ``kernels[i](q0, q1, n_el,
+    parts[i])`` is for every ``i`` whose kernel is not None (in order, stopping at the
+    first False)."""
+    return _generated("q0, q1, n_el, parts",
+                      "    if not k{i}(q0, q1, n_el, parts[{i}]):\n        return False",
+                      "    return True", kernels, "step check")
+
+
+@overload(_parts_step_ok, inline="always")
+def _parts_step_ok_impl(q0, q1, n_el, parts):
+    if not isinstance(parts, types.BaseTuple):
+        return None
+    return _all_of([_slot_of(t).step_ok for t in parts.types])
+
+
+def _parts_tolerance(q, v, n_el, parts, tol):
+    """The smallest Newton tolerance the parts ask for at ``q, v`` (compiled code only)."""
+    raise NotImplementedError
+
+
+def _min_of(kernels) -> Callable:
+    """A function of ``(q, v, n_el, parts, tol)``: ``tol`` lowered by every
+    ``kernels[i](q, v, n_el, parts[i], tol)`` whose kernel is not None."""
+    return _generated("q, v, n_el, parts, tol", "    tol = k{i}(q, v, n_el, parts[{i}], tol)",
+                      "    return tol", kernels, "tolerance")
+
+
+@overload(_parts_tolerance, inline="always")
+def _parts_tolerance_impl(q, v, n_el, parts, tol):
+    if not isinstance(parts, types.BaseTuple):
+        return None
+    return _min_of([_slot_of(t).tolerance for t in parts.types])
 
 
 @overload(_parts_force, inline="always")
@@ -174,6 +233,22 @@ def fused_iterate(q, v, dx, free_index, cq, cv, data, mode):
     """
     n_el, parts = data
     _parts_iterate(q, v, dx, free_index, cq, cv, n_el, parts, mode)
+
+
+@njit(cache=CACHE)
+def fused_step_ok(q0, q1, data):
+    """Whether every term accepts a step from ``q0`` to ``q1 (n_dof,)`` (the terms' ``step_ok``
+    kernels; True for a model without one)."""
+    n_el, parts = data
+    return _parts_step_ok(q0, q1, n_el, parts)
+
+
+@njit(cache=CACHE)
+def fused_tolerance(q, v, data, tol):
+    """The Newton tolerance [m] at the iterate ``q, v``: ``tol``, or less where a term asks
+    for less (contact while a point is in contact)."""
+    n_el, parts = data
+    return _parts_tolerance(q, v, n_el, parts, tol)
 
 
 @njit(cache=CACHE)
@@ -282,6 +357,10 @@ class FusedTerms:
 
     def force(self, q, v, out, parts: dict | None = None) -> None:
         terms_force(q, v, self.data(parts), out)
+
+    def step_ok(self, q0, q1, parts: dict | None = None) -> bool:
+        """:func:`fused_step_ok` on this model's parts."""
+        return bool(fused_step_ok(q0, q1, self.data(parts)))
 
     def iterate(self, q, v, dx, free_index, cq, cv, mode: int, parts: dict | None = None) -> None:
         """:func:`fused_iterate` on this model's parts."""

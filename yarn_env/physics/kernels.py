@@ -38,16 +38,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-CACHE = True
-#: options of the functions that only compiled code calls: no Python entry point
-#: (calling one from Python crashes the interpreter)
-INNER = {"cache": CACHE, "no_cpython_wrapper": True, "no_cfunc_wrapper": True}
-#: options of a helper that takes or returns many floats in tuples: inlined into its
-#: caller's code before compilation, so that the tuples stay in registers and its loops
-#: over fixed ranges unroll (see :mod:`yarn_env.physics.cable_point_kernels`); each
-#: inlined call is compiled again, so only where LLVM would not inline the helper itself,
-#: or for a thin wrapper (one level less of the call chain that LLVM re-optimizes)
-INLINE = dict(INNER, inline="always")
+from ..jit import CACHE, INLINE, INNER  # noqa: F401 (the package's compile options)
 
 
 @njit(**INNER)

@@ -3,13 +3,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Mapping
 
 from ..envs_registration import DEFAULT_CONTROL_DT, DEFAULT_MAX_EPISODE_TIME
 from ..errors import SceneError, unknown_key_error
 from ..scene import Scene
-from .hook import HookSpec, HookSpecError, build_hook
+from ..bodies.load import hook_of
 from .task import RewardWeights
 
 __all__ = ["EnvSettings", "load_hook"]
@@ -67,19 +66,11 @@ class EnvSettings:
 
 
 def load_hook(scene: Scene):
-    """The :class:`~yarn_env.piecing.hook.Hook` of a scene's ``[hook]`` table.
+    """The :class:`~yarn_env.bodies.hook.Hook` of a scene's ``[hook]`` table.
 
     Raises
     ------
     SceneError
         If the table is missing or invalid (the message names the field).
     """
-    table = scene.raw.get("hook")
-    if table is None:
-        raise SceneError("hook", "<missing>", "a [hook] table (type = \"pigtail\", position, normal, ...)")
-    base = Path(scene.source).resolve().parent if scene.source else None
-    try:
-        return build_hook(HookSpec.from_dict(table, base_dir=base))
-    except HookSpecError as exc:
-        value = table.get(exc.field, "<table>") if isinstance(table, Mapping) else table
-        raise SceneError(f"hook.{exc.field}", value, "a valid hook entry", str(exc)) from None
+    return hook_of(scene.raw.get("hook"), scene.source)

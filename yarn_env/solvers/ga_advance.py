@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..physics.fused import fused_iterate
+from ..physics.fused import fused_iterate, fused_step_ok
 from ..physics.kernels import CACHE, copy_into, state_extremes
 from .ga_kernel import ga_newton, ga_prepare
 
@@ -220,6 +220,8 @@ def ga_advance(cfg, clk, cnt, sysm, lin, wk, st, rec, data, node_dof, stop):
             if blow:
                 cnt[N_BLOW] = blow
                 return BLOW_UP
+            if not fused_step_ok(q, qn, data):
+                it = 0      # too long a step near a body (contact): cut like a failed one
         if it == 0:
             cnt[N_REJECTED] += 1
             if cnt[N_RAMP]:

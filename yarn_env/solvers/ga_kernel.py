@@ -18,7 +18,8 @@ import numpy as np
 from numba import njit
 
 from ..linalg.block_lu import factor, solve
-from ..physics.fused import fused_iterate, fused_newton_matrix, fused_residual
+from ..physics.fused import (fused_iterate, fused_newton_matrix, fused_residual,
+                             fused_tolerance)
 from ..physics.kernels import CACHE
 
 
@@ -113,7 +114,8 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
         stats[1] = corr
         if corr == np.inf:
             return 0
-        if _converged(corr, prev, tol):
+        if _converged(corr, prev, tol) and _converged(corr, prev,
+                                                      fused_tolerance(q, v, data, tol)):
             for i in range(n):
                 x[i] -= dx[i]
             _set_state(x, free, q, v, q_base, v_base, cq, cv)

@@ -12,8 +12,9 @@ from .elastic import ElasticTerm
 from .gravity import GravitySpec, GravityTerm
 from .viscosity import BENDING_RATES, VISCOSITY_MODELS, ViscositySpec
 from .drag import MODELS as DRAG_MODELS, DragSpec
+from .contact import ContactSpec
 from . import cable  # noqa: F401 (the cable element's terms and compiled parts)
 from . import rod  # noqa: F401 (the rod element's terms and compiled parts)
 
 __all__ = ["EFFECTS", "ForceTerm", "ElasticTerm", "GravityTerm", "GravitySpec", "ViscositySpec",
-           "DragSpec", "VISCOSITY_MODELS", "BENDING_RATES", "DRAG_MODELS"]
+           "DragSpec", "ContactSpec", "VISCOSITY_MODELS", "BENDING_RATES", "DRAG_MODELS"]
