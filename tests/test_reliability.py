@@ -393,7 +393,7 @@ def test_static_failures_name_the_missing_support(capsys, ends, message):
 def test_scene_comments_cite_only_files_that_exist():
     import re
     for scene in (ROOT / "scenes").glob("*.toml"):
-        for name in re.findall(r"\b([A-Za-z_]+\.md)\b", scene.read_text()):
+        for name in re.findall(r"\b([A-Za-z_/]+\.md)\b", scene.read_text()):
             assert (ROOT / name).exists(), f"{scene.name} cites {name}"
 
 

@@ -65,7 +65,7 @@ def _check_record_size(scene) -> None:
 
 def _check_task_sections(scene) -> None:
     """Validate the sections a command that does not use them still holds (``[hook]``,
-    ``[env]``, ``[random]``): a wrong value is an error whichever command reads the scene."""
+    ``[env]``, ``[task]``, ``[random]``): a wrong value is an error whichever command reads the scene."""
     raw = scene.raw
     if "hook" in raw:
         from .piecing.env_settings import load_hook
@@ -76,6 +76,9 @@ def _check_task_sections(scene) -> None:
     if "random" in raw:
         from .piecing.randomize import parse_ranges
         parse_ranges(raw["random"])
+    if "task" in raw:
+        from .piecing.env_settings import TaskSettings
+        TaskSettings.from_scene(scene)
 
 
 def _centre_coords(scene) -> int:

@@ -38,9 +38,9 @@ DEFAULT_FORMULATION = "tied"
 DEFAULT_ELEMENT = "cable"
 INTEGRATORS = ("generalized-alpha", "rk45")
 SECTIONS = ("name", "description", "yarn", "model", "effects", "ends", "gripper",
-            "solver", "run", "static", "initial", "hook", "bodies", "env", "random")
+            "solver", "run", "static", "initial", "hook", "bodies", "env", "task", "random")
 #: sections kept as raw tables for other modules (checked here only to be tables)
-RAW_SECTIONS = ("hook", "env", "random")
+RAW_SECTIONS = ("hook", "env", "task", "random")
 
 
 #: relative tolerance of ``[yarn] path``'s length against ``yarn.length``

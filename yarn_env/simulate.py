@@ -231,9 +231,13 @@ class ContactLog:
         self.touched: set[str] = set()
 
     def observe(self, state) -> None:
+        self.observe_q(state.q, state.v)
+
+    def observe_q(self, q, v) -> None:
+        """Log the contacts at ``q, v (n_dof,)``."""
         if self.term is None:
             return
-        rows = self.term.points(state.q, state.v)
+        rows = self.term.points(q, v)
         if len(rows):
             self.max_penetration = max(self.max_penetration, float(rows[:, 6].max()))
             self.touched.update(self.term.geometry.names[int(b)] for b in np.unique(rows[:, 0]))

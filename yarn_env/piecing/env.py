@@ -21,7 +21,8 @@ from .. import warmup
 from ..bundled import scenes_dir
 from ..envs_registration import DEFAULT_SCENE_NAME, ENV_ID, episode_steps
 from ..errors import SceneError, SimulationError, ValidityError
-from .env_settings import EnvSettings, load_hook
+from ..simulate import ContactLog
+from .env_settings import EnvSettings, TaskSettings, load_hook
 from ..solvers import make_integrator
 from ..solvers.base import StepRecord
 from ..physics.model import State, build_model
@@ -56,9 +57,13 @@ class YarnPiecingEnv(gym.Env):
     discretized by ANCF beam elements and integrated implicitly. The agent
     commands the gripper's velocity; the task is to bring the yarn into the
     eye of the guide hook through the pigtail's gap, never touching the hook.
-    The yarn has no contact response, so any touch of the hook's wire (eye or
-    support arm) ends the episode as a failure. The paper's Table 3 schedule
-    (``yarn_env.piecing.schedules.get_agent("table3")``) solves the bundled scene.
+    Without ``effects.contact`` (the bundled ``paper_piecing``) the yarn has no contact
+    response, so any touch of the hook's wire (eye or support arm) ends the episode as a
+    failure (``[task] success = "threaded"``). With it (``piecing_contact``) the yarn slides
+    on the hook, and piecing is judged by the paper's rule (``"rested"``): the yarn passes
+    the gap and rests inside the eye, touching the eye's wire as it may, and never touches
+    the support arm. The paper's Table 3 schedule
+    (``yarn_env.piecing.schedules.get_agent("table3")``) solves both bundled scenes.
 
     All quantities are SI (m, s, m/s) in the world frame: X along the straight
     yarn, Z up (gravity -Z). The hook pose and size are in the scene's
@@ -132,12 +137,14 @@ class YarnPiecingEnv(gym.Env):
 
     ## Episode End
     *Terminated* when the yarn is hooked (``info["is_success"] = True``,
-    ``info["reason"] = "success"``): at a control step at ``t >=
+    ``info["reason"] = "success"``): under ``"threaded"``, at a control step at ``t >=
     success_min_time`` the yarn centre-line crosses the eye's open disc inside
-    the rim less one yarn radius, with no contact so far; or when any part of
-    the hook is touched (checked at every physics sub-step by a conservative
-    swept test; the physics stops at that sub-step, ``info["reason"] =
-    "contact: <part>"``). *Truncated* at ``max_episode_time``
+    the rim less one yarn radius, with no contact so far; under ``"rested"``, it has
+    crossed the disc inside the rim at every control step of the last ``settle_time`` (30
+    ms) and the arm was never touched (:mod:`yarn_env.piecing.task`). Or when a part of
+    the hook is touched that the rule forbids (any part under ``"threaded"``, the arm under
+    ``"rested"``; checked at every physics sub-step by a conservative swept test; the
+    physics stops at that sub-step, ``info["reason"] = "contact: <part>"``). *Truncated* at ``max_episode_time``
     (``"time_limit"``: after ``max_episode_steps = ceil(max_episode_time /
     control_dt)`` control steps, 40 in the bundled scene), when the yarn leaves the
     model's validity (a strain beyond :data:`~yarn_env.validity.STRAIN_LIMIT`:
@@ -152,10 +159,13 @@ class YarnPiecingEnv(gym.Env):
     ``t`` [s], ``reward_terms``, ``is_success``, ``in_eye``, ``eye_distance`` [m],
     ``eye_radial_distance`` [m] (of the crossing; None when not in the eye),
     ``contact`` (None or ``{"part", "t", "point"}``: the first contact, its time [s] and
-    the nearest point of the touched part's surface [m]), ``min_clearance`` (per part, over
-    the episode) [m], ``reason`` (at the end), ``warnings`` (list of str: where
-    the episode left the model's validity, :mod:`yarn_env.validity`; empty when
-    it did not).
+    the nearest point of the touched part's surface [m]: the contact that ended the
+    episode), ``min_clearance`` (per part, over the episode) [m], ``reason`` (at the end),
+    ``warnings`` (list of str: where the episode left the model's validity,
+    :mod:`yarn_env.validity`; empty when it did not). With ``effects.contact`` also
+    ``eye_contact`` (the first touch of the eye's wire, like ``contact``, or None) and
+    ``contact_summary`` (``{"max_penetration" [m], "bodies_touched"}`` over the episode's
+    sub-steps, as ``yarn-env simulate --json``'s ``contact``).
 
     ## Arguments
     ```python
@@ -296,9 +306,13 @@ class YarnPiecingEnv(gym.Env):
         self._chunks = (max(1, math.ceil(self.control_dt / scene.solver.dt - 1e-9))
                         if scene.solver.integrator == "rk45" else 1)
         self.hook = load_hook(scene)
+        rule = TaskSettings.from_scene(scene)
         self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
-                                self.settings.success_min_time)
+                                self.settings.success_min_time, rule.success, rule.settle_time)
         self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
+        # with effects.contact: the deepest penetration and the bodies touched over the
+        # episode's sub-steps
+        self._touch = ContactLog(self.model)
         self.validity = ValidityMonitor(self.model.n_nodes, self.model.l,
                                          self.integrator.reports_every_step, self.model.node_dof)
         self._record = StepRecord(RECORD_CAPACITY, self.model.n_dof)
@@ -342,6 +356,7 @@ class YarnPiecingEnv(gym.Env):
         self._steps = 0
         self._done = False
         self.task.reset_episode(self.sampler(self.state.q, out=self._points))
+        self._touch = ContactLog(self.model)
         self._check_start()
         obs = self._observation()
         self._last_obs = obs
@@ -392,6 +407,9 @@ class YarnPiecingEnv(gym.Env):
         hit = self.task._observe_frames(frames[:stop + 1], rec.t[:stop]) if stop else None
         last = n - 1 if hit is None and stop == n else (hit if hit is not None else stop)
         self.validity._observe(rec.t, rec.q, rec.v, self.integrator.steps - n + 1, last, *bounds)
+        if self._touch.term is not None:
+            for i in range(last + 1):
+                self._touch.observe_q(rec.q[i], rec.v[i])
         self._points[...] = frames[last + 1]
         if hit is None:
             return False
@@ -520,6 +538,9 @@ class YarnPiecingEnv(gym.Env):
             "min_clearance": dict(task.min_clearance),
             "warnings": self.validity.warnings(),
         }
+        if self._touch.term is not None:
+            info["eye_contact"] = None if task.eye_contact is None else dict(task.eye_contact)
+            info["contact_summary"] = self._touch.summary()
         return info
 
     # ------------------------------------------------------------------

@@ -11,7 +11,56 @@ from ..scene import Scene
 from ..bodies.load import hook_of
 from .task import RewardWeights
 
-__all__ = ["EnvSettings", "load_hook"]
+__all__ = ["EnvSettings", "TaskSettings", "load_hook"]
+
+#: the success rules of ``[task] success``
+SUCCESS_RULES = ("rested", "threaded")
+#: how long the yarn must stay threaded through the eye for ``"rested"`` [s]
+SETTLE_TIME = 0.03
+
+
+@dataclass(frozen=True)
+class TaskSettings:
+    """The scene's ``[task]`` table: which rule judges piecing.
+
+    Attributes
+    ----------
+    success : str
+        ``"rested"`` (the paper's rule): the yarn's centre line threads the eye's disc inside
+        the rim for ``settle_time`` without a break, and the yarn never touched the hook's
+        support arm; touching the eye's wire is allowed. ``"threaded"``: the centre line
+        crosses the disc inside the rim less the yarn's radius and no part of the hook was
+        ever touched (the rule for a scene without contact, where the yarn passes through
+        the wire). Default: ``"rested"`` with ``effects.contact``, else ``"threaded"``.
+    settle_time : float [s]
+        Default :data:`SETTLE_TIME`.
+    """
+
+    success: str = "threaded"
+    settle_time: float = SETTLE_TIME
+
+    KEYS = ("success", "settle_time")
+
+    @classmethod
+    def from_scene(cls, scene: Scene) -> "TaskSettings":
+        table = scene.raw.get("task", {})
+        if not isinstance(table, Mapping):
+            raise SceneError("task", table, 'a table, e.g. [task] success = "rested"')
+        for key in table:
+            if key not in cls.KEYS:
+                raise unknown_key_error("task", key, cls.KEYS)
+        default = "rested" if scene.effects.contact is not None else "threaded"
+        rule = table.get("success", default)
+        if rule not in SUCCESS_RULES:
+            raise SceneError("task.success", rule, "one of " + ", ".join(map(repr, SUCCESS_RULES)))
+        if rule == "rested" and scene.effects.contact is None:
+            raise SceneError("task.success", rule, "'threaded' in a scene without effects.contact",
+                             "without contact the yarn passes through the eye's wire")
+        settle = table.get("settle_time", SETTLE_TIME)
+        if (isinstance(settle, bool) or not isinstance(settle, (int, float))
+                or not math.isfinite(settle) or settle < 0 or settle > 10):
+            raise SceneError("task.settle_time", settle, "a number in [0, 10] [s]")
+        return cls(rule, float(settle))
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,12 @@ Named schedules (velocities [m/s], durations [s])::
                  (0, -4, 1) for 0.05, (0, -2, -0.4) for 0.05
     table3_late  the same with phase 1 held until 0.11 s: the yarn is lifted
                  too high and phase 2 sweeps it into the hook's support arm
+    table3_pullback  Table 3, then the paper's pull-back: (-1, 0, 0) for 0.02 s, so that
+                 the yarn that passed the gap comes to rest inside the eye, sliding on its
+                 wire (for a scene with contact, ``piecing_contact``). Of eight directions
+                 tried for 0.02 s, the one whose closest approach to the support arm, at
+                 the worst of 8, 16 and 32 elements, is largest (0.55 mm; 3.1 / 1.1 / 0.55
+                 mm); Table 3 alone slides into the arm at 32 elements
 """
 from __future__ import annotations
 
@@ -36,6 +42,12 @@ SCHEDULES: dict[str, tuple[Phase, ...]] = {
         ((0.0, 1.5, 1.5), 0.11),
         ((0.0, -4.0, 1.0), 0.05),
         ((0.0, -2.0, -0.4), 0.05),
+    ),
+    "table3_pullback": (
+        ((0.0, 1.5, 1.5), 0.08),
+        ((0.0, -4.0, 1.0), 0.05),
+        ((0.0, -2.0, -0.4), 0.05),
+        ((-1.0, 0.0, 0.0), 0.02),
     ),
 }
 

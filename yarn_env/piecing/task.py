@@ -19,7 +19,18 @@ the task the samples
 
 Hooking success
 ---------------
-The yarn is *hooked* at a control step at time ``t`` when
+Two rules (``[task] success``, :class:`~yarn_env.piecing.env_settings.TaskSettings`).
+
+``"rested"``, the paper's rule, for a scene with ``effects.contact`` (its default there): the
+yarn is *hooked* at a control step at time ``t >= success_min_time`` when its centre line
+has crossed the eye's open disc inside the rim (margin 0: a yarn resting on the wire's
+inner side counts) at every control step since ``t - settle_time`` (30 ms by default), and
+the support arm was never touched. The yarn slides on the eye's wire (the contact
+response), and touching it is allowed (:attr:`PiecingTask.eye_contact` keeps the first
+touch); a touch of the arm ends the episode.
+
+``"threaded"``, the rule of a scene without contact (its default there): the yarn is
+*hooked* at a control step at time ``t`` when
 
 1. ``t >= success_min_time`` (scene ``[env] success_min_time``, default 0 s);
 2. the yarn centre-line crosses the eye's open disc strictly inside the rim
@@ -245,11 +256,16 @@ class PiecingTask:
     """
 
     def __init__(self, hook: Hook, yarn_radius: float, weights: RewardWeights | None = None,
-                 success_min_time: float = 0.0) -> None:
+                 success_min_time: float = 0.0, success: str = "threaded",
+                 settle_time: float = 0.03) -> None:
         self.hook = hook
         self.yarn_radius = float(yarn_radius)
         self.weights = RewardWeights() if weights is None else weights
         self.success_min_time = float(success_min_time)
+        if success not in ("threaded", "rested"):
+            raise ValueError(f"success: got {success!r}; expected 'threaded' or 'rested'")
+        self.success_rule = success
+        self.settle_time = float(settle_time)
         self.checker = ContactChecker(hook, self.yarn_radius)
         self._centre = np.array(hook.eye.centre, dtype=np.float64)   # a writable copy: one kernel type
         self.parts = tuple(self.checker.part_names)
@@ -260,6 +276,9 @@ class PiecingTask:
     def reset_episode(self, points: np.ndarray | None) -> None:
         """Start an episode with the yarn at ``points (n_samples, 3)`` [m]."""
         self.contact: dict | None = None
+        #: ``"rested"``: the first touch of the eye's wire (allowed), like :attr:`contact`
+        self.eye_contact: dict | None = None
+        self._threaded_since: float | None = None
         self.succeeded = False
         self.min_clearance = {p: math.inf for p in self.parts}
         self._step_clear = {p: math.inf for p in self.parts}
@@ -313,6 +332,8 @@ class PiecingTask:
     def _observe_frames(self, frames: np.ndarray, times: np.ndarray) -> int | None:
         """:meth:`observe_substeps` of ``frames (k + 1, n_samples, 3)`` [m] float64 whose
         first is the previous sub-step's samples (``self._prev``), at ``times (k,)`` [s]."""
+        if self.success_rule == "rested":
+            return self._observe_rested(frames, times)
         checked, hit, first, clear = self.checker._scan(frames, self.contact is None)
         self._prev[...] = frames[checked]
         self._clearances(clear[:checked].min(axis=0).tolist())
@@ -320,9 +341,42 @@ class PiecingTask:
             return checked - 1
         return None
 
+    def _observe_rested(self, frames: np.ndarray, times: np.ndarray) -> int | None:
+        """:meth:`_observe_frames` under ``"rested"``: only a touch of the support arm ends
+        the episode; the first touch of the eye's wire is kept in :attr:`eye_contact`."""
+        checked, hit, first, clear = self.checker._scan(frames, False)
+        arm, eye = self.parts.index("arm"), self.parts.index("eye")
+        touched = np.flatnonzero(first[:checked, arm] >= 0)
+        end = int(touched[0]) + 1 if touched.size and self.contact is None else checked
+        self._prev[...] = frames[end]
+        self._clearances(clear[:end].min(axis=0).tolist())
+        if self.eye_contact is None:
+            on_eye = np.flatnonzero(first[:end, eye] >= 0)
+            if on_eye.size:
+                k = int(on_eye[0])
+                i = int(first[k, eye])
+                point = nearest_surface_point(self.hook.parts["eye"], frames[k + 1][i],
+                                              frames[k + 1][i + 1])
+                self.eye_contact = {"part": "eye", "t": float(times[k]), "point": point.tolist()}
+        if touched.size and self.contact is None:
+            row = [-1] * len(self.parts)
+            row[arm] = int(first[end - 1, arm])
+            self._record_contact(row, times[end - 1])
+            return end - 1
+        return None
+
     def _record(self, report, t: float) -> bool:
         self._clearances(report.min_clearance.values())
-        return self._record_contact(report.first_sample.values(), t)
+        first = list(report.first_sample.values())
+        if self.success_rule == "rested":     # the eye's wire may be touched
+            eye = self.parts.index("eye")
+            i = first[eye]
+            if i is not None and i >= 0 and self.eye_contact is None:
+                point = nearest_surface_point(self.hook.parts["eye"], self._prev[i],
+                                              self._prev[i + 1])
+                self.eye_contact = {"part": "eye", "t": float(t), "point": point.tolist()}
+            first[eye] = None
+        return self._record_contact(first, t)
 
     def _clearances(self, clearance) -> None:
         """Lower the running clearances to ``clearance`` (per part, in ``parts`` order, [m])
@@ -355,8 +409,19 @@ class PiecingTask:
 
     def _evaluate(self, points: np.ndarray, t: float) -> StepStatus:
         """:meth:`evaluate` of checked ``points``: float64, C-contiguous, finite."""
-        crossing = _eye_crossing(self.hook, points, self.yarn_radius)
-        success = (self.contact is None and crossing is not None
+        if self.success_rule == "rested":
+            # inside the rim: a yarn that rests on the wire's inner side counts
+            crossing = _eye_crossing(self.hook, points, 0.0)
+            if crossing is None:
+                self._threaded_since = None
+            elif self._threaded_since is None:
+                self._threaded_since = float(t)
+            settled = (crossing is not None
+                       and t - self._threaded_since >= self.settle_time - 1e-9)
+        else:
+            crossing = _eye_crossing(self.hook, points, self.yarn_radius)
+            settled = crossing is not None
+        success = (self.contact is None and settled
                    and t >= self.success_min_time - 1e-9 and not self.succeeded)
         if success:
             self.succeeded = True
