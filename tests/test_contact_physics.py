@@ -284,7 +284,7 @@ def test_no_impact_passes_through_a_thin_wire():
     """100 impacts at 0.5-5 m/s into a 1 mm wire (the scene's dt 1e-3 s: 5 mm a step at
     5 m/s): no point of the yarn's centre line, moving straight between accepted steps,
     comes within the wire's radius of its axis (a point that passed through would), and the
-    penetration stays below a quarter of the yarn's radius (measured: at most 0.18 of it)."""
+    penetration stays below a quarter of the yarn's radius (measured: at most 0.07 of it)."""
     rng = np.random.default_rng(0)
     r = 0.00033
     for _ in range(100):

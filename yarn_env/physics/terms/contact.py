@@ -10,15 +10,17 @@ slip is the iterate's velocity, not the last step's). The formulas are those of
 Scene keys (all optional)::
 
     [effects]
-    contact = { friction = 0.3, stiffness = 3e7, smoothing = 5e-6, slip_velocity = 1e-4,
+    contact = { friction = 0.3, stiffness = 1e8, smoothing = 5e-6, slip_velocity = 1e-4,
                 damping = 1.0, newton_rtol = 1e-3, points = 0, travel = 0.5 }
 
 - ``friction`` [-]: Coulomb's coefficient of the bodies that name none. 0.3: cotton yarns
   over polished steel guides read 0.2-0.35 by the capstan method (ASTM D3108's
   yarn-to-solid friction), for the paper's cotton yarn on the hook's steel wire.
-- ``stiffness`` [N/m^2]: the normal force per length and per metre of penetration; the
-  default keeps the penetration below 5 % of the Case 2 yarn's radius (16 um) at 500 N/m,
-  the line load of a 0.6 N tension over the hook's 1.2 mm contact radius.
+- ``stiffness`` [N/m^2]: the normal force per length and per metre of penetration. The
+  default keeps the penetration below 5 % of the Case 2 yarn's radius where the yarn
+  slides on the hook's eye (``piecing_contact`` and twelve ``piecing_random`` cells under
+  ``table3_pullback``: at most 4.0 % of the radius; 9.5 % with 3e7), up to 7 % where it
+  strikes the support arm (which ends the episode).
 - ``smoothing`` [m]: the depth over which the normal law's slope rises from 0 to
   ``stiffness`` (a continuous Newton matrix).
 - ``slip_velocity`` [m/s]: below it friction is regularized (IPC's mollifier); a yarn
@@ -50,7 +52,7 @@ from ..kernels import INLINE
 from .base import ForceTerm
 
 FRICTION = 0.3
-STIFFNESS = 3e7
+STIFFNESS = 1e8
 SMOOTHING = 5e-6
 SLIP_VELOCITY = 1e-4
 TRAVEL = 0.5
