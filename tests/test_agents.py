@@ -189,7 +189,7 @@ def test_time_budget_stops_training_early_and_saves(tmp_path):
 
 @pytest.mark.parametrize("flags, message", [
     (["--residual", "tabel3"], "--residual 'tabel3': expected a schedule name, one of ['table3', "
-                               "'table3_late']; did you mean 'table3'?"),
+                               "'table3_late', 'table3_pullback']; did you mean 'table3'?"),
     (["--residual", "table3", "--residual-scale", "0"],
      "--residual-scale 0.0: expected a finite number in (0, 2]"),
     (["--residual", "table3", "--residual-scale", "nan"], "--residual-scale nan: expected a finite number"),

@@ -157,7 +157,7 @@ def test_robust_plan_reports_the_draws_and_the_replay_of_draw_0(capsys, tmp_path
     (["--population", "2", "--elites", "3"], "--elites 3: expected at most population = 2"),
     (["--iterations", "-1"], "--iterations -1: expected an integer >= 0"),
     (["--stop-clearance", "-1"], "--stop-clearance -1.0: expected a finite number >= 0"),
-    (["--start", "tabel3"], "--start 'tabel3': expected one of ['scene', 'trained', 'table3', 'table3_late']; "
+    (["--start", "tabel3"], "--start 'tabel3': expected one of ['scene', 'trained', 'table3', 'table3_late', 'table3_pullback']; "
                             "did you mean 'table3'?"),
     (["--robust"], "--robust: the scene paper_piecing has no [random] ranges"),
     (["--batch", "0"], "--batch 0: expected an integer >= 1"),

@@ -99,7 +99,7 @@ def test_simulate_out_refuses_a_fifo(capsys, tmp_path):
 
 @pytest.mark.parametrize("args, message", [
     (["--agent", "nosuch"],
-     "unknown agent 'nosuch': expected one of ['table3', 'table3_late', 'scene', 'trained']"),
+     "unknown agent 'nosuch': expected one of ['table3', 'table3_late', 'table3_pullback', 'scene', 'trained']"),
     (["--agent", "table3", "--set", "gripper.v_max=2"], "exceeds v_max = 2 m/s"),
     (["--agent", "table3", "--set", "env.control_dt=0.03"],
      "is not a whole number of control steps of 0.03 s"),
