@@ -12,9 +12,10 @@ A run's folder ``DIR`` holds, besides the final ``model.zip`` and
   evaluation return) with its ``vecnormalize.pkl`` and ``config.json``, so
   ``agents.evaluate --agent DIR/best`` evaluates it.
 
-:func:`resume_point` picks the newest whole state of a folder: ``model.zip``
-(saved at the end or on Ctrl-C; its step count in ``config.json``) or the
-last checkpoint (after a kill).
+:func:`resume_point` picks the newest whole state of the run the folder's
+``config.json`` describes: ``model.zip`` (saved at the end or on Ctrl-C; its step
+count in ``config.json``) or the run's last checkpoint (after a kill); a checkpoint
+left by another run is never picked.
 """
 from __future__ import annotations
 
@@ -131,22 +132,63 @@ def checkpoints(folder) -> list[ResumePoint]:
     return sorted(found, key=lambda p: p.steps)
 
 
-def resume_point(folder, config: dict | None) -> ResumePoint | None:
-    """The newest saved state of a training folder, or None.
+def run_started(config: dict | None) -> float | None:
+    """When the run of ``config`` started [s since the epoch]: its ``started_unix``, else
+    its ``started`` text (to the second); None when it says neither."""
+    if not config:
+        return None
+    if isinstance(config.get("started_unix"), (int, float)):
+        return float(config["started_unix"])
+    text = config.get("started")
+    if not isinstance(text, str):
+        return None
+    from datetime import datetime
+    try:
+        return datetime.strptime(text, "%Y-%m-%dT%H:%M:%S%z").timestamp()
+    except ValueError:
+        return None
 
-    ``model.zip`` counts with the ``total_timesteps`` of ``config`` (a folder
-    without config.json: an older run, its model.zip wins); a model.zip left
-    from an earlier run in a folder whose run is unfinished (``total_timesteps``
-    null) loses to that run's checkpoints.
+
+def of_run(path: Path, folder: Path, config: dict | None) -> bool:
+    """Whether the saved model ``path`` in ``folder`` belongs to the run ``config``
+    describes: the checkpoint its ``last_checkpoint`` names, the state it was resumed
+    from, or a file written after the run started (:func:`run_started`). A config that
+    does not say when its run started (an older run): every file."""
+    started = run_started(config)
+    if started is None:
+        return True
+    path = Path(path)
+    last = (config.get("last_checkpoint") or {}).get("model")
+    resumed = config.get("resumed_from")
+    if last and (Path(folder) / last).resolve() == path.resolve():
+        return True
+    if resumed and Path(resumed).resolve() == path.resolve():
+        return True
+    try:
+        return path.stat().st_mtime >= started
+    except OSError:
+        return False
+
+
+def resume_point(folder, config: dict | None) -> ResumePoint | None:
+    """The newest saved state of the run ``config`` (the folder's ``config.json``)
+    describes, or None.
+
+    Only that run's files count (:func:`of_run`): a checkpoint another run left in the
+    folder (one killed before this one started there) is never continued from.
+    ``model.zip`` counts with the ``total_timesteps`` of ``config`` (a folder without
+    config.json: an older run, its model.zip wins); a model.zip of this run whose step
+    count was not recorded (``total_timesteps`` null) loses to the run's checkpoints.
     """
     folder = Path(folder)
-    points = checkpoints(folder)
+    points = [p for p in checkpoints(folder) if of_run(p.model, folder, config)]
     main = folder / "model.zip"
     if main.is_file():
         steps = float("inf") if config is None else config.get("total_timesteps")
-        steps = -1 if steps is None else steps
-        vn = folder / "vecnormalize.pkl"
-        points.append(ResumePoint(steps, main, vn if vn.is_file() else None))
+        if steps is not None or of_run(main, folder, config):
+            steps = -1 if steps is None else steps
+            vn = folder / "vecnormalize.pkl"
+            points.append(ResumePoint(steps, main, vn if vn.is_file() else None))
     if not points:
         return None
     return max(points, key=lambda p: (p.steps, p.model.name == "model.zip"))

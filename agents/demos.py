@@ -78,17 +78,22 @@ def demos_out(ap: argparse.ArgumentParser, value: str, force: bool) -> Path:
 
 
 def collect_and_save(prog: str, out: Path, collect, summary) -> int:
-    """Run ``collect()`` (the demonstrations' arrays), write them to ``out`` and print
-    ``summary(demos)`` with the wall time; 0, or 2 with the error on a bad scene or setting."""
+    """Run ``collect()`` (the demonstrations' arrays), write them to ``out`` (whole, and
+    never over a file another run wrote meanwhile: :mod:`yarn_env.safe_write`) and print
+    ``summary(demos)`` with the wall time; 0, or 2 with the error on a bad scene or setting
+    or a taken ``out``."""
     from yarn_env.errors import YarnEnvError
+    from yarn_env.safe_write import atomic_path, file_id
     start = time.perf_counter()
+    replaces = file_id(out)  # there now only with --force (demos_out): that file may be replaced
     try:
         demos = collect()
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(out, replaces, "--out") as tmp:  # never over a file another run wrote meanwhile
+            np.savez_compressed(tmp, **demos)
     except (YarnEnvError, ValueError) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 2
-    out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez_compressed(out, **demos)
     print(f"wrote {out}: {summary(demos)}, {time.perf_counter() - start:.1f} s")
     return 0
 

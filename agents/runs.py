@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import sys
 import warnings
 from pathlib import Path
@@ -12,6 +13,14 @@ from pathlib import Path
 import numpy as np
 
 CONFIG_NAME = "config.json"
+#: the files a training run writes into its folder (``demos.npz`` is not one: an input the
+#: run reuses)
+RUN_FILES = (CONFIG_NAME, "progress.csv", "model.zip", "vecnormalize.pkl", "evaluations.npz",
+             "curve.csv", "curve.png", "gate.npz")
+#: the folders a training run writes into its folder
+RUN_DIRS = ("checkpoints", "best", "tb")
+#: what a save cut short leaves (temporary names, renamed when whole)
+PARTIAL_PATTERNS = ("*.tmp.zip", "*.pkl.tmp", "*.json.tmp")
 
 
 def file_sha256(path) -> str | None:
@@ -29,6 +38,52 @@ def versions() -> dict:
         except Exception:  # noqa: BLE001 - informational only
             out[mod] = None
     return out
+
+
+def run_files(folder) -> list[Path]:
+    """The files of a training run in ``folder`` (those of :data:`RUN_FILES` there and
+    the folders of :data:`RUN_DIRS` that are not empty); empty when it holds no run."""
+    folder = Path(folder)
+    found = [folder / name for name in RUN_FILES if (folder / name).exists()]
+    for name in RUN_DIRS:
+        path = folder / name
+        if path.is_dir() and any(path.iterdir()):
+            found.append(path)
+    return found
+
+
+def check_run_folder(out, resume=None, force: bool = False) -> None:
+    """Refuse ``out`` as a new run's folder when it is not a folder, or when it holds a
+    run (:func:`run_files`) that is neither continued in place (``resume`` is ``out``)
+    nor to be replaced (``force``): a ``FileExistsError`` naming the folder, the files
+    found and the flags that allow it."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"--out {out}: is a file; expected a folder for the run")
+    if resume is not None and out.resolve() == Path(resume).resolve():
+        return
+    found = run_files(out)
+    if found and not force:
+        names = ", ".join(p.name + ("/" if p.is_dir() else "") for p in found)
+        raise FileExistsError(f"--out {out}: holds a training run already ({names}); pass --resume "
+                              f"{out} to continue it, pass --force to delete its files and start "
+                              "afresh, or choose another --out")
+
+
+def clear_run(folder) -> list[Path]:
+    """Delete the run in ``folder`` (:data:`RUN_FILES`, :data:`RUN_DIRS` and the temporary
+    files of saves cut short); other files (``demos.npz``, a user's own) stay. Returns
+    what was deleted."""
+    folder = Path(folder)
+    gone = [folder / name for name in RUN_FILES if (folder / name).is_file()]
+    gone += [p for pattern in PARTIAL_PATTERNS for p in folder.glob(pattern)]
+    for path in gone:
+        path.unlink(missing_ok=True)
+    for name in RUN_DIRS:
+        if (folder / name).is_dir():
+            shutil.rmtree(folder / name)
+            gone.append(folder / name)
+    return gone
 
 
 def write_config(out: Path, config: dict) -> Path:

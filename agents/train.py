@@ -31,16 +31,19 @@ normalization), ``DIR/curve.csv`` and ``DIR/curve.png`` (the training curve,
 rebuild the agent and its environment: algorithm, hyperparameters, residual
 schedule and scale, environment options, scene, steps, wall time;
 :mod:`agents.evaluate` reads it), and ``DIR/tb/`` TensorBoard logs with
-``--tensorboard``. An existing ``DIR/model.zip`` is never overwritten (choose
-another ``--out`` or pass ``--force``), except by ``--resume DIR --out DIR``,
-which continues that run in place.
+``--tensorboard``. A ``DIR`` that holds a run already (any of these files) is
+refused with one line, except by ``--resume DIR --out DIR``, which continues that
+run in place, and ``--force``, which deletes that run's files first (other files,
+``demos.npz`` among them, stay). While a run writes to ``DIR`` it holds a lock on it
+(:func:`yarn_env.safe_write.folder_lock`): a second run into ``DIR`` is refused.
 
 Ctrl-C (SIGINT) or SIGTERM saves the model, normalization and config.json
 (``"interrupted": true``) and exits with status 130; a killed run loses at
 most the steps since its last checkpoint. ``--resume DIR0`` continues from
 the newest of ``DIR0/model.zip`` and its checkpoints (model, normalization,
-step count) for ``--steps`` more steps; ``evaluations.npz`` and
-``progress.csv`` carry on from that step.
+step count) that belong to the run ``DIR0/config.json`` describes
+(:func:`agents.checkpoints.resume_point`), and prints which file, for ``--steps``
+more steps; ``evaluations.npz`` and ``progress.csv`` carry on from that step.
 
 ``--observe-hook`` / ``--observe-time`` add the hook's eye pose and the
 episode time to the observation (the environment's ``observe_hook`` /
@@ -75,7 +78,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .runs import file_sha256, load_trained, read_config, versions, write_config  # noqa: F401
+from yarn_env.safe_write import folder_lock
+
+from .runs import (check_run_folder, clear_run, file_sha256, load_trained, read_config, versions,  # noqa: F401
+                   write_config)
 from .curve import marks_for, parse_baseline, run_wall, write_curve, xlabel_for
 
 log = logging.getLogger(__name__)
@@ -246,8 +252,7 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     steps, n_envs = (0 if (demos or sil is not None) and steps == 0 else hp.n_timesteps), hp.n_envs
     out = Path(out)
     same = resume is not None and out.resolve() == Path(resume).resolve()
-    if (out / "model.zip").exists() and not force and not same:
-        raise FileExistsError(f"--out {out}: a trained model is there already; pass --force to replace it")
+    check_run_folder(out, resume, force)
     env_kwargs = {"observe_hook": bool(observe_hook), "observe_time": bool(observe_time)}
     translate = scene_action(scene, overrides, env_kwargs, residual) if residual_translate else None
     res_cfg = None if residual is None else ResidualBase(residual, float(residual_scale), translate).to_config()
@@ -266,7 +271,10 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         old = read_config(resume) or {}
         point = resume_point(resume, read_config(resume))
         if point is None:
-            raise ValueError(f"--resume {resume}: no model.zip nor checkpoint there")
+            raise ValueError(f"--resume {resume}: no model.zip nor checkpoint of the run in its "
+                             "config.json there")
+        at = f" at {point.steps} steps" if 0 <= point.steps < float("inf") else ""
+        print(f"resuming from {point.model}{at}", flush=True)
     if algo == "ppo" and resume is None:
         rollout = hp.kwargs.get("n_steps", 2048) * n_envs
         hp.kwargs["batch_size"] = min(hp.kwargs.get("batch_size", 64), rollout)
@@ -305,99 +313,104 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
         "complete": False,
         "interrupted": False,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "started_unix": time.time(),
         "versions": versions(),
     }
     evals = earlier_evaluations(resume, point.steps) if point is not None else None
     rows = earlier_progress(resume, point.steps) if point is not None else None
     out.mkdir(parents=True, exist_ok=True)
-    write_config(out, config)
-    vec = dict(overrides=overrides, env_kwargs=env_kwargs, residual=residual, residual_scale=residual_scale,
-               decider=decider, residual_translate=translate)
-    if decider is not None:  # translated to the drawn eye where the policy observes it
-        try:
-            vec["decider"] = decider = scene_action(scene, overrides, env_kwargs, schedule, bool(observe_hook),
-                                                    decisions=decisions, miss_below=miss_below)
-        except SceneError as exc:
-            raise ValueError(f"--decisions {decisions} / --miss-below {miss_below}: {exc}") from None
-        config["schedule"] = decider.to_dict()
+    with folder_lock(out, "--out"):  # a second run into this folder is refused until this one ends
+        check_run_folder(out, resume, force)  # again: a run may have ended here meanwhile
+        if force and not same:
+            clear_run(out)
         write_config(out, config)
-    raw = _vec_env(scene, n_envs, seed, **vec)
-    eval_raw = _vec_env(scene, 1, seed + 10_000, **vec)
-    venv, eval_env = _normalized(raw, eval_raw, hp, point)
-    import torch
-    torch.set_num_threads(torch_threads)
-    cls = algo_class(algo)
-    if point is not None:
-        model = cls.load(point.model, env=venv, device="cpu", **changed)
-        config["resumed_at"] = int(model.num_timesteps)
-    else:
-        model = cls(hp.policy, venv, seed=seed, verbose=verbose, **hp.algo_kwargs())
-    if demos:
-        from .bc import clone_files
-        config["bc"] = clone_files(model, venv, decider, demos, bc_epochs, seed, bc_weight_decay,
-                                   bc_rounds, bc_gate_folds, (scene, tuple(overrides), env_kwargs))
-        write_config(out, config)
-    if sil is not None:
-        from .sil import run as self_imitation
-        sil_eval = _vec_env(scene, n_envs, seed + 20_000, **vec)
-        deadline = None if max_minutes is None else time.perf_counter() + 60.0 * max_minutes
-        config.update(self_imitation(model, venv, raw, sil_eval, sil, out, eval_episodes, seed,
-                                     verbose == 0, deadline))
-        sil_eval.close()
-        write_config(out, config)
-    model.verbose = verbose
-    model.set_logger(_logger(out, verbose, tensorboard, rows))
+        vec = dict(overrides=overrides, env_kwargs=env_kwargs, residual=residual, residual_scale=residual_scale,
+                   decider=decider, residual_translate=translate)
+        if decider is not None:  # translated to the drawn eye where the policy observes it
+            try:
+                vec["decider"] = decider = scene_action(scene, overrides, env_kwargs, schedule, bool(observe_hook),
+                                                        decisions=decisions, miss_below=miss_below)
+            except SceneError as exc:
+                raise ValueError(f"--decisions {decisions} / --miss-below {miss_below}: {exc}") from None
+            config["schedule"] = decider.to_dict()
+            write_config(out, config)
+        raw = _vec_env(scene, n_envs, seed, **vec)
+        eval_raw = _vec_env(scene, 1, seed + 10_000, **vec)
+        venv, eval_env = _normalized(raw, eval_raw, hp, point)
+        import torch
+        torch.set_num_threads(torch_threads)
+        cls = algo_class(algo)
+        if point is not None:
+            model = cls.load(point.model, env=venv, device="cpu", **changed)
+            config["resumed_at"] = int(model.num_timesteps)
+        else:
+            model = cls(hp.policy, venv, seed=seed, verbose=verbose, **hp.algo_kwargs())
+        if demos:
+            from .bc import clone_files
+            config["bc"] = clone_files(model, venv, decider, demos, bc_epochs, seed, bc_weight_decay,
+                                       bc_rounds, bc_gate_folds, (scene, tuple(overrides), env_kwargs))
+            write_config(out, config)
+        if sil is not None:
+            from .sil import run as self_imitation
+            sil_eval = _vec_env(scene, n_envs, seed + 20_000, **vec)
+            deadline = None if max_minutes is None else time.perf_counter() + 60.0 * max_minutes
+            config.update(self_imitation(model, venv, raw, sil_eval, sil, out, eval_episodes, seed,
+                                         verbose == 0, deadline))
+            sil_eval.close()
+            write_config(out, config)
+        model.verbose = verbose
+        model.set_logger(_logger(out, verbose, tensorboard, rows))
 
-    def saved(step, path):
-        config["last_checkpoint"] = {"timesteps": step, "model": str(path.relative_to(out))}
-        write_config(out, config)
+        def saved(step, path):
+            config["last_checkpoint"] = {"timesteps": step, "model": str(path.relative_to(out))}
+            write_config(out, config)
 
-    evaluator = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=max(1, eval_freq // n_envs),
-                             log_path=str(out), best_model_save_path=str(out / "best"),
-                             callback_on_new_best=best_saver(out, config), deterministic=True,
-                             verbose=min(verbose, 1))
-    if evals is not None:
-        prefill_evaluator(evaluator, evals)
-    callbacks = [evaluator]
-    if verbose == 0:
-        callbacks.insert(0, ProgressCallback(steps, None if max_minutes is None else 60.0 * max_minutes))
-    elif max_minutes is not None:
-        callbacks.insert(0, ProgressCallback(steps, 60.0 * max_minutes, bar=False))
-    if checkpoint_freq:
-        callbacks.append(checkpoint_callback(out, max(1, checkpoint_freq // n_envs), saved))
-    start = time.perf_counter()
-    interrupted = False
-    try:
-        if steps > 0:
-            model.learn(total_timesteps=steps, callback=CallbackList(callbacks),
-                        reset_num_timesteps=point is None)
-    except KeyboardInterrupt:
-        interrupted = True
-        log.warning("interrupted at %d steps: saving the model, normalization and config.json",
-                    model.num_timesteps)
-    wall = time.perf_counter() - start
-    with _sigint_ignored(signal.SIGTERM):  # a second Ctrl-C does not cut the files short
-        for cb in callbacks[:1]:
-            if hasattr(cb, "bar"):
-                cb.bar.close()
-        save_model(model, out / "model.zip")
-        save_vecnormalize(model.get_vec_normalize_env(), out / "vecnormalize.pkl")
-        remove_partial(out)
-        trained = model.num_timesteps - (config["resumed_at"] or 0)
-        config.update(total_timesteps=int(model.num_timesteps), wall_time_s=round(wall, 3),
-                      steps_per_s=round(trained / wall, 2) if wall > 0 else None, complete=not interrupted,
-                      interrupted=interrupted, max_minutes=max_minutes,
-                      finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
-        write_config(out, config)
-        write_curve(out, run_wall(config), baselines, xlabel_for(config), marks_for(config))
-        model.logger.close()
-    for env in (venv, eval_env):
+        evaluator = EvalCallback(eval_env, n_eval_episodes=eval_episodes, eval_freq=max(1, eval_freq // n_envs),
+                                 log_path=str(out), best_model_save_path=str(out / "best"),
+                                 callback_on_new_best=best_saver(out, config), deterministic=True,
+                                 verbose=min(verbose, 1))
+        if evals is not None:
+            prefill_evaluator(evaluator, evals)
+        callbacks = [evaluator]
+        if verbose == 0:
+            callbacks.insert(0, ProgressCallback(steps, None if max_minutes is None else 60.0 * max_minutes))
+        elif max_minutes is not None:
+            callbacks.insert(0, ProgressCallback(steps, 60.0 * max_minutes, bar=False))
+        if checkpoint_freq:
+            callbacks.append(checkpoint_callback(out, max(1, checkpoint_freq // n_envs), saved))
+        start = time.perf_counter()
+        interrupted = False
         try:
-            env.close()
-        except (EOFError, BrokenPipeError, ConnectionError):  # workers gone after a Ctrl-C
-            pass
-    model.interrupted = interrupted
-    return model
+            if steps > 0:
+                model.learn(total_timesteps=steps, callback=CallbackList(callbacks),
+                            reset_num_timesteps=point is None)
+        except KeyboardInterrupt:
+            interrupted = True
+            log.warning("interrupted at %d steps: saving the model, normalization and config.json",
+                        model.num_timesteps)
+        wall = time.perf_counter() - start
+        with _sigint_ignored(signal.SIGTERM):  # a second Ctrl-C does not cut the files short
+            for cb in callbacks[:1]:
+                if hasattr(cb, "bar"):
+                    cb.bar.close()
+            save_model(model, out / "model.zip")
+            save_vecnormalize(model.get_vec_normalize_env(), out / "vecnormalize.pkl")
+            remove_partial(out)
+            trained = model.num_timesteps - (config["resumed_at"] or 0)
+            config.update(total_timesteps=int(model.num_timesteps), wall_time_s=round(wall, 3),
+                          steps_per_s=round(trained / wall, 2) if wall > 0 else None, complete=not interrupted,
+                          interrupted=interrupted, max_minutes=max_minutes,
+                          finished=time.strftime("%Y-%m-%dT%H:%M:%S%z"))
+            write_config(out, config)
+            write_curve(out, run_wall(config), baselines, xlabel_for(config), marks_for(config))
+            model.logger.close()
+        for env in (venv, eval_env):
+            try:
+                env.close()
+            except (EOFError, BrokenPipeError, ConnectionError):  # workers gone after a Ctrl-C
+                pass
+        model.interrupted = interrupted
+        return model
 
 
 def _normalized(raw, eval_raw, hp, point):
@@ -499,9 +512,13 @@ def main(argv=None) -> int:
                     help="stable-baselines3's verbosity: 0 a progress bar, 1 its log table, 2 more")
     ap.add_argument("--tensorboard", action="store_true",
                     help="write TensorBoard logs to OUT/tb (needs tensorboard: the rl extra)")
-    ap.add_argument("--force", action="store_true", help="replace a model already in --out")
-    ap.add_argument("--resume", help="continue the run saved in this folder (its model.zip or last "
-                    "checkpoint) for --steps more steps")
+    ap.add_argument("--force", action="store_true",
+                    help="start afresh in an --out that holds a run: its files (config.json, progress.csv, "
+                    "model.zip, checkpoints/, ...) are deleted first; other files stay (not with --resume "
+                    "DIR --out DIR, which continues in place)")
+    ap.add_argument("--resume", metavar="DIR0",
+                    help="continue the run saved in this folder (its model.zip or the newest checkpoint "
+                    "of the run its config.json describes; the file is printed) for --steps more steps")
     ap.add_argument("--observe-hook", action="store_true",
                     help="observe the hook's eye centre and normal (env observe_hook=True)")
     ap.add_argument("--observe-time", action="store_true",
@@ -565,17 +582,29 @@ def main(argv=None) -> int:
         ap.error(f"--max-minutes {args.max_minutes}: expected a number of minutes > 0")
     if args.demo_episodes < 0:
         ap.error(f"--demo-episodes {args.demo_episodes}: expected an integer >= 0")
+    from yarn_env.errors import YarnEnvError
+    try:  # before any work: a folder that holds a run needs --resume or --force
+        check_run_folder(Path(args.out), args.resume, args.force)
+    except FileExistsError as exc:
+        print(f"train: error: {exc}", file=sys.stderr)
+        return 2
     if args.demo_episodes:
         path = Path(args.out) / "demos.npz"
         if not path.is_file():
             from yarn_env.planning import CEMSettings
+            from yarn_env.safe_write import atomic_path
 
             from .schedule_demos import collect
             path.parent.mkdir(parents=True, exist_ok=True)
             data = collect(args.scene, args.demo_episodes, args.demo_seed,
                            CEMSettings(iterations=args.demo_iterations), progress=args.verbose == 0,
                            env_kwargs={"overrides": tuple(args.overrides)})
-            np.savez_compressed(path, **data)
+            try:
+                with atomic_path(path, what="--out") as tmp:  # never over another run's file
+                    np.savez_compressed(tmp, **data)
+            except YarnEnvError as exc:
+                print(f"train: error: {exc}", file=sys.stderr)
+                return 2
         args.demos = [*(args.demos or []), str(path)]
     sil = None
     if args.sil_rounds < 0:
@@ -628,10 +657,13 @@ def main(argv=None) -> int:
             ap.error(f"--set {item!r}: expected SECTION.KEY=VALUE, e.g. gripper.ramp=0.01")
     if args.resume:
         from .checkpoints import resume_point
-        if not Path(args.resume).is_dir() or resume_point(args.resume, None) is None:
+        try:
+            point = Path(args.resume).is_dir() and resume_point(args.resume, read_config(args.resume))
+        except ValueError as exc:  # an unreadable config.json
+            ap.error(f"--resume {args.resume}: {exc}")
+        if not point:
             ap.error(f"--resume {args.resume}: expected a folder written by agents.train "
-                     "(with model.zip or checkpoints/)")
-    from yarn_env.errors import YarnEnvError
+                     "(with model.zip or checkpoints/ of the run in its config.json)")
 
     def terminate(signum, frame):  # SIGTERM: save like Ctrl-C
         raise KeyboardInterrupt

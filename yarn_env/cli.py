@@ -17,6 +17,12 @@ existing file of that name wins).
 
 Errors a user can cause (a bad scene value, a missing file, a numerical
 blow-up) print one line on stderr and exit with status 2; no traceback.
+
+Output files (``--out``, ``--gif``, the files of ``bench --out``) are written to a
+temporary file beside them and moved into place only if the name is still free
+(:mod:`yarn_env.safe_write`): a file that exists when the command starts is refused
+without ``--force`` (``bench`` replaces its own files of an earlier run), and one that
+another run wrote while this one was going is never overwritten (one line, status 2).
 """
 from __future__ import annotations
 
@@ -32,6 +38,7 @@ import numpy as np
 
 from .errors import YarnEnvError
 from .parallel import add_worker_args
+from .safe_write import FileId, atomic_path, file_id
 
 log = logging.getLogger("yarn_env")
 
@@ -106,6 +113,19 @@ def _check_out(path: str | None, force: bool, suffix: str = "", flag: str = "--o
     return out
 
 
+def _start_id(out: Path | None, force: bool) -> FileId | None:
+    """The file ``--force`` may replace: the one at ``out`` when the command starts
+    (:func:`~yarn_env.safe_write.file_id`); None without ``--force`` or without a file."""
+    return file_id(out) if out is not None and force else None
+
+
+def _writing(out: Path | None, replaces: FileId | None, flag: str = "--out"):
+    """:func:`~yarn_env.safe_write.atomic_path` for ``out`` (a temporary path to write
+    to), or a context that gives None when there is no ``out``."""
+    import contextlib
+    return contextlib.nullcontext(None) if out is None else atomic_path(out, replaces, flag)
+
+
 def _check_not_special(out: Path, flag: str = "--out") -> None:
     """Refuse a folder, a device, a pipe or a socket as an output file."""
     if out.is_dir():
@@ -119,6 +139,7 @@ def cmd_simulate(args) -> int:
     from .scene import load_scene
     from .simulate import simulate
     out = _check_out(args.out, args.force, suffix=".npz")
+    replaces = _start_id(out, args.force)
     scene = load_scene(args.scene, args.overrides)
     _check_task_sections(scene)
     if out is not None:
@@ -126,10 +147,11 @@ def cmd_simulate(args) -> int:
     traj = simulate(scene, record=out is not None, progress=not args.json)
     if out is not None:
         try:
-            np.savez_compressed(out, t=traj.times, q=traj.q, v=traj.v,
-                                positions=traj.q[:, :_centre_coords(scene)].reshape(
-                                    traj.q.shape[0], scene.model.elements + 1, -1)[:, :, :3],
-                                report_times=traj.report_times, snapshots=traj.snapshots)
+            with atomic_path(out, replaces, "--out") as tmp:
+                np.savez_compressed(tmp, t=traj.times, q=traj.q, v=traj.v,
+                                    positions=traj.q[:, :_centre_coords(scene)].reshape(
+                                        traj.q.shape[0], scene.model.elements + 1, -1)[:, :, :3],
+                                    report_times=traj.report_times, snapshots=traj.snapshots)
         except OSError as exc:
             raise YarnEnvError(f"--out {out}: cannot write it ({exc.strerror or exc})") from None
     result = {
@@ -196,11 +218,13 @@ def cmd_plot(args) -> int:
 def cmd_replay(args) -> int:
     from .piecing.replay import replay
     gif = _check_out(args.gif, args.force, flag="--gif") if args.gif else None
+    replaces = _start_id(gif, args.force)
     slowdown = args.gif_slowdown
     if not (math.isfinite(slowdown) and slowdown > 0):
         raise YarnEnvError(f"--gif-slowdown = {slowdown!r}: expected a number > 0 "
                            "(1 plays the GIF at real time, 10 ten times slower)")
-    result = replay(args.scene, args.agent, args.overrides, gif=gif, gif_slowdown=slowdown)
+    with _writing(gif, replaces, "--gif") as tmp:  # the GIF goes to tmp, then into place
+        result = replay(args.scene, args.agent, args.overrides, gif=tmp, gif_slowdown=slowdown)
     if args.json:
         print(json.dumps(result))
     else:
@@ -219,6 +243,7 @@ def cmd_plan(args) -> int:
     from .planning import CEMSettings, PlanSettingError, plan_report, plan_schedule, schedule_toml
     from .scene import load_scene
     out = _check_out(args.out, args.force) if args.out else None
+    replaces = _start_id(out, args.force)
     if out is not None and out.suffix.lower() not in (".png", ".gif"):
         raise YarnEnvError(f"--out {out}: expected a file name ending in .png (the last frame) "
                            "or .gif (the whole motion)")
@@ -247,8 +272,9 @@ def cmd_plan(args) -> int:
         from .piecing.schedules import ScheduleAgent
         env = YarnPiecingEnv(scene=nominal_scene(scene), render_mode="rgb_array")
         try:
-            record_motion(env, ScheduleAgent(res.phases, env.control_dt, env.v_max), out,
-                          f"plan for {scene.name}")
+            with atomic_path(out, replaces, "--out") as tmp:
+                record_motion(env, ScheduleAgent(res.phases, env.control_dt, env.v_max), tmp,
+                              f"plan for {scene.name}")
         finally:
             env.close()
     report = plan_report(res)

@@ -31,6 +31,7 @@ from matplotlib.figure import Figure
 
 from .errors import YarnEnvError
 from .physics.model import Model, build_model
+from .safe_write import FileId, atomic_path, file_id
 from .scene import Scene, load_scene, parse_scene
 from .simulate import simulate
 
@@ -280,8 +281,12 @@ def new_figure(width: float, height: float) -> Figure:
     return fig
 
 
-def save_figure(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=_DPI, bbox_inches="tight")
+def save_figure(fig: Figure, path: Path, replaces: FileId | None = None) -> Path:
+    """Write ``fig`` to ``path`` whole and only where no other run wrote that file
+    meanwhile (:func:`~yarn_env.safe_write.atomic_path`; ``replaces``: the file found
+    there at the start, which ``force`` allows to replace)."""
+    with atomic_path(path, replaces, "--out") as tmp:
+        fig.savefig(tmp, dpi=_DPI, bbox_inches="tight")
     return path
 
 
@@ -354,12 +359,13 @@ def plot_scene(scene_path, overrides: Sequence[str] = (), out=None, force: bool 
     if kind not in (None, "xz", "3d"):
         raise YarnEnvError(f"plot: kind = {kind!r}: expected 'xz', '3d' or None")
     path = resolve_out(out, f"{Path(scene_path).stem}_shapes.png", force)
+    replaces = file_id(path) if force else None
     scene = load_scene(scene_path, overrides)
     hook = load_hook(scene)
     kind = motion_kind(scene) if kind is None else kind
     shapes = run_shapes(scene, progress=progress)
     fig = _figure_xz(shapes, hook) if kind == "xz" else _figure_3d(shapes, hook)
-    return save_figure(fig, path)
+    return save_figure(fig, path, replaces)
 
 
 def _scene_with_viscosity(scene: Scene, model: str) -> Scene:
@@ -406,6 +412,7 @@ def plot_viscosity_comparison(scene_path, out, models: Sequence[str] = VISCOSITY
         raise YarnEnvError(f"plot: viscosity models {list(models)}: expected some of "
                            f"{', '.join(VISCOSITY_CHOICES)}")
     path = resolve_out(out, "viscosity_comparison.png", force)
+    replaces = file_id(path) if force else None
     base = load_scene(scene_path, overrides)
     runs = {m: run_shapes(_scene_with_viscosity(base, m), progress=progress) for m in models}
     ends = {}
@@ -427,5 +434,5 @@ def plot_viscosity_comparison(scene_path, out, models: Sequence[str] = VISCOSITY
     fig.suptitle(f"{title}\nX-Z shapes per viscosity model (eta = "
                  f"{base.effects.viscosity.eta:.3g} Pa s where on)" if base.effects.viscosity else title,
                  fontsize=10)
-    save_figure(fig, path)
+    save_figure(fig, path, replaces)
     return ends

@@ -54,6 +54,7 @@ import numpy as np
 
 from ..errors import UsageError, YarnEnvError
 from ..parallel import add_worker_args, check_workers
+from ..safe_write import folder_lock
 
 
 
@@ -61,7 +62,9 @@ from ..parallel import add_worker_args, check_workers
 # entry point
 # ----------------------------------------------------------------------------
 
-#: the files each benchmark writes into its ``--out`` folder (overwritten on a rerun)
+#: the files each benchmark writes into its ``--out`` folder: a rerun replaces the files
+#: it finds there when it starts; one that another run wrote meanwhile is never replaced
+#: (:mod:`yarn_env.safe_write`; a second benchmark into a folder in use is refused at its start)
 OUTPUT_FILES = {"accuracy": ("accuracy.csv", "accuracy.txt", "accuracy.png"),
                 "speed": ("speed.csv", "speed.txt"),
                 "effects": ("effects.csv", "effects.txt")}
@@ -102,14 +105,15 @@ def run_bench(args) -> int:
         raise UsageError(f"--workers {workers}: only 'bench accuracy' runs on several workers "
                          f"(speed and effects time their runs alone)")
     check_out_folder(out, what)
-    if what == "accuracy":
-        bench_accuracy(quick, out, workers, address)
-    elif what == "speed":
-        bench_speed(quick, out)
-    elif what == "effects":
-        bench_effects(quick, out)
-    else:  # pragma: no cover - argparse restricts the choices
-        raise ValueError(what)
+    with folder_lock(out, "--out"):  # a second bench into this folder is refused at its start
+        if what == "accuracy":
+            bench_accuracy(quick, out, workers, address)
+        elif what == "speed":
+            bench_speed(quick, out)
+        elif what == "effects":
+            bench_effects(quick, out)
+        else:  # pragma: no cover - argparse restricts the choices
+            raise ValueError(what)
     return 0
 
 

@@ -9,11 +9,12 @@ from typing import Sequence
 
 
 from ..errors import SimulationError
+from ..safe_write import publish, temp_path
 from ..scene import Scene
 
 from .core import (ACCURACY_COLUMNS, BenchRun, CASES, Case, NU03, REF_RHO, Report, Settings,
                    _effects_text, _progress, describe, extrapolate_wall, format_table, ga,
-                   horizon, pareto, reference_path, repeats_for, rk45, save_reference,
+                   horizon, output_ids, pareto, reference_path, repeats_for, rk45, save_reference,
                    settings, time_at_error, timed, trajectory_error, variant, warm_up,
                    write_csv)
 
@@ -210,6 +211,10 @@ def bench_accuracy(quick: bool, out: Path, workers: int = 1, address: str | None
     """The accuracy sweep; ``workers > 1`` (or a Ray ``address``) spreads its runs over
     Ray workers (:func:`run_jobs`): the same rows and tables, each run timed where it ran."""
     st = settings(quick)
+    refs = {(case.key, elem): reference_path(out, case, st.tag, elem)
+            for case in CASES for elem in st.element_axis}
+    seen = output_ids([*refs.values()] + [out / name for name in ("accuracy.csv", "accuracy.txt",
+                                                                  "accuracy.png")])
     rep = Report()
     rows: list[dict] = []
     summary: dict[str, dict] = {}
@@ -302,17 +307,20 @@ def bench_accuracy(quick: bool, out: Path, workers: int = 1, address: str | None
     rep(f"total {total:.0f} s ({total / 60:.1f} min)")
 
     out.mkdir(parents=True, exist_ok=True)
-    for case in CASES:
-        for elem in st.element_axis:
-            save_reference(reference_path(out, case, st.tag, elem),
-                           summary[case.key]["by_element"][elem]["ref"])
-    write_csv(out / "accuracy.csv", ACCURACY_COLUMNS, rows)
-    rep.save(out / "accuracy.txt")
+    for (key, elem), path in refs.items():
+        save_reference(path, summary[key]["by_element"][elem]["ref"], seen[path])
+    write_csv(out / "accuracy.csv", ACCURACY_COLUMNS, rows, seen[out / "accuracy.csv"])
+    rep.save(out / "accuracy.txt", seen[out / "accuracy.txt"])
+    png = out / "accuracy.png"
+    tmp = temp_path(png)
     try:
-        plot_work_precision(rows, summary, out / "accuracy.png", st)
-        print(f"wrote {out / 'accuracy.csv'}, {out / 'accuracy.txt'}, {out / 'accuracy.png'}")
+        plot_work_precision(rows, summary, tmp, st)
     except Exception as exc:  # pragma: no cover - plotting is a convenience
+        tmp.unlink(missing_ok=True)
         print(f"wrote {out / 'accuracy.csv'}, {out / 'accuracy.txt'} (plot failed: {exc})")
+    else:
+        publish(tmp, png, seen[png])
+        print(f"wrote {out / 'accuracy.csv'}, {out / 'accuracy.txt'}, {png}")
     return rows
 
 

@@ -19,6 +19,7 @@ from ..physics.elements import ELEMENTS
 from ..errors import SimulationError
 from ..solvers import make_integrator
 from ..physics.model import build_model
+from ..safe_write import FileId, atomic_path, file_id
 from ..scene import DEFAULT_ELEMENT, Scene, load_scene, parse_scene, with_changes
 from ..simulate import drive_to
 
@@ -342,8 +343,18 @@ def format_table(headers: Sequence[str], rows: Sequence[Sequence]) -> str:
     return "\n".join(lines)
 
 
-def write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict]) -> None:
-    with open(path, "w", newline="") as fh:
+def output_ids(paths) -> dict:
+    """``{path: file_id}`` of a benchmark's output files when it starts
+    (:func:`~yarn_env.safe_write.file_id`, None where there is none): a rerun replaces its
+    own earlier files, never one that another run wrote meanwhile."""
+    return {Path(p): file_id(p) for p in paths}
+
+
+def write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict],
+              replaces: FileId | None = None) -> None:
+    """``rows`` as CSV with the header ``columns``, written whole to ``path``
+    (:func:`~yarn_env.safe_write.atomic_path`; ``replaces``: the file there at the start)."""
+    with atomic_path(path, replaces, "--out") as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
         w.writeheader()
         for r in rows:
@@ -360,8 +371,10 @@ class Report:
         print(text, flush=True)
         self.buf.write(text + "\n")
 
-    def save(self, path: Path) -> None:
-        path.write_text(self.buf.getvalue())
+    def save(self, path: Path, replaces: FileId | None = None) -> None:
+        """The text so far, written whole to ``path`` (``replaces``: see :func:`write_csv`)."""
+        with atomic_path(path, replaces, "--out") as tmp:
+            tmp.write_text(self.buf.getvalue())
 
 
 def _progress(total: int, desc: str):
@@ -453,7 +466,14 @@ def reference_path(out: Path, case: Case, tag: str, element: str = DEFAULT_ELEME
     return out / f"reference_{case.key}_{tag}{tail}.npz"
 
 
-def save_reference(path: Path, run: BenchRun) -> None:
+def save_reference(path: Path, run: BenchRun, replaces: FileId | None = None) -> None:
+    """``run`` as a reference ``.npz``, written whole to ``path`` (``replaces``: see
+    :func:`write_csv`)."""
+    with atomic_path(path, replaces, "--out") as tmp:
+        _save_reference(tmp, run)
+
+
+def _save_reference(path: Path, run: BenchRun) -> None:
     np.savez_compressed(path, q=run.q, report_times=run.report_times, n_el=run.n_el,
                         length=run.length, dt=run.scene.solver.dt, wall_s=run.wall_s,
                         effects=_effects_text(run.scene), element=run.scene.model.element)

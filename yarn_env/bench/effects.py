@@ -5,7 +5,7 @@ import math
 from pathlib import Path
 
 from .core import (CASE, EFFECTS_COLUMNS, NU03, Report, _effects_text, _progress,
-                   format_table, load_reference, node_difference, reference_path, timed,
+                   format_table, load_reference, node_difference, output_ids, reference_path, timed,
                    trajectory_error, variant, warm_up, write_csv)
 
 
@@ -40,6 +40,7 @@ EFFECT_VARIANTS = (
 
 
 def bench_effects(quick: bool, out: Path) -> list[dict]:
+    seen = output_ids([out / "effects.csv", out / "effects.txt"])  # a rerun replaces these, nothing newer
     rep = Report()
     case = CASE["case1"]
     base = variant(case)
@@ -101,7 +102,7 @@ def bench_effects(quick: bool, out: Path) -> list[dict]:
                 f"reference of bench accuracy, 17 material points)")
             break
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(out / "effects.csv", EFFECTS_COLUMNS, rows)
-    rep.save(out / "effects.txt")
+    write_csv(out / "effects.csv", EFFECTS_COLUMNS, rows, seen[out / "effects.csv"])
+    rep.save(out / "effects.txt", seen[out / "effects.txt"])
     print(f"wrote {out / 'effects.csv'}, {out / 'effects.txt'}")
     return rows

@@ -14,7 +14,7 @@ import numpy as np
 from ..scene import Scene
 
 from .core import (CASE, REF_RHO, Report, SPEED_COLUMNS, _effects_text, _progress,
-                   format_table, ga, load_reference, reference_path, run_once, settings,
+                   format_table, ga, load_reference, output_ids, reference_path, run_once, settings,
                    timed, trajectory_error, variant, warm_up, write_csv)
 
 
@@ -123,6 +123,7 @@ def env_speed(n_steps: int, policy: str = "schedule", preset: str = "balanced", 
 
 
 def bench_speed(quick: bool, out: Path) -> list[dict]:
+    seen = output_ids([out / "speed.csv", out / "speed.txt"])  # a rerun replaces these, nothing newer
     rep = Report()
     st = settings(quick)
     case = CASE["case1"]
@@ -257,7 +258,7 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
         rows.append({"run": "env " + mode, "steps": steps, "wall_s": wall,
                      "note": f"{sps:.1f} steps/s; {note}"})
     out.mkdir(parents=True, exist_ok=True)
-    write_csv(out / "speed.csv", SPEED_COLUMNS, rows)
-    rep.save(out / "speed.txt")
+    write_csv(out / "speed.csv", SPEED_COLUMNS, rows, seen[out / "speed.csv"])
+    rep.save(out / "speed.txt", seen[out / "speed.txt"])
     print(f"wrote {out / 'speed.csv'}, {out / 'speed.txt'}")
     return rows
