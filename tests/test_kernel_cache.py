@@ -20,15 +20,16 @@ import yarn_env
 from yarn_env.bodies.geometry import pack
 from yarn_env.bodies.spec import BodySpec
 from yarn_env.physics import contact_kernels as ck
-P = pack([BodySpec(name="floor", shape="plane", point=(0.0, 0.0, 0.0),
-                   normal=(0.0, 0.0, 1.0))]).P
+geo = pack([BodySpec(name="floor", shape="plane", point=(0.0, 0.0, 0.0),
+                     normal=(0.0, 0.0, 1.0))])
 q = np.array([0.0, 0.0, 1e-4, 1.0, 0.0, 0.0, 0.01, 0.0, 1e-4, 1.0, 0.0, 0.0])
 S = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]])
 prm = np.array([3e-4, 1e8, 5e-6, 1e-4, 0.5, 1.0, 3e-4, 1.0])
 cand, bounds = np.zeros(1, dtype=np.int64), np.zeros(2, dtype=np.int64)
 buf = np.zeros((3, ck.N_ROW))
 print(ck.contact_tolerance(q, np.zeros(12), 1, 6, S, np.full(2, 0.005),
-                           np.array([0, 1, 2, 3]), 0.01 / 3, P, prm, cand, bounds, buf, 1.0))
+                           np.array([0, 1, 2, 3]), 0.01 / 3, geo.P, geo.B, prm, cand, bounds,
+                           buf, 1.0))
 print(yarn_env.KERNEL_CACHE)
 """
 

@@ -24,10 +24,17 @@ class Geometry:
     ----------
     P : (m, N_COL) float, the rows (read-only)
     names : tuple of str, the bodies' names by body index
+    B : (n_bodies, 6) float, per body a sphere holding all its primitives' spheres (centre
+        (3), radius [m]; inf for a plane) and its rows ``P[B[b, 4]:B[b, 5]]``
     """
 
     P: np.ndarray
     names: tuple
+    B: np.ndarray = None
+
+    def __post_init__(self):
+        if self.B is None:
+            object.__setattr__(self, "B", body_spheres(self.P, len(self.names)))
 
     @property
     def n_bodies(self) -> int:
@@ -37,6 +44,26 @@ class Geometry:
         """The smallest size a yarn point may travel in one step near a body [m]
         (:data:`~yarn_env.bodies.distance_kernels.C_TRAVEL`; inf for planes only)."""
         return float(self.P[:, dk.C_TRAVEL].min()) if len(self.P) else np.inf
+
+
+def body_spheres(P: np.ndarray, n_bodies: int) -> np.ndarray:
+    """The :attr:`Geometry.B` of the rows ``P`` (one body's rows consecutive)."""
+    B = np.zeros((n_bodies, 6))
+    for b in range(n_bodies):
+        rows = np.flatnonzero(P[:, 1] == b)
+        if rows.size == 0:
+            B[b, 4] = B[b, 5] = 0
+            continue
+        c = P[rows, dk.C_BOUND:dk.C_BOUND + 3]
+        r = P[rows, dk.C_BOUND_R]
+        if not np.all(np.isfinite(r)):
+            centre, radius = c[0], np.inf
+        else:
+            centre = 0.5 * (c.min(axis=0) + c.max(axis=0))
+            radius = float((np.linalg.norm(c - centre, axis=1) + r).max())
+        B[b, :3], B[b, 3], B[b, 4], B[b, 5] = centre, radius, rows[0], rows[-1] + 1
+    B.setflags(write=False)
+    return B
 
 
 def _row(kind: int, body: int, mu: float) -> np.ndarray:

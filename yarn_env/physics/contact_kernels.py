@@ -108,17 +108,25 @@ def _element_sphere(q, base, hb, l3):
 
 
 @njit(**INNER)
-def _candidates(P, m, r, reach, cand):
+def _candidates(P, B, m, r, reach, cand):
     """Fill ``cand`` with the primitives whose bounding sphere comes within ``reach`` of
-    the sphere ``(m, r)``; returns their count (in row order: one body's consecutive)."""
+    the sphere ``(m, r)``; returns their count (in row order: one body's consecutive). A
+    body whose own sphere (``B``, :attr:`~yarn_env.bodies.geometry.Geometry.B`) is out of
+    reach is skipped whole."""
     n = 0
-    for j in range(P.shape[0]):
-        dx = m[0] - P[j, C_BOUND]
-        dy = m[1] - P[j, C_BOUND + 1]
-        dz = m[2] - P[j, C_BOUND + 2]
-        if math.sqrt(dx * dx + dy * dy + dz * dz) <= r + P[j, C_BOUND_R] + reach:
-            cand[n] = j
-            n += 1
+    for b in range(B.shape[0]):
+        dx = m[0] - B[b, 0]
+        dy = m[1] - B[b, 1]
+        dz = m[2] - B[b, 2]
+        if math.sqrt(dx * dx + dy * dy + dz * dz) > r + B[b, 3] + reach:
+            continue
+        for j in range(int(B[b, 4]), int(B[b, 5])):
+            dx = m[0] - P[j, C_BOUND]
+            dy = m[1] - P[j, C_BOUND + 1]
+            dz = m[2] - P[j, C_BOUND + 2]
+            if math.sqrt(dx * dx + dy * dy + dz * dz) <= r + P[j, C_BOUND_R] + reach:
+                cand[n] = j
+                n += 1
     return n
 
 
@@ -229,7 +237,7 @@ N_ROW = 28
 
 
 @njit(**INNER)
-def _gather(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf):
+def _gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf):
     """Every (sample point, body) pair in contact at ``q, v``, one row of ``buf (n, N_ROW)``
     each (the columns ``W_*``), in element order; returns their number. ``buf`` has a row
     for every pair: ``n_el n_s`` samples times the bodies, plus the last node's."""
@@ -239,7 +247,7 @@ def _gather(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf):
     for e in range(n_el):
         base = s * e
         m, rad = _element_sphere(q, base, hb, l3)
-        n_cand = _candidates(P, m, rad, r, cand)
+        n_cand = _candidates(P, B, m, rad, r, cand)
         if n_cand == 0:
             continue
         n_g = _groups(P, cand, n_cand, bounds)
@@ -270,7 +278,7 @@ def _gather(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf):
 
 
 @njit(cache=CACHE)
-def contact_force(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, out):
+def contact_force(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, out):
     """Add the contact force ``Q (n_dof,)`` [N] into ``out``; returns the contact energy
     ``sum w_p V`` [J] and the power drawn from the yarn by friction and the normal dashpot
     [W]. ``s``: coordinates per node; ``S (n_s + 1, n_k)``, ``w (n_s + 1,)`` [m]: the sample
@@ -278,7 +286,7 @@ def contact_force(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, out):
     contact rows (:func:`_gather`)."""
     energy = 0.0
     power = 0.0
-    for i in range(_gather(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf)):
+    for i in range(_gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf)):
         row = buf[i]
         e, p, wp, fn = int(row[W_E]), int(row[W_P]), row[W_W], row[W_FN]
         g = P[int(row[W_J]), C_MU] * fn * row[W_A]
@@ -297,13 +305,13 @@ def contact_force(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, out):
 
 
 @njit(cache=CACHE)
-def contact_matrix(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, cq, cv, free_index,
+def contact_matrix(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, cq, cv, free_index,
                    ab, off, ke):
     """Add ``cq K + cv C`` of the contact force (``K = -dQ/dq``, ``C = -dQ/dv``, see the
     module docstring for what is in them) into the band ``ab``; ``ke (n_e, n_e)``
     scratch."""
     A = np.empty((3, 3))
-    n_rows = _gather(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf)
+    n_rows = _gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf)
     for i in range(n_rows):
         row = buf[i]
         e, p, j, wp = int(row[W_E]), int(row[W_P]), int(row[W_J]), row[W_W]
@@ -336,7 +344,7 @@ def contact_matrix(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, cq, c
 
 
 @njit(cache=CACHE)
-def contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, prm, cand, bounds):
+def contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, B, prm, cand, bounds):
     """False where a step from ``q0`` to ``q1`` moves a sample point, near a body, by more
     than ``prm[TRAVEL_]`` of ``(feature + r)`` along the body's normal (at either end of
     the step): such a step could carry the point through a thin body (tunnelling), and
@@ -349,7 +357,7 @@ def contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, prm, cand, bounds):
         m0, r0 = _element_sphere(q0, base, hb, l3)
         m1, r1 = _element_sphere(q1, base, hb, l3)
         d = math.sqrt((m1[0] - m0[0]) ** 2 + (m1[1] - m0[1]) ** 2 + (m1[2] - m0[2]) ** 2)
-        n_cand = _candidates(P, m0, max(r0, r1) + d, r, cand)
+        n_cand = _candidates(P, B, m0, max(r0, r1) + d, r, cand)
         if n_cand == 0:
             continue
         for p in range(_n_points(e, n_el, S)):
@@ -373,7 +381,7 @@ def contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, prm, cand, bounds):
 
 
 @njit(cache=CACHE)
-def contact_tolerance(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, tol):
+def contact_tolerance(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, tol):
     """The Newton tolerance [m] at ``q``: ``tol``, or where a sample point is in contact
     ``prm[TOL_]`` times the deepest penetration ``p`` if that is less (at least 1e-13 m).
 
@@ -384,7 +392,7 @@ def contact_tolerance(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, to
     in 1 s at 1e-8 m, 68 um, the mollifier's own creep, at 1e-10 m). A tolerance relative
     to the penetration resolves the contact force to the same fraction at every load."""
     deepest = 0.0
-    for i in range(_gather(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf)):
+    for i in range(_gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf)):
         deepest = max(deepest, buf[i, W_PEN])
     if deepest <= 0.0:
         return tol
@@ -392,11 +400,11 @@ def contact_tolerance(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, to
 
 
 @njit(cache=CACHE)
-def contact_points(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf, out):
+def contact_points(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, out):
     """The sample points in contact, one row each into ``out (n_max, 9)``: body index,
     point (3) [m], normal force ``w f_n`` [N], slip speed [m/s], penetration [m], element,
     sample; returns the number of rows (at most ``n_max``)."""
-    n = min(_gather(q, v, n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf), out.shape[0])
+    n = min(_gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf), out.shape[0])
     for i in range(n):
         row = buf[i]
         out[i, 0] = P[int(row[W_J]), 1]

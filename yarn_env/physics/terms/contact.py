@@ -73,6 +73,7 @@ class ContactData(NamedTuple):
     hb: np.ndarray
     l3: float
     P: np.ndarray
+    B: np.ndarray
     prm: np.ndarray
     cand: np.ndarray
     bounds: np.ndarray
@@ -81,25 +82,25 @@ class ContactData(NamedTuple):
 
 @njit(**INLINE)
 def _force(q, v, n_el, d, out):
-    ck.contact_force(q, v, n_el, d.s, d.S, d.w, d.hb, d.l3, d.P, d.prm, d.cand, d.bounds, d.buf,
-                     out)
+    ck.contact_force(q, v, n_el, d.s, d.S, d.w, d.hb, d.l3, d.P, d.B, d.prm, d.cand, d.bounds,
+                     d.buf, out)
 
 
 @njit(**INLINE)
 def _matrix(q, v, n_el, d, cq, cv, free_index, ab, off, ke_all, ke):
-    ck.contact_matrix(q, v, n_el, d.s, d.S, d.w, d.hb, d.l3, d.P, d.prm, d.cand, d.bounds,
+    ck.contact_matrix(q, v, n_el, d.s, d.S, d.w, d.hb, d.l3, d.P, d.B, d.prm, d.cand, d.bounds,
                       d.buf, cq, cv, free_index, ab, off, ke)
 
 
 @njit(**INLINE)
 def _tolerance(q, v, n_el, d, tol):
-    return ck.contact_tolerance(q, v, n_el, d.s, d.S, d.w, d.hb, d.l3, d.P, d.prm, d.cand,
+    return ck.contact_tolerance(q, v, n_el, d.s, d.S, d.w, d.hb, d.l3, d.P, d.B, d.prm, d.cand,
                                 d.bounds, d.buf, tol)
 
 
 @njit(**INLINE)
 def _step_ok(q0, q1, n_el, d):
-    return ck.contact_step_ok(q0, q1, n_el, d.s, d.S, d.hb, d.l3, d.P, d.prm, d.cand,
+    return ck.contact_step_ok(q0, q1, n_el, d.s, d.S, d.hb, d.l3, d.P, d.B, d.prm, d.cand,
                               d.bounds)
 
 
@@ -186,11 +187,12 @@ class ContactTerm(ForceTerm):
 
     def fused_data(self):
         return ContactData(self.node_dof, self.S, self.w, self.hb, self.l / 3.0,
-                           self.geometry.P, self.prm, self.cand, self.bounds, self.buf)
+                           self.geometry.P, self.geometry.B, self.prm, self.cand, self.bounds,
+                           self.buf)
 
     def _args(self):
         return (self.n_el, self.node_dof, self.S, self.w, self.hb, self.l / 3.0,
-                self.geometry.P, self.prm, self.cand, self.bounds, self.buf)
+                self.geometry.P, self.geometry.B, self.prm, self.cand, self.bounds, self.buf)
 
     def add_force(self, q, v, t, out):
         ck.contact_force(q, v, *self._args(), out)
@@ -213,8 +215,8 @@ class ContactTerm(ForceTerm):
     def step_ok(self, q0, q1) -> bool:
         """Whether a step from ``q0`` to ``q1`` keeps every point near a body within its
         travel limit (:func:`~yarn_env.physics.contact_kernels.contact_step_ok`)."""
-        n_el, s, S, w, hb, l3, P, prm, cand, bounds, buf = self._args()
-        return bool(ck.contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, prm, cand, bounds))
+        n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf = self._args()
+        return bool(ck.contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, B, prm, cand, bounds))
 
     def points(self, q, v) -> np.ndarray:
         """The sample points in contact ``(k, 9)``: body index, point (3) [m], normal force
