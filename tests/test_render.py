@@ -304,3 +304,21 @@ def test_a_gif_slowdown_beyond_the_format_fails_before_the_episode(tmp_path, cap
                "--gif-slowdown", "1e5"])
     assert rc != 0 and not ran and not out.exists()
     assert "--gif-slowdown" in capsys.readouterr().err
+
+
+def test_contact_response_points_are_drawn_with_their_force():
+    """With the contact response's patches the frame marks them and the eye view's text gives
+    the normal force per body; without them nothing is marked."""
+    from yarn_env.scene import load_scene
+    scene = load_scene("piecing_contact")
+    hook = build_hook(HookSpec.from_dict(scene.raw["hook"]))
+    r = Renderer(hook, scene)
+    pts = np.linspace(hook.eye.centre - [0.05, 0, 0], hook.eye.centre + [0.05, 0, 0], 20)
+    plain = r.draw(pts, 0.0, contacts=[])
+    assert "pressing" not in r._text.get_text()
+    touch = {"body": "hook.eye", "point": list(hook.eye.centre + [0.0, 0.0, 0.004]),
+             "normal_force": 0.0021, "slip_speed": 0.3, "penetration": 1e-6}
+    marked = r.draw(pts, 0.01, contacts=[touch, dict(touch, normal_force=0.0009)])
+    assert "pressing on hook.eye: 3.00 mN, slip 0.30 m/s" in r._text.get_text()
+    assert len(r._touch2d.get_xdata()) == 2
+    assert marked.shape == plain.shape and not np.array_equal(marked, plain)

@@ -568,8 +568,11 @@ class YarnPiecingEnv(gym.Env):
             raise RuntimeError("call reset() before render()")
         if self.render_mode == "human" and self._human_window() is None:
             return None
+        term = self._touch.term
         frame = self.renderer.draw(self.model.centreline(self.state.q, 16), self.state.t, self.task,
-                                   gripper=self.state.q[self.model.drive])
+                                   gripper=self.state.q[self.model.drive],
+                                   contacts=(None if term is None
+                                             else term.contacts(self.state.q, self.state.v)))
         if self.render_mode == "rgb_array":
             return frame
         self._window.show(frame, self.control_dt)

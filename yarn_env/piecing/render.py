@@ -42,6 +42,8 @@ FRAME_SIZE = (960, 480)
 HOOK_COLOURS = {"eye": "tab:red", "arm": "0.45"}
 _YARN = "tab:blue"
 _PATH = "tab:green"
+#: the contact response's points (a yarn pressing on a body)
+_TOUCH = "tab:orange"
 _CONTACT = "magenta"
 _NEAR = 0.015       # m: yarn within this distance of the eye plane is drawn in the eye view
 _MARGIN = 0.08      # framing margin, fraction of the largest extent
@@ -201,6 +203,7 @@ class Renderer:
         (self._path3d,) = ax.plot([], [], [], color=_PATH, ls="--", lw=1.2)
         (self._grip3d,) = ax.plot([], [], [], "s", color="k", ms=6)
         (self._contact3d,) = ax.plot([], [], [], "X", color=_CONTACT, mec="k", ms=13)
+        (self._touch3d,) = ax.plot([], [], [], "o", color=_TOUCH, mec="k", ms=7)
 
     def _build_eye(self) -> None:
         e = self.ax_eye
@@ -212,6 +215,7 @@ class Renderer:
         (self._yarn2d,) = e.plot([], [], color=_YARN, alpha=0.6, solid_capstyle="round", zorder=3)
         (self._cross2d,) = e.plot([], [], "o", color=_YARN, mec="k", ms=5, zorder=4)
         (self._contact2d,) = e.plot([], [], "X", color=_CONTACT, mec="k", ms=13, zorder=5)
+        (self._touch2d,) = e.plot([], [], "o", color=_TOUCH, mec="k", ms=7, zorder=5)
         self._text = e.text(0.02, 0.98, "", transform=e.transAxes, va="top",
                             family="monospace", fontsize=8, zorder=6)
 
@@ -254,9 +258,12 @@ class Renderer:
         self.limits = None
         self._contact3d.set_data_3d([], [], [])
         self._contact2d.set_data([], [])
+        self._touch3d.set_data_3d([], [], [])
+        self._touch2d.set_data([], [])
+        self._has_touch_legend = False
         self._legend(False)
 
-    def _legend(self, contact: bool) -> None:
+    def _legend(self, contact: bool, touch: bool = False) -> None:
         from matplotlib.lines import Line2D
         from matplotlib.patches import Patch
 
@@ -268,8 +275,12 @@ class Renderer:
         if contact:
             handles.append(Line2D([], [], ls="none", marker="X", color=_CONTACT, mec="k", ms=10,
                                   label="contact point"))
+        if touch:
+            handles.append(Line2D([], [], ls="none", marker="o", color=_TOUCH, mec="k", ms=7,
+                                  label="yarn pressing on a body"))
         self.ax3d.legend(handles=handles, loc="upper left", fontsize=8, framealpha=0.85)
         self._has_contact_legend = contact
+        self._has_touch_legend = touch
 
     def _local(self, pts: np.ndarray) -> np.ndarray:
         """World points ``(n, 3)`` [m] in the hook frame [m]."""
@@ -299,13 +310,16 @@ class Renderer:
         ax.set_box_aspect(tuple(hi - lo), zoom=1.0)
 
     # ------------------------------------------------------------------
-    def draw(self, points: np.ndarray, t: float, task=None, gripper=None) -> np.ndarray:
+    def draw(self, points: np.ndarray, t: float, task=None, gripper=None,
+             contacts=None) -> np.ndarray:
         """One frame ``(height, width, 3) uint8`` of the yarn at ``points (n, 3)`` [m], time ``t`` [s].
 
         ``task`` (a :class:`~yarn_env.piecing.task.PiecingTask`) adds its contact and
         clearances; ``gripper (3,)`` [m] is the gripper's position (default
         the last point), appended to its path when ``t`` is later than the
-        previous frame's.
+        previous frame's; ``contacts`` (the contact response's patches,
+        :meth:`~yarn_env.physics.terms.contact.ContactTerm.contacts`) marks where the yarn
+        presses on a body, with the normal force and slip in the eye view's text.
         """
         from .contact import eye_crossing
 
@@ -335,6 +349,8 @@ class Renderer:
             lines.append("contact: none")
         if task is not None:
             lines += [f"min clearance {p}: {c * 1e3:.2f} mm" for p, c in task.min_clearance.items()]
+        if contacts is not None:
+            lines += self._draw_touches(contacts)
         self._text.set_text("\n".join(lines))
         self._title.set_text(f"t = {t:.3f} s" + (f"   ({self.caption})" if self.caption else ""))
         self.canvas.draw()
@@ -352,6 +368,20 @@ class Renderer:
             self._legend(True)
         where = "" if inside else f", {np.hypot(loc[0], loc[1]):.0f} mm from the eye centre"
         return f"contact: {contact['part']} at {contact['t']:.4f} s{where}"
+
+    def _draw_touches(self, contacts) -> list[str]:
+        """Mark the contact patches in both views; their lines of the eye view's text."""
+        pts = np.array([c["point"] for c in contacts], dtype=float).reshape(-1, 3)
+        self._touch3d.set_data_3d(pts[:, 0], pts[:, 1], pts[:, 2])
+        loc = self._local(pts) * 1e3
+        self._touch2d.set_data(loc[:, 0], loc[:, 1])
+        if len(contacts) and not self._has_touch_legend:
+            self._legend(self._has_contact_legend, True)
+        forces: dict[str, list] = {}
+        for c in contacts:
+            forces.setdefault(c["body"], []).append(c)
+        return [f"pressing on {body}: {sum(c['normal_force'] for c in cs) * 1e3:.2f} mN, "
+                f"slip {max(c['slip_speed'] for c in cs):.2f} m/s" for body, cs in forces.items()]
 
     def close(self) -> None:
         self.fig.clear()
