@@ -9,7 +9,8 @@ Sub-commands::
     yarn-env plan     SCENE [--start NAME] [--iterations N] [--population N] [--seed S]
                       [--robust [--draws K]] [--check-draws N] [--json] [--out PNG|GIF]
     yarn-env bench    accuracy|speed|effects [--quick] [--out DIR]
-                      (accuracy: [--workers N [--ray-address ADDR]], over Ray workers)
+                      (accuracy: [--workers N [--ray-address ADDR]], over Ray workers;
+                      [--resume], the runs an interrupt left)
     yarn-env --version
 
 SCENE is a scene file or the name of a bundled scene (``paper_drop``; an
@@ -17,6 +18,12 @@ existing file of that name wins).
 
 Errors a user can cause (a bad scene value, a missing file, a numerical
 blow-up) print one line on stderr and exit with status 2; no traceback.
+
+Ctrl-C (SIGINT) or SIGTERM keeps the finished work (:mod:`yarn_env.interrupt`):
+``simulate --out`` writes the trajectory so far, ``plan`` prints the best schedule so far
+(and writes ``--out``), ``bench`` writes the rows of the runs done (``bench accuracy
+--resume`` continues the sweep), each marked partial; one line on stderr says what was
+written, and the exit status is 130.
 
 Output files (``--out``, ``--gif``, the files of ``bench --out``) are written to a
 temporary file beside them and moved into place only if the name is still free
@@ -37,6 +44,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import YarnEnvError
+from .interrupt import Interrupted, report as report_interrupt, sigterm_as_interrupt
 from .parallel import add_worker_args
 from .safe_write import FileId, atomic_path, file_id
 
@@ -135,6 +143,35 @@ def _check_not_special(out: Path, flag: str = "--out") -> None:
                            "give a file name")
 
 
+def _save_trajectory(out: Path, replaces: FileId | None, scene, traj) -> None:
+    """``traj`` as the ``simulate --out`` file ``out`` (npz, written whole): ``t``, ``q``,
+    ``v``, ``positions``, ``report_times``, ``snapshots``, and ``partial`` (True for an
+    interrupted run) with ``t_stopped`` [s], the time of its last step."""
+    positions = traj.q[:, :_centre_coords(scene)].reshape(
+        traj.q.shape[0], scene.model.elements + 1, -1)[:, :, :3]
+    try:
+        with atomic_path(out, replaces, "--out") as tmp:
+            np.savez_compressed(tmp, t=traj.times, q=traj.q, v=traj.v, positions=positions,
+                                report_times=traj.report_times, snapshots=traj.snapshots,
+                                partial=np.array(traj.partial), t_stopped=np.array(traj.t_stopped))
+    except OSError as exc:
+        raise YarnEnvError(f"--out {out}: cannot write it ({exc.strerror or exc})") from None
+
+
+def _simulate_interrupted(exc: Interrupted, scene, out: Path | None, replaces: FileId | None) -> int:
+    """An interrupted ``simulate``: the trajectory so far written to ``out`` (marked
+    partial), one line on stderr, :data:`~yarn_env.interrupt.EXIT_STATUS`."""
+    if out is None or exc.partial is None:
+        return report_interrupt(exc)
+    try:
+        _save_trajectory(out, replaces, scene, exc.partial)
+    except YarnEnvError as err:
+        return report_interrupt(Interrupted(f"{exc.message}; the trajectory so far was not "
+                                            f"saved: {err}", saved=True))
+    return report_interrupt(Interrupted(f"{exc.message}; wrote the trajectory so far to {out} "
+                                        "(partial)", saved=True))
+
+
 def cmd_simulate(args) -> int:
     from .scene import load_scene
     from .simulate import simulate
@@ -144,16 +181,12 @@ def cmd_simulate(args) -> int:
     _check_task_sections(scene)
     if out is not None:
         _check_record_size(scene)
-    traj = simulate(scene, record=out is not None, progress=not args.json)
+    try:
+        traj = simulate(scene, record=out is not None, progress=not args.json)
+    except Interrupted as exc:
+        return _simulate_interrupted(exc, scene, out, replaces)
     if out is not None:
-        try:
-            with atomic_path(out, replaces, "--out") as tmp:
-                np.savez_compressed(tmp, t=traj.times, q=traj.q, v=traj.v,
-                                    positions=traj.q[:, :_centre_coords(scene)].reshape(
-                                        traj.q.shape[0], scene.model.elements + 1, -1)[:, :, :3],
-                                    report_times=traj.report_times, snapshots=traj.snapshots)
-        except OSError as exc:
-            raise YarnEnvError(f"--out {out}: cannot write it ({exc.strerror or exc})") from None
+        _save_trajectory(out, replaces, scene, traj)
     result = {
         "scene": scene.name,
         "elements": scene.model.elements,
@@ -240,7 +273,7 @@ _PLAN_FLAGS = {"population": "--population", "elites": "--elites", "iterations":
 
 
 def cmd_plan(args) -> int:
-    from .planning import CEMSettings, PlanSettingError, plan_report, plan_schedule, schedule_toml
+    from .planning import CEMSettings, PlanSettingError, plan_schedule
     from .scene import load_scene
     out = _check_out(args.out, args.force) if args.out else None
     replaces = _start_id(out, args.force)
@@ -265,26 +298,58 @@ def cmd_plan(args) -> int:
     except PlanSettingError as exc:
         flag = _PLAN_FLAGS.get(exc.field, exc.field)
         raise YarnEnvError(f"{flag} {exc.value!r}: expected {exc.allowed}") from None
+    except Interrupted as exc:
+        if exc.partial is None:
+            raise
+        return _plan_interrupted(exc.partial, scene, out, replaces, args.json)
     if out is not None:
-        from .piecing.env import YarnPiecingEnv
-        from .piecing.randomize import nominal_scene
-        from .piecing.replay import record_motion
-        from .piecing.schedules import ScheduleAgent
-        env = YarnPiecingEnv(scene=nominal_scene(scene), render_mode="rgb_array")
-        try:
-            with atomic_path(out, replaces, "--out") as tmp:
-                record_motion(env, ScheduleAgent(res.phases, env.control_dt, env.v_max), tmp,
-                              f"plan for {scene.name}")
-        finally:
-            env.close()
-    report = plan_report(res)
-    if args.json:
-        print(json.dumps(report))
+        _plan_picture(out, replaces, scene, res)
+    _print_plan_result(res, out, args.json)
+    return 0 if res.outcome.success or any(o.success for o in res.search_draws) else 1
+
+
+def _plan_picture(out: Path, replaces: FileId | None, scene, res) -> None:
+    """The picture of the plan's motion on the scene as written (``plan --out``: .png or
+    .gif), written whole; its caption says so where the plan is partial."""
+    from .piecing.env import YarnPiecingEnv
+    from .piecing.randomize import nominal_scene
+    from .piecing.replay import record_motion
+    from .piecing.schedules import ScheduleAgent
+    caption = f"plan for {scene.name}" + (f" (partial: {res.partial})" if res.partial else "")
+    env = YarnPiecingEnv(scene=nominal_scene(scene), render_mode="rgb_array")
+    try:
+        with atomic_path(out, replaces, "--out") as tmp:
+            record_motion(env, ScheduleAgent(res.phases, env.control_dt, env.v_max), tmp, caption)
+    finally:
+        env.close()
+
+
+def _print_plan_result(res, out: Path | None, as_json: bool) -> None:
+    """``plan``'s stdout: the JSON object, or the summary lines and the TOML block."""
+    from .planning import plan_report, schedule_toml
+    if as_json:
+        print(json.dumps(plan_report(res)))
     else:
         _print_plan(res, out)
         print()
         print(schedule_toml(res.phases, res.gripper_table), end="")
-    return 0 if res.outcome.success or any(o.success for o in res.search_draws) else 1
+
+
+def _plan_interrupted(res, scene, out: Path | None, replaces: FileId | None, as_json: bool) -> int:
+    """An interrupted ``plan``: the best schedule so far written (``--out``) and printed as a
+    whole plan is, both marked partial; one line on stderr; exit status 130."""
+    note = ""
+    if out is not None:
+        try:
+            _plan_picture(out, replaces, scene, res)
+            note = f"; wrote {out} (partial)"
+        except YarnEnvError as err:
+            out, note = None, f"; the picture was not saved: {err}"
+        except KeyboardInterrupt:
+            out, note = None, f"; interrupted again: {out} was not written"
+    _print_plan_result(res, out, as_json)
+    return report_interrupt(Interrupted(f"{res.partial}; printed the best schedule so far{note}",
+                                        saved=True))
 
 
 def _mm(clearances) -> str:
@@ -292,14 +357,20 @@ def _mm(clearances) -> str:
 
 
 def _print_plan(res, out) -> None:
-    """The plan's summary lines (before its TOML block)."""
+    """The plan's summary lines (before its TOML block); a partial plan says so in the first
+    line, and names the episodes not played before the interrupt."""
     from .planning import BASELINE, DRAW_SEED_OFFSET
     s = res.settings
     how = (f"robust over {len(res.search_draws)} draws (seeds {DRAW_SEED_OFFSET}..."
            f"{DRAW_SEED_OFFSET + len(res.search_draws) - 1})" if res.robust else "the scene as written")
-    print(f"# plan for {res.scene}: {how}; CEM {s.population} x {s.iterations} (elites {s.elites}, "
-          f"seed {s.seed}) from {res.start}: {res.evaluations} schedules simulated, {res.wall_time_s:.1f} s")
+    partial = f" (partial: {res.partial})" if res.partial else ""
+    print(f"# plan for {res.scene}{partial}: {how}; CEM {s.population} x {s.iterations} (elites "
+          f"{s.elites}, seed {s.seed}) from {res.start}: {res.evaluations} schedules simulated, "
+          f"{res.wall_time_s:.1f} s")
     for name, o in (("plan", res.outcome), (BASELINE, res.baseline)):
+        if o is None:
+            print(f"# {name:7s} on the scene as written: not played (interrupted)")
+            continue
         what = "hooked" if o.success else ("touched " + o.contact if o.contact else "missed")
         print(f"# {name:7s} on the scene as written: {what}; min clearance {_mm(o.min_clearance)}")
     if res.robust:
@@ -397,6 +468,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="a smaller sweep (about 1-2 minutes)")
     p.add_argument("--out", default="bench_out", help="folder for CSV and plots")
     add_worker_args(p)
+    p.add_argument("--resume", action="store_true",
+                   help="accuracy: continue the sweep an interrupt (Ctrl-C, SIGTERM) stopped, running "
+                   "only the runs not in --out's accuracy.partial.npz")
     p.set_defaults(func=cmd_bench)
     return ap
 
@@ -407,12 +481,13 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
-        return args.func(args)
+        with sigterm_as_interrupt():   # kill PID keeps the finished work as Ctrl-C does
+            return args.func(args)
     except YarnEnvError as exc:
         print(f"yarn-env: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:  # pragma: no cover
-        return 130
+    except KeyboardInterrupt as exc:  # the commands that keep partial work have written it
+        return report_interrupt(exc)
     except BrokenPipeError:  # pragma: no cover - output piped into `head` and the like
         sys.stderr.close()
         return 0

@@ -40,6 +40,7 @@ import numpy as np
 
 from .episodes import Outcome, play, play_batch
 from .errors import UsageError, YarnEnvError
+from .interrupt import Interrupted
 from .piecing.schedules import SCHEDULES, Phase, ScheduleAgent, phases_from_actions
 from .scene import Scene
 
@@ -186,7 +187,11 @@ def cem(score: Callable[[np.ndarray], float], x0: np.ndarray, sigma0: np.ndarray
     ``sigma0`` (both ``(d,)``); stops early once the best score is ``>= target``. With
     ``progress`` a tqdm bar counts the evaluations. ``score_many`` (the scores ``(m,)``
     of the points ``(m, d)``, the same as ``score`` on each) scores each iteration's
-    population in one call (:meth:`Scorer.score_many`)."""
+    population in one call (:meth:`Scorer.score_many`).
+
+    A ``KeyboardInterrupt`` (Ctrl-C) becomes :class:`~yarn_env.interrupt.Interrupted`
+    whose ``partial`` is the :class:`CEMResult` of the candidates scored by then (None
+    before the start was scored); the bar is closed either way."""
     from tqdm import tqdm
 
     s = settings
@@ -194,32 +199,46 @@ def cem(score: Callable[[np.ndarray], float], x0: np.ndarray, sigma0: np.ndarray
     mean = np.array(x0, dtype=float)
     sigma0 = np.asarray(sigma0, dtype=float)
     sigma = sigma0.copy()
+    best_x, best, evaluations, history = mean.copy(), -math.inf, 0, []
+    cand, scores = np.empty((0, mean.size)), np.empty(0)   # the iteration under way
     with tqdm(total=1 + s.iterations * s.population, desc=desc, unit="schedule", leave=False,
               disable=None if progress else True) as bar:
-        best_x, best = mean.copy(), float(score(mean))
-        bar.update(1)
-        evaluations, history = 1, [best]
-        for _ in range(s.iterations):
-            if best >= target:
-                break
-            cand = mean + sigma * rng.standard_normal((s.population, mean.size))
-            if score_many is None:
-                scores = np.empty(s.population)
-                for i, c in enumerate(cand):
-                    scores[i] = score(c)
-                    bar.update(1)
-            else:
-                scores = np.asarray(score_many(cand), dtype=float)
-                bar.update(s.population)
-            evaluations += s.population
-            order = np.argsort(scores)[::-1]
-            if scores[order[0]] > best:
-                best, best_x = float(scores[order[0]]), cand[order[0]].copy()
-            elite = cand[order[: s.elites]]
-            mean = elite.mean(axis=0)
-            sigma = np.maximum(elite.std(axis=0), 0.1 * sigma0)
-            history.append(best)
-            bar.set_postfix(best=f"{best:.4g}")
+        try:
+            best_x, best = mean.copy(), float(score(mean))
+            bar.update(1)
+            evaluations, history = 1, [best]
+            for _ in range(s.iterations):
+                if best >= target:
+                    break
+                cand = mean + sigma * rng.standard_normal((s.population, mean.size))
+                if score_many is None:
+                    scores = np.full(s.population, -math.inf)
+                    for i, c in enumerate(cand):
+                        scores[i] = score(c)
+                        evaluations += 1
+                        bar.update(1)
+                else:
+                    scores = np.full(s.population, -math.inf)   # none scored if interrupted
+                    scores = np.asarray(score_many(cand), dtype=float)
+                    evaluations += s.population
+                    bar.update(s.population)
+                order = np.argsort(scores)[::-1]
+                if scores[order[0]] > best:
+                    best, best_x = float(scores[order[0]]), cand[order[0]].copy()
+                elite = cand[order[: s.elites]]
+                mean = elite.mean(axis=0)
+                sigma = np.maximum(elite.std(axis=0), 0.1 * sigma0)
+                history.append(best)
+                bar.set_postfix(best=f"{best:.4g}")
+        except KeyboardInterrupt:
+            done = None
+            if evaluations:
+                # candidates of the iteration under way scored before the interrupt count too
+                k = int(np.argmax(scores)) if scores.size else -1
+                if k >= 0 and scores[k] > best:
+                    best, best_x = float(scores[k]), cand[k].copy()
+                done = CEMResult(best_x, best, evaluations, tuple(history))
+            raise Interrupted(f"interrupted after {evaluations} candidates", partial=done) from None
     return CEMResult(best_x, best, evaluations, tuple(history))
 
 
@@ -286,6 +305,11 @@ class Scorer:
             self._cache[k] = tuple(played[i * m:(i + 1) * m])
         return [self._cache[k] for k in keys]
 
+    def known(self, phases: Sequence[Phase]) -> tuple[Outcome, ...] | None:
+        """The remembered outcomes of ``phases`` (None where they were not played): what
+        an interrupted search reports without playing more."""
+        return self._cache.get(tuple(phases))
+
     def score(self, phases: Sequence[Phase]) -> float:
         return float(self.score_many([phases])[0])
 
@@ -348,6 +372,12 @@ class PlanResult:
     plan's outcomes on the robust search's draws (else empty); ``check`` the plan's
     outcomes over the check draws (seeds ``0 .. n - 1``; empty where the scene has no
     ``[random]`` ranges); ``baseline`` / ``baseline_check`` the same for Table 3.
+
+    ``partial``: empty for a whole plan; for one an interrupt stopped
+    (:class:`~yarn_env.interrupt.Interrupted`), where it stopped (``"interrupted after 37
+    candidates"``): the plan is then the best schedule scored by then, and ``outcome`` /
+    ``baseline`` are None where they had not been played (nothing is played after the
+    interrupt), ``check`` / ``baseline_check`` empty where the check had not run.
     """
 
     scene: str
@@ -358,14 +388,15 @@ class PlanResult:
     score: float
     evaluations: int
     history: tuple[float, ...]
-    outcome: Outcome
+    outcome: Outcome | None
     search_draws: tuple[Outcome, ...]
     check: tuple[Outcome, ...]
-    baseline: Outcome
+    baseline: Outcome | None
     baseline_check: tuple[Outcome, ...]
     settings: CEMSettings
     wall_time_s: float
     gripper_table: Mapping = field(default_factory=dict, repr=False)
+    partial: str = ""
 
     @property
     def success_rate(self) -> float | None:
@@ -417,6 +448,11 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
         Envs that play a population's schedules at once (:class:`Scorer`), each scorer's
         capped at the episodes it plays at once (:func:`useful_batch`); the plan does not
         depend on it.
+
+    A ``KeyboardInterrupt`` (Ctrl-C) raises :class:`~yarn_env.interrupt.Interrupted`
+    whose ``partial`` is the :class:`PlanResult` of the best schedule scored by then
+    (``PlanResult.partial`` says where it stopped; nothing more is played), or None
+    before the start schedule was scored.
     """
     from .piecing.randomize import parse_ranges
 
@@ -435,6 +471,7 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
         raise PlanSettingError("batch", batch, "an integer >= 1 (envs playing schedules at once)")
     caps = useful_batch(settings, robust, draws, check_draws if randomized else 0)
     nominal = Scorer(scene, batch=min(batch, caps["nominal"]))
+    stopped = ""   # where an interrupt stopped the plan (PlanResult.partial)
     try:
         env = nominal.env
         try:
@@ -446,28 +483,55 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
         search = (Scorer(scene, [DRAW_SEED_OFFSET + i for i in range(draws)],
                          min(batch, caps["search"])) if robust else nominal)
         try:
-            res = cem(lambda x: search.score(space.phases(x)), space.initial(), space.sigma(settings),
-                      settings, search.target(settings.good_clearance), progress,
-                      score_many=lambda xs: search.score_many([space.phases(x) for x in xs]))
+            try:
+                res = cem(lambda x: search.score(space.phases(x)), space.initial(),
+                          space.sigma(settings), settings, search.target(settings.good_clearance),
+                          progress, score_many=lambda xs: search.score_many([space.phases(x) for x in xs]))
+            except Interrupted as exc:
+                if exc.partial is None:
+                    raise Interrupted("interrupted before the first schedule was scored") from None
+                res, stopped = exc.partial, exc.message
             phases = space.phases(res.x)
-            search_draws = search.outcomes(phases) if robust else ()
+            search_draws, stopped = (_played(search, phases, stopped, res) if robust
+                                     else ((), stopped))
+            search_draws = search_draws or ()
         finally:
             if search is not nominal:
                 search.close()
-        outcome = nominal.outcomes(phases)[0]
-        baseline = nominal.outcomes(SCHEDULES[BASELINE])[0]
+        outcome, stopped = _played(nominal, phases, stopped, res)
+        baseline, stopped = _played(nominal, SCHEDULES[BASELINE], stopped, res)
+        outcome, baseline = (o[0] if o else None for o in (outcome, baseline))
     finally:
         nominal.close()
     check = baseline_check = ()
-    if randomized and check_draws:
+    if randomized and check_draws and not stopped:
         checker = Scorer(scene, range(check_draws), min(batch, caps["check"]))
         try:
             check, baseline_check = checker.outcomes_many([phases, SCHEDULES[BASELINE]])
+        except KeyboardInterrupt:
+            stopped = (f"interrupted after the search of {res.evaluations} candidates, during "
+                       f"the check over {check_draws} draws")
         finally:
             checker.close()
-    return PlanResult(scene.name, name, first, phases, robust, res.score, res.evaluations, res.history,
-                      outcome, search_draws, check, baseline, baseline_check, settings,
-                      time.perf_counter() - t0, dict(scene.raw.get("gripper") or {}))
+    result = PlanResult(scene.name, name, first, phases, robust, res.score, res.evaluations,
+                        res.history, outcome, search_draws, check, baseline, baseline_check,
+                        settings, time.perf_counter() - t0, dict(scene.raw.get("gripper") or {}),
+                        stopped)
+    if stopped:
+        raise Interrupted(stopped, partial=result)
+    return result
+
+
+def _played(scorer: Scorer, phases, stopped: str, res: CEMResult):
+    """``(outcomes of phases, stopped)``: played by ``scorer`` while the plan runs on; once
+    an interrupt has stopped it (``stopped``, or one now), only those already played (else
+    None), and ``stopped`` says where."""
+    if not stopped:
+        try:
+            return scorer.outcomes(phases), stopped
+        except KeyboardInterrupt:
+            stopped = f"interrupted after the search of {res.evaluations} candidates"
+    return scorer.known(phases), stopped
 
 
 # --------------------------------------------------------------------------
@@ -505,18 +569,23 @@ def schedule_toml(phases: Sequence[Phase], gripper_table: Mapping | None = None)
 
 
 def plan_report(res: PlanResult) -> dict:
-    """The JSON object of ``yarn-env plan --json``."""
+    """The JSON object of ``yarn-env plan --json``; ``partial`` is None for a whole plan,
+    else where an interrupt stopped it (an episode not played by then: its ``success``,
+    ``contact`` and ``min_clearance_m`` None)."""
     def check(outcomes):
         return [o.as_dict() for o in outcomes]
+
+    def played(o: Outcome | None) -> dict:
+        return {"success": None if o is None else o.success,
+                "contact": None if o is None else o.contact,
+                "min_clearance_m": None if o is None else dict(o.min_clearance)}
 
     return {
         "scene": res.scene,
         "start": res.start,
         "robust": res.robust,
         "schedule": [{"velocity": list(v), "duration": d} for v, d in res.phases],
-        "success": res.outcome.success,
-        "contact": res.outcome.contact,
-        "min_clearance_m": dict(res.outcome.min_clearance),
+        **played(res.outcome),
         "score": res.score,
         "evaluations": res.evaluations,
         "history": list(res.history),
@@ -524,12 +593,11 @@ def plan_report(res: PlanResult) -> dict:
         "search_success_rate": _rate(res.search_draws),
         "success_rate": res.success_rate,
         "check_draws": check(res.check),
-        "baseline": {"name": BASELINE, "success": res.baseline.success,
-                     "contact": res.baseline.contact,
-                     "min_clearance_m": dict(res.baseline.min_clearance),
+        "baseline": {"name": BASELINE, **played(res.baseline),
                      "success_rate": res.baseline_success_rate,
                      "check_draws": check(res.baseline_check)},
         "settings": asdict(res.settings),
         "toml": schedule_toml(res.phases, res.gripper_table),
         "wall_time_s": res.wall_time_s,
+        "partial": res.partial or None,
     }

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import warmup
+from .interrupt import Interrupted
 from .solvers import make_integrator
 from .physics.budget import EnergyBudget, gripper_force, momentum
 from .physics.terms.contact import contact_term
@@ -53,6 +54,12 @@ class Trajectory:
     contact : dict or None
         Over every accepted step: ``max_penetration`` [m] and ``bodies_touched`` (names);
         None for a scene without ``effects.contact``.
+    partial : bool
+        The run was interrupted (:class:`~yarn_env.interrupt.Interrupted`): every array and
+        list ends at the last accepted step, ``t_stopped``, and holds only the report times
+        reached by then.
+    t_stopped : float [s]
+        The time of the last accepted step (``t_end`` for a whole run).
     """
 
     times: np.ndarray
@@ -71,6 +78,8 @@ class Trajectory:
     gripper_forces: list = field(default_factory=list)
     contacts: list = field(default_factory=list)
     contact: dict | None = None
+    partial: bool = False
+    t_stopped: float = 0.0
 
 
 def stop_times(commands, stops, t_end: float) -> list[float]:
@@ -136,9 +145,11 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
     Raises :class:`~yarn_env.errors.SimulationError` (also its
     :class:`~yarn_env.errors.ValidityError`: a strain beyond
     :data:`yarn_env.validity.STRAIN_LIMIT`); lesser departures from the model's
-    validity are in ``Trajectory.warnings``.
+    validity are in ``Trajectory.warnings``. A ``KeyboardInterrupt`` during the time loop
+    (Ctrl-C) becomes :class:`~yarn_env.interrupt.Interrupted` whose ``partial`` is the
+    trajectory up to the last accepted step (``Trajectory.partial``).
     progress : bool
-        Show a tqdm bar over simulated time.
+        Show a tqdm bar over simulated time (closed, whatever ends the run).
     """
     warmup.start()   # a cold numba cache: the scene-independent kernels in a second process
     model = build_model(scene) if model is None else model
@@ -148,6 +159,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
     state = model.initial_state()
     integrator.check_horizon(model, state, t_end)
     times, qs, vs = [0.0], [state.q.copy()], [state.v.copy()]
+    reached = [0.0]   # the time of the last accepted step [s]
     report = [t for t in scene.run.report_times if t <= t_end]
     snaps = {}
     bar = None
@@ -169,6 +181,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
             budget.jump(s, cmd[0])
 
     def on_step(s: State):
+        reached[0] = s.t
         monitor.observe(s, integrator.steps)
         budget.step(s)
         touch.observe(s)
@@ -202,23 +215,31 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
         if s.t < t_end:
             jump_at(s)
 
+    def result(partial: bool) -> Trajectory:
+        wall = time.perf_counter() - start
+        n = min(len(times), len(qs), len(vs))   # an interrupt may land between the appends
+        kept = [t for t in report if t in touches] if partial else report
+        stats = {k: getattr(integrator, k) for k in ("newton_iterations", "factorizations", "nfev")
+                 if hasattr(integrator, k)}
+        return Trajectory(
+            times=np.array(times[:n]), q=np.array(qs[:n]), v=np.array(vs[:n]),
+            report_times=np.array(kept), snapshots=np.array([snaps[t] for t in kept]),
+            steps=integrator.steps, rejected=integrator.rejected, wall_time_s=wall, stats=stats,
+            warnings=monitor.warnings(), validity=monitor.summary(),
+            energies=[energies[t] for t in kept], momenta=[momenta[t] for t in kept],
+            gripper_forces=[grips[t] for t in kept], contacts=[touches[t] for t in kept],
+            contact=touch.summary(), partial=partial,
+            t_stopped=float(times[n - 1] if record else reached[0]))
+
     try:
         drive_to(model, integrator, scene, state, t_end, on_step, on_event)
+    except KeyboardInterrupt:
+        traj = result(partial=True)
+        raise Interrupted(f"interrupted at t = {traj.t_stopped:.6g} s", partial=traj) from None
     finally:
         if bar is not None:
             bar.close()
-    wall = time.perf_counter() - start
-    stats = {k: getattr(integrator, k) for k in ("newton_iterations", "factorizations", "nfev")
-             if hasattr(integrator, k)}
-    return Trajectory(
-        times=np.array(times), q=np.array(qs), v=np.array(vs),
-        report_times=np.array(report), snapshots=np.array([snaps[t] for t in report]),
-        steps=integrator.steps, rejected=integrator.rejected, wall_time_s=wall, stats=stats,
-        warnings=monitor.warnings(), validity=monitor.summary(),
-        energies=[energies[t] for t in report], momenta=[momenta[t] for t in report],
-        gripper_forces=[grips[t] for t in report], contacts=[touches[t] for t in report],
-        contact=touch.summary(),
-    )
+    return result(partial=False)
 
 
 class ContactLog:

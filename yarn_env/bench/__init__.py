@@ -23,6 +23,11 @@ effects
     Case 1 with each physics option switched: the trajectory difference to the
     bundled scene [m] beside the wall time and the time per step.
 
+Interrupted (Ctrl-C; SIGTERM under ``yarn-env``), each writes the rows of the runs it
+finished to its CSV, with a last column ``partial`` (``"58 of 276 runs"``) on every row,
+and its text so far; ``accuracy`` also keeps the runs themselves in
+``accuracy.partial.npz``, from which ``bench accuracy --resume`` goes on with the others.
+
 Error metric (:func:`trajectory_error`): the largest distance [m], over the
 report times both runs share, between the positions of the two yarns at
 ``n_points`` (17) equally spaced material points ``s = j L / 16``, each
@@ -35,14 +40,14 @@ compilation (or cache load).
 from __future__ import annotations
 
 from .core import (ACCURACY_COLUMNS, BenchRun, CASE, CASES, Case, EFFECTS_COLUMNS, FULL, NU03,
-                   QUICK, REF_RHO, Report, SCENES_DIR, SPEED_COLUMNS, Settings, _Capped,
+                   PARTIAL_COLUMN, QUICK, REF_RHO, Report, SCENES_DIR, SPEED_COLUMNS, Settings, _Capped,
                    _common_times, _effects_text, _fmt, _progress, describe, extrapolate_wall,
                    format_table, ga, horizon, load_reference, node_difference, pareto,
                    points_along, reference_path, repeats_for, rk45, run_once, save_reference,
                    settings, time_at_error, timed, trajectory_error, variant, warm_up,
                    write_csv)  # noqa: F401
-from .accuracy import (_Job, _Sweep, _accuracy_case, _chains, _row, _run_chain, _status,
-                       accuracy_jobs, accuracy_plan, bench_accuracy, plot_work_precision,
+from .accuracy import (RESUME_FILE, _Job, _Sweep, _accuracy_case, _chains, _row, _run_chain,
+                       _status, accuracy_jobs, accuracy_plan, bench_accuracy, plot_work_precision,
                        run_jobs)  # noqa: F401
 from .effects import (EFFECT_VARIANTS, bench_effects)  # noqa: F401
 from .speed import (WARMUP_SNIPPET, _schedule_action, bench_speed, env_speed, numba_warmup)  # noqa: F401
@@ -53,6 +58,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import UsageError, YarnEnvError
+from ..interrupt import report as report_interrupt, sigterm_as_interrupt
 from ..parallel import add_worker_args, check_workers
 from ..safe_write import folder_lock
 
@@ -86,7 +92,7 @@ def check_out_folder(out: Path, what: str) -> None:
         raise YarnEnvError(f"--out {out}: the folder is not writable")
     names = list(OUTPUT_FILES.get(what, ()))
     if what == "accuracy":
-        names += [p.name for p in out.glob("reference_*.npz")]
+        names += [p.name for p in out.glob("reference_*.npz")] + [RESUME_FILE]
     for name in names:
         path = out / name
         if path.exists() and not path.is_file():
@@ -100,14 +106,18 @@ def run_bench(args) -> int:
     what = args.what
     workers = getattr(args, "workers", 1)
     address = getattr(args, "ray_address", None)
+    resume = bool(getattr(args, "resume", False))
     check_workers(workers, address)
     if what != "accuracy" and (workers > 1 or address is not None):
         raise UsageError(f"--workers {workers}: only 'bench accuracy' runs on several workers "
                          f"(speed and effects time their runs alone)")
+    if what != "accuracy" and resume:
+        raise UsageError(f"--resume: only 'bench accuracy' continues an interrupted run ({what} "
+                         "compares runs timed in one process: run it again)")
     check_out_folder(out, what)
     with folder_lock(out, "--out"):  # a second bench into this folder is refused at its start
         if what == "accuracy":
-            bench_accuracy(quick, out, workers, address)
+            bench_accuracy(quick, out, workers, address, resume)
         elif what == "speed":
             bench_speed(quick, out)
         elif what == "effects":
@@ -118,13 +128,27 @@ def run_bench(args) -> int:
 
 
 def script_main(what: str, argv=None, description: str = "") -> int:
-    """Entry point of the thin scripts in ``benchmarks/``: ``[--quick] [--out DIR]``."""
+    """Entry point of the thin scripts in ``benchmarks/``: ``[--quick] [--out DIR]`` (accuracy
+    also ``--workers``, ``--ray-address``, ``--resume``); interrupted (Ctrl-C, SIGTERM) as
+    ``yarn-env bench``: the rows done written, one line, status 130."""
     import argparse
     ap = argparse.ArgumentParser(description=description or f"yarn-env bench {what}")
     ap.add_argument("--quick", action="store_true", help="a small sweep (about 1-2 minutes)")
     ap.add_argument("--out", default="bench_out", help="folder for the CSV, text and plots")
     if what == "accuracy":
         add_worker_args(ap)
+        add_resume_arg(ap)
     args = ap.parse_args(argv)
     args.what = what
-    return run_bench(args)
+    try:
+        with sigterm_as_interrupt():
+            return run_bench(args)
+    except KeyboardInterrupt as exc:   # the rows done are written (bench_accuracy & co.)
+        return report_interrupt(exc, ap.prog)
+
+
+def add_resume_arg(ap) -> None:
+    """The ``--resume`` option of ``bench accuracy``."""
+    ap.add_argument("--resume", action="store_true",
+                    help=f"accuracy: continue the sweep an interrupt (Ctrl-C, SIGTERM) stopped, "
+                    f"running only the runs not in --out's {RESUME_FILE}")

@@ -1,15 +1,19 @@
 """``yarn-env bench accuracy``: the work-precision sweep and its plot (:mod:`yarn_env.bench`)."""
 from __future__ import annotations
 
+import json
 import math
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Sequence
 
+import numpy as np
 
-from ..errors import SimulationError
-from ..safe_write import publish, temp_path
+from ..errors import SimulationError, UsageError, YarnEnvError
+from ..interrupt import Interrupted
+from ..safe_write import atomic_path, publish, temp_path
 from ..scene import Scene
 
 from .core import (ACCURACY_COLUMNS, BenchRun, CASES, Case, NU03, REF_RHO, Report, Settings,
@@ -75,10 +79,14 @@ class _Sweep:
             return None, f"skipped: sweep budget ({self.st.budget_s / 60:.0f} min) spent"
         run = timed(job.scene, job.repeats or (lambda w: repeats_for(w, self.st.quick)),
                     self.st.cap_s if job.cap else None)
-        if run.ok and run.steps:
+        self.learn(job, run)
+        return run, ""
+
+    def learn(self, job: _Job, run: BenchRun | None) -> None:
+        """Keep the wall time per step of ``job``'s run for the estimates of later runs."""
+        if run is not None and run.ok and run.steps:
             per = run.wall_s / run.steps
             self.cost[job.cost_key] = max(self.cost.get(job.cost_key, 0.0), per)
-        return run, ""
 
 
 def _chains(jobs: Sequence[_Job]) -> list[list[int]]:
@@ -92,43 +100,72 @@ def _chains(jobs: Sequence[_Job]) -> list[list[int]]:
     return list(groups.values())
 
 
-def _run_chain(task: tuple[Settings, float, list[_Job]]) -> list[tuple[BenchRun | None, str]]:
-    """Worker task: warm up this process's kernels, then run the jobs in order."""
-    st, deadline, jobs = task
+def _run_chain(task: tuple) -> list[tuple[BenchRun | None, str]]:
+    """Worker task ``(settings, deadline, jobs[, costs])``: warm up this process's kernels,
+    then run the jobs in order (``costs``: :attr:`_Sweep.cost` of runs done before)."""
+    st, deadline, jobs, *costs = task
     warm_up(j.scene for j in jobs)
     sw = _Sweep(st, deadline)
+    sw.cost.update(costs[0] if costs else {})
     return [sw.run(j) for j in jobs]
 
 
 def run_jobs(jobs: Sequence[_Job], st: Settings, bar=None, workers: int = 1,
-             address: str | None = None) -> list[tuple[BenchRun | None, str]]:
+             address: str | None = None, done: Sequence | None = None,
+             spent_s: float = 0.0) -> list[tuple[BenchRun | None, str]]:
     """``(run, skip reason)`` of each job, in order. ``workers > 1`` or an
     ``address``: the chains of :func:`_chains` over Ray workers
     (:func:`yarn_env.parallel.parallel_map`); each run is timed in its worker
     alone, so wall times are those of runs side by side on the machine. ``bar``: a tqdm
-    progress bar (optional)."""
-    deadline = time.time() + st.budget_s
+    progress bar (optional). ``done``: the results of an earlier, interrupted sweep (None
+    for a job it did not run; those are run now), which spent ``spent_s`` of the budget.
+
+    A ``KeyboardInterrupt`` (Ctrl-C) becomes :class:`~yarn_env.interrupt.Interrupted`
+    whose ``partial`` is the list of results with None for the jobs not finished."""
+    deadline = time.time() + st.budget_s - spent_s
     if bar is None:
         from tqdm import tqdm
         bar = tqdm(total=len(jobs), disable=True)
-    if workers == 1 and address is None:
-        sw = _Sweep(st, deadline)
-        out = []
-        for job in jobs:
-            bar.set_postfix_str(f"{job.case.key} {job.label}", refresh=True)
-            out.append(sw.run(job))
-            bar.update(1)
-        return out
+    results: list = list(done) if done is not None else [None] * len(jobs)
+    todo = [i for i, r in enumerate(results) if r is None]
+    sw = _Sweep(st, deadline)
+    for job, res in zip(jobs, results):
+        if res is not None:
+            sw.learn(job, res[0])
+    bar.update(len(jobs) - len(todo))
+    try:
+        if workers == 1 and address is None:
+            for i in todo:
+                bar.set_postfix_str(f"{jobs[i].case.key} {jobs[i].label}", refresh=True)
+                results[i] = sw.run(jobs[i])
+                bar.update(1)
+        else:
+            _run_on_ray([jobs[i] for i in todo], todo, results, st, deadline, sw.cost, bar,
+                        workers, address)
+    except KeyboardInterrupt:
+        n = sum(r is not None for r in results)
+        raise Interrupted(f"interrupted after {n} of {len(jobs)} runs", partial=results) from None
+    return results
+
+
+def _run_on_ray(jobs: Sequence[_Job], where: Sequence[int], results: list, st: Settings,
+                deadline: float, costs: dict, bar, workers: int, address: str | None) -> None:
+    """Run ``jobs`` in the chains of :func:`_chains` over Ray workers, each result stored
+    in ``results[where[k]]`` as its chain finishes (so an interrupt keeps the chains done)."""
     from ..parallel import parallel_map
     chains = _chains(jobs)
     bar.set_postfix_str(f"{len(chains)} chains on {workers} workers", refresh=True)
-    done = parallel_map(_run_chain, [(st, deadline, [jobs[i] for i in c]) for c in chains],
-                        workers, address, on_result=lambda k, r: bar.update(len(chains[k])))
-    out: list = [None] * len(jobs)
-    for chain, results in zip(chains, done):
-        for i, res in zip(chain, results):
-            out[i] = res
-    return out
+
+    def finished(k: int, chain_results) -> None:   # kept at once: an interrupt keeps it
+        for i, res in zip(chains[k], chain_results):
+            results[where[i]] = res
+        bar.update(len(chains[k]))
+
+    done = parallel_map(_run_chain, [(st, deadline, [jobs[i] for i in c], dict(costs))
+                                     for c in chains], workers, address, on_result=finished)
+    for chain, chain_results in zip(chains, done):
+        for i, res in zip(chain, chain_results):
+            results[where[i]] = res
 
 
 def _row(study: str, case: Case, method: str, run: BenchRun | None, error: float,
@@ -207,14 +244,27 @@ def accuracy_jobs(st: Settings) -> int:
     return sum(len(accuracy_plan(case, st)) for case in CASES)
 
 
-def bench_accuracy(quick: bool, out: Path, workers: int = 1, address: str | None = None) -> list[dict]:
+def bench_accuracy(quick: bool, out: Path, workers: int = 1, address: str | None = None,
+                   resume: bool = False) -> list[dict]:
     """The accuracy sweep; ``workers > 1`` (or a Ray ``address``) spreads its runs over
-    Ray workers (:func:`run_jobs`): the same rows and tables, each run timed where it ran."""
+    Ray workers (:func:`run_jobs`): the same rows and tables, each run timed where it ran.
+
+    A ``KeyboardInterrupt`` (Ctrl-C; SIGTERM under ``yarn-env``) writes the rows of the
+    runs done to ``accuracy.csv`` and the text so far to ``accuracy.txt``, both marked
+    partial, and the runs themselves to :data:`RESUME_FILE`, then raises
+    :class:`~yarn_env.interrupt.Interrupted` (``saved``) naming them; ``resume`` runs only
+    the jobs that file does not hold."""
     st = settings(quick)
     refs = {(case.key, elem): reference_path(out, case, st.tag, elem)
             for case in CASES for elem in st.element_axis}
     seen = output_ids([*refs.values()] + [out / name for name in ("accuracy.csv", "accuracy.txt",
-                                                                  "accuracy.png")])
+                                                                  "accuracy.png", RESUME_FILE)])
+    plans = {case.key: accuracy_plan(case, st) for case in CASES}
+    jobs = [job for case in CASES for job in plans[case.key]]
+    done, spent = _load_resume(out / RESUME_FILE, st, jobs) if resume else (None, 0.0)
+    if not resume and seen[out / RESUME_FILE] is not None:
+        print(f"yarn-env bench: {out / RESUME_FILE} holds the runs of an interrupted sweep; this "
+              "sweep starts afresh and replaces it (--resume continues that one)", file=sys.stderr)
     rep = Report()
     rows: list[dict] = []
     summary: dict[str, dict] = {}
@@ -234,11 +284,18 @@ def bench_accuracy(quick: bool, out: Path, workers: int = 1, address: str | None
                  variant(case, NU03 + ['model.formulation="continuum"']),
                  variant(case, rk45(2, 1e-6), drop=("viscosity",))]
     rep(f"warm-up (numba compilation or cache load): {warm_up(warm):.1f} s")
-    plans = {case.key: accuracy_plan(case, st) for case in CASES}
-    jobs = [job for case in CASES for job in plans[case.key]]
+    if done is not None:
+        n = sum(r is not None for r in done)
+        rep(f"resumed from {out / RESUME_FILE}: {n} of {len(jobs)} runs done before "
+            f"({spent:.0f} s of the budget), {len(jobs) - n} to run")
     bar = _progress(len(jobs), "bench accuracy")
+    started = time.perf_counter()
     try:
-        results = run_jobs(jobs, st, bar, workers, address)
+        results = run_jobs(jobs, st, bar, workers, address, done, spent)
+    except Interrupted as exc:
+        bar.close()
+        raise _accuracy_interrupted(exc.partial, out, st, plans, rep, seen,
+                                    spent + time.perf_counter() - started) from None
     finally:
         bar.close()
     k = 0
@@ -303,8 +360,10 @@ def bench_accuracy(quick: bool, out: Path, workers: int = 1, address: str | None
                 f"{r.get('note', '')}")
         if s.get("rk_ratio_text"):
             rep(s["rk_ratio_text"])
+    total += spent
     rep()
-    rep(f"total {total:.0f} s ({total / 60:.1f} min)")
+    rep(f"total {total:.0f} s ({total / 60:.1f} min)" + (" with the runs before the resume"
+                                                          if done is not None else ""))
 
     out.mkdir(parents=True, exist_ok=True)
     for (key, elem), path in refs.items():
@@ -321,7 +380,158 @@ def bench_accuracy(quick: bool, out: Path, workers: int = 1, address: str | None
     else:
         publish(tmp, png, seen[png])
         print(f"wrote {out / 'accuracy.csv'}, {out / 'accuracy.txt'}, {png}")
+    (out / RESUME_FILE).unlink(missing_ok=True)   # the sweep it held is whole now
     return rows
+
+
+# ----------------------------------------------------------------------------
+# an interrupted sweep: its rows so far, and the runs for --resume
+# ----------------------------------------------------------------------------
+
+#: the runs of an interrupted ``bench accuracy``, in its ``--out`` folder, that
+#: ``bench accuracy --resume`` does not run again (removed once a sweep is whole)
+RESUME_FILE = "accuracy.partial.npz"
+
+#: the study whose first run of the same element is a job's reference (:func:`_partial_rows`)
+_REFERENCE_STUDY = {"reference": "reference", "mesh-time": "reference",
+                    "formulation-reference": "formulation-reference",
+                    "formulation": "formulation-reference", "rk45-reference": "rk45-reference",
+                    "rk45-horizon-ga": "rk45-reference", "rk45-horizon-rk": "rk45-reference"}
+#: the study names of the rows (the two halves of the RK45 comparison share one)
+_ROW_STUDY = {"rk45-horizon-ga": "rk45-horizon", "rk45-horizon-rk": "rk45-horizon"}
+
+
+def _reference_of(job: _Job, jobs: Sequence[_Job], results: Sequence) -> BenchRun | None:
+    """The finished reference run ``job``'s error is measured against (None: not run yet,
+    or the job has none)."""
+    study = _REFERENCE_STUDY.get(job.study)
+    for j, res in zip(jobs, results):
+        if study is not None and j.study == study and j.params.get("element") == job.params.get("element"):
+            return None if res is None else res[0]
+    return None
+
+
+def _partial_rows(plans: dict, results: Sequence, st: Settings) -> list[dict]:
+    """The rows (:data:`ACCURACY_COLUMNS`) of the finished runs of an interrupted sweep, in
+    the sweep's order: ``method`` the run's label, ``error_m`` against its reference where
+    that has run (else NaN)."""
+    rows, k = [], 0
+    for case in CASES:
+        jobs, mine = plans[case.key], results[k:k + len(plans[case.key])]
+        k += len(jobs)
+        whole_run = variant(case).run.t_end
+        for job, res in zip(jobs, mine):
+            if res is None:
+                continue
+            run, skip = res
+            ok = run is not None and run.ok
+            ref = _reference_of(job, jobs, mine)
+            err, note = math.nan, ""
+            if ok and ref is not None and ref.ok:
+                try:
+                    err = trajectory_error(run, ref)
+                except ValueError as exc:   # the rows are kept even where the metric fails
+                    note = f"error not measured: {exc}"
+            h = job.scene.run.t_end if job.study.startswith("rk45") else None
+            rows.append(_row(_ROW_STUDY.get(job.study, job.study), case, job.label, run, err,
+                             _status(run, skip, st.cap_s), note, scene=job.scene, horizon_s=h,
+                             whole=extrapolate_wall(run.wall_s, h, whole_run) if ok and h else None))
+    return rows
+
+
+def _accuracy_interrupted(results: Sequence, out: Path, st: Settings, plans: dict, rep,
+                          seen: dict, spent_s: float) -> Interrupted:
+    """Write what an interrupted sweep finished: the rows of its runs (``accuracy.csv``,
+    :data:`~yarn_env.bench.core.PARTIAL_COLUMN` on each), the text so far with a table of
+    them (``accuracy.txt``) and the runs for ``--resume`` (:data:`RESUME_FILE`). Returns the
+    :class:`~yarn_env.interrupt.Interrupted` (``saved``) whose line names the files."""
+    jobs = [job for case in CASES for job in plans[case.key]]
+    n = sum(r is not None for r in results)
+    if n == 0:
+        return Interrupted(f"interrupted before the first of {len(jobs)} runs finished")
+    mark = f"{n} of {len(jobs)} runs"
+    rows = _partial_rows(plans, results, st)
+    csv_path, txt, state = out / "accuracy.csv", out / "accuracy.txt", out / RESUME_FILE
+    again = f"yarn-env bench accuracy{' --quick' if st.quick else ''} --out {out} --resume"
+    rep()
+    rep(f"interrupted after {mark} ({spent_s:.0f} s): partial; the tables need the whole "
+        f"sweep ({again} runs the other {len(jobs) - n})")
+    rep(format_table(("study", "case", "method", "wall_s", "steps", "error_m", "status"),
+                     [(r["study"], r["case"], r["method"], r.get("wall_s"), r.get("steps"),
+                       r["error_m"], r["status"]) for r in rows]))
+    _save_resume(state, seen[state], st, jobs, results, spent_s)
+    write_csv(csv_path, ACCURACY_COLUMNS, rows, seen[csv_path], partial=mark)
+    rep.save(txt, seen[txt])
+    return Interrupted(f"interrupted after {mark}; wrote the rows done to {csv_path} and {txt} "
+                       f"(partial) and the runs to {state} ({again} continues)", saved=True)
+
+
+def _save_resume(path: Path, replaces, st: Settings, jobs: Sequence[_Job], results: Sequence,
+                 spent_s: float) -> None:
+    """The finished results of an interrupted sweep as :data:`RESUME_FILE` (npz, written
+    whole): ``meta`` (JSON: the sweep's ``tag``, every job's ``label``, ``spent_s`` and per
+    job its run's numbers or null) and ``q_I``, the report-time coordinates of job I."""
+    runs, arrays = [], {}
+    for i, res in enumerate(results):
+        if res is None:
+            runs.append(None)
+            continue
+        run, skip = res
+        entry = {"skip": skip, "run": None}
+        if run is not None:
+            entry["run"] = {"status": run.status, "walls": [float(w) for w in run.walls],
+                            "wall_s": float(run.wall_s), "steps": int(run.steps),
+                            "rejected": int(run.rejected),
+                            "newton_iterations": int(run.newton_iterations),
+                            "t_reached": float(run.t_reached)}
+            if run.q is not None:
+                arrays[f"q_{i}"] = run.q
+        runs.append(entry)
+    meta = {"tag": st.tag, "labels": _labels(jobs), "spent_s": float(spent_s), "runs": runs}
+    with atomic_path(path, replaces, "--out") as tmp:
+        np.savez_compressed(tmp, meta=np.array(json.dumps(meta)), **arrays)
+
+
+def _labels(jobs: Sequence[_Job]) -> list[str]:
+    return [f"{job.case.key}: {job.label}" for job in jobs]
+
+
+def _load_resume(path: Path, st: Settings, jobs: Sequence[_Job]) -> tuple[list, float]:
+    """The results :func:`_save_resume` kept (None for the jobs to run) and the budget they
+    spent [s]; a :class:`~yarn_env.errors.YarnEnvError` naming ``path`` when there is none,
+    it cannot be read, or it holds another sweep."""
+    if not path.is_file():
+        raise UsageError(f"--resume: {path}: no such file (an interrupted bench accuracy into "
+                         f"{path.parent} writes it; without --resume the sweep starts afresh)")
+    try:
+        with np.load(path) as data:
+            meta = json.loads(str(data["meta"]))
+            arrays = {k: data[k] for k in data.files if k.startswith("q_")}
+        tag, labels, runs, spent = meta["tag"], meta["labels"], meta["runs"], float(meta["spent_s"])
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise YarnEnvError(f"--resume: {path}: cannot read it ({type(exc).__name__}: {exc}); "
+                           "run without --resume to start afresh") from None
+    if tag != st.tag:
+        raise UsageError(f"--resume: {path} holds a {tag} sweep: run "
+                         + ("with" if tag == "quick" else "without") + " --quick to continue it")
+    if labels != _labels(jobs) or len(runs) != len(jobs):
+        raise YarnEnvError(f"--resume: {path} holds the runs of another version of the sweep "
+                           f"({len(labels)} runs, this one has {len(jobs)}); run without --resume")
+    return [None if entry is None else _restored(job, entry, arrays.get(f"q_{i}"))
+            for i, (job, entry) in enumerate(zip(jobs, runs))], spent
+
+
+def _restored(job: _Job, entry: dict, q) -> tuple[BenchRun | None, str]:
+    """A ``(run, skip)`` result of ``job`` from its :data:`RESUME_FILE` entry."""
+    r = entry["run"]
+    if r is None:
+        return None, entry["skip"]
+    scene = job.scene
+    report = np.array([t for t in scene.run.report_times if t <= scene.run.t_end])
+    run = BenchRun(scene, scene.model.elements, scene.yarn.length, report, q, r["wall_s"],
+                   r["steps"], r["rejected"], r["newton_iterations"], r["status"], r["t_reached"],
+                   list(r["walls"]))
+    return run, entry["skip"]
 
 
 def _mesh_time(case: Case, st: Settings, elem: str, of, rows: list) -> dict:

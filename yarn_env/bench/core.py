@@ -350,14 +350,23 @@ def output_ids(paths) -> dict:
     return {Path(p): file_id(p) for p in paths}
 
 
+#: the last column of the CSV of a benchmark an interrupt stopped: on every row, how much of
+#: it was done (``"58 of 276 runs"``); a whole benchmark's CSV has no such column
+PARTIAL_COLUMN = "partial"
+
+
 def write_csv(path: Path, columns: Sequence[str], rows: Sequence[dict],
-              replaces: FileId | None = None) -> None:
+              replaces: FileId | None = None, partial: str | None = None) -> None:
     """``rows`` as CSV with the header ``columns``, written whole to ``path``
-    (:func:`~yarn_env.safe_write.atomic_path`; ``replaces``: the file there at the start)."""
+    (:func:`~yarn_env.safe_write.atomic_path`; ``replaces``: the file there at the start).
+    ``partial`` (an interrupted benchmark): a last column :data:`PARTIAL_COLUMN` holding
+    it on every row."""
+    columns = list(columns) + ([PARTIAL_COLUMN] if partial else [])
     with atomic_path(path, replaces, "--out") as tmp, open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(columns), extrasaction="ignore")
+        w = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         w.writeheader()
         for r in rows:
+            r = {**r, PARTIAL_COLUMN: partial} if partial else r
             w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in columns})
 
 

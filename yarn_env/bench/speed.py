@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..interrupt import Interrupted
 from ..scene import Scene
 
 from .core import (CASE, REF_RHO, Report, SPEED_COLUMNS, _effects_text, _progress,
@@ -123,6 +124,9 @@ def env_speed(n_steps: int, policy: str = "schedule", preset: str = "balanced", 
 
 
 def bench_speed(quick: bool, out: Path) -> list[dict]:
+    """The speed tables (:mod:`yarn_env.bench`). A ``KeyboardInterrupt`` (Ctrl-C; SIGTERM
+    under ``yarn-env``) writes the rows measured by then to ``speed.csv`` and ``speed.txt``,
+    marked partial, and raises :class:`~yarn_env.interrupt.Interrupted` (``saved``) naming them."""
     seen = output_ids([out / "speed.csv", out / "speed.txt"])  # a rerun replaces these, nothing newer
     rep = Report()
     st = settings(quick)
@@ -158,6 +162,7 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
             break
     n_jobs = len(runs_spec) + (0 if ref else 1) + 2 + 3
     bar = _progress(n_jobs, "bench speed")
+    rows, warm_rows, env_rows = [], [], []
     try:
         if ref is None:
             n, dt = st.ref
@@ -166,7 +171,7 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
             bar.update(1)
             rep(f"reference: computed here, {n} el, dt {dt:g}, rho {REF_RHO:g} ({ref.wall_s:.1f} s;"
                 " run bench accuracy first to reuse its reference)")
-        rows, baseline = [], None
+        baseline = None
         for label, sc in runs_spec:
             bar.set_postfix_str(label, refresh=True)
             r = timed(sc, reps)
@@ -183,7 +188,6 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
 
         # numba warm-up in fresh processes
         bar.set_postfix_str("numba cold cache", refresh=True)
-        warm_rows = []
         with tempfile.TemporaryDirectory(prefix="yarn_env_numba_") as tmp:
             for label in ("cold on-disk cache (fresh NUMBA_CACHE_DIR)", "warm on-disk cache (same dir)"):
                 try:
@@ -195,7 +199,6 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
                 bar.update(1)
 
         # the environment
-        env_rows = []
         n_env_steps = 20 if quick else 120
         try:
             import importlib.util
@@ -230,6 +233,10 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
             env_rows.append(("environment", 0, math.nan, math.nan,
                              f"skipped: {type(exc).__name__}: {exc}"))
             bar.update(3)
+    except KeyboardInterrupt:
+        bar.close()
+        raise _speed_interrupted(rows + _tail_rows(warm_rows, env_rows), len(runs_spec) + 2 + 3,
+                                 out, rep, seen) from None
     finally:
         bar.close()
 
@@ -250,6 +257,17 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
         "schedule as actions (Table 3, the path a solving agent takes), random: uniform actions:")
     rep(format_table(("mode", "steps", "wall_s", "steps/s", "note"), env_rows))
 
+    rows += _tail_rows(warm_rows, env_rows)
+    out.mkdir(parents=True, exist_ok=True)
+    write_csv(out / "speed.csv", SPEED_COLUMNS, rows, seen[out / "speed.csv"])
+    rep.save(out / "speed.txt", seen[out / "speed.txt"])
+    print(f"wrote {out / 'speed.csv'}, {out / 'speed.txt'}")
+    return rows
+
+
+def _tail_rows(warm_rows, env_rows) -> list[dict]:
+    """The CSV rows of the numba warm-up and environment measurements."""
+    rows = []
     for label, tot, imp, first, second in warm_rows:
         rows.append({"run": "numba warm-up: " + label, "wall_s": tot,
                      "note": f"import {imp:.2f} s, first simulate {first:.2f} s, "
@@ -257,8 +275,22 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
     for mode, steps, wall, sps, note in env_rows:
         rows.append({"run": "env " + mode, "steps": steps, "wall_s": wall,
                      "note": f"{sps:.1f} steps/s; {note}"})
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(out / "speed.csv", SPEED_COLUMNS, rows, seen[out / "speed.csv"])
-    rep.save(out / "speed.txt", seen[out / "speed.txt"])
-    print(f"wrote {out / 'speed.csv'}, {out / 'speed.txt'}")
     return rows
+
+
+def _speed_interrupted(rows: list[dict], n_jobs: int, out: Path, rep, seen: dict) -> Interrupted:
+    """Write the rows an interrupted ``bench speed`` measured, of the ``n_jobs`` rows of a
+    whole one (``speed.csv`` with :data:`~yarn_env.bench.core.PARTIAL_COLUMN`,
+    ``speed.txt``); returns the :class:`~yarn_env.interrupt.Interrupted` whose line names them."""
+    if not rows:
+        return Interrupted(f"interrupted before the first of {n_jobs} measurements finished")
+    mark = f"{len(rows)} of {n_jobs} measurements"
+    csv_path, txt = out / "speed.csv", out / "speed.txt"
+    rep()
+    rep(format_table(("run", "wall_s", "steps", "note"),
+                     [(r["run"], r.get("wall_s"), r.get("steps"), r.get("note", "")) for r in rows]))
+    rep(f"interrupted after {mark}: partial")
+    write_csv(csv_path, SPEED_COLUMNS, rows, seen[csv_path], partial=mark)
+    rep.save(txt, seen[txt])
+    return Interrupted(f"interrupted after {mark}; wrote the rows done to {csv_path} and {txt} "
+                       "(partial)", saved=True)
