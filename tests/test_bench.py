@@ -156,3 +156,15 @@ def test_the_effects_table_runs_every_variant_and_notes_the_two_section_laws(tmp
     assert by["beam element (nodal)"]["formulation"] == "nodal"
     with open(tmp_path / "effects.csv") as f:
         assert len(list(csv.DictReader(f))) == len(EFFECT_VARIANTS)
+
+
+def test_points_along_the_rod_reads_its_centre_line_only():
+    """The rod's coordinates hold the directors after the centre line (a full ``bench
+    accuracy`` on the rod scenes failed on that layout)."""
+    from yarn_env.scene import load_scene
+    scene = load_scene("paper_piecing")
+    model = build_model(scene)
+    q = model.q0 + np.random.default_rng(1).normal(scale=1e-3, size=model.q0.size)
+    assert q.size > 6 * (model.n_el + 1)
+    pts = bench.points_along(q, model.n_el, scene.yarn.length, 9, "rod")
+    assert np.allclose(pts, model.positions(q))

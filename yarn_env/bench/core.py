@@ -233,7 +233,8 @@ def points_along(q: np.ndarray, n_el: int, length: float, n_points: int = 17,
                  element: str = "beam") -> np.ndarray:
     """Positions ``(n_points, 3)`` [m] of the material points ``s = j L / (n_points - 1)``
     of the yarn with coordinates ``q``, interpolated with the shape functions of
-    ``element`` (a name of :data:`~yarn_env.physics.elements.ELEMENTS`)."""
+    ``element`` (a name of :data:`~yarn_env.physics.elements.ELEMENTS`; the coordinates
+    after the centre line's, the rod's directors, are not used)."""
     kind = ELEMENTS[element]
     l = length / n_el
     s = np.linspace(0.0, length, n_points)
@@ -241,7 +242,8 @@ def points_along(q: np.ndarray, n_el: int, length: float, n_points: int = 17,
     x = np.clip(s - e * l, 0.0, l)
     S = kind.centre_shape(x, l)                                       # (p, n_shape)
     d = kind.node_dof
-    E = np.lib.stride_tricks.sliding_window_view(q, 2 * d)[::d].reshape(n_el, kind.n_shape, 3)
+    centre = np.asarray(q)[:d * (n_el + 1)]      # the centre line (the rod's directors follow)
+    E = np.lib.stride_tricks.sliding_window_view(centre, 2 * d)[::d].reshape(n_el, kind.n_shape, 3)
     return np.einsum("pk,pkc->pc", S, E[e])
 
 
