@@ -78,7 +78,8 @@ def _normal_law(p, k, delta):
 @njit(**INNER)
 def _mollifier(s, eps):
     """``(m(s) / s, (dm/ds / s - m / s^2) / s)``: the friction's scale of ``u_t`` and the
-    coefficient of ``u_t u_t^T`` in its derivative (which the Newton matrix leaves out)."""
+    coefficient of ``u_t u_t^T`` in its derivative (which the Newton matrix takes while
+    sticking only, :func:`contact_matrix`)."""
     if s < eps:
         a = 2.0 / eps - s / (eps * eps)
         b = -1.0 / (eps * eps * s) if s > 0.0 else 0.0
@@ -174,11 +175,11 @@ def _nearest(P, cand, a, b, x, y, z):
 
 
 @njit(**INNER)
-def _point_force(P, j, prm, x, y, z, ux, uy, uz, phi, nx, ny, nz, f):
-    """The force per length ``f (3,)`` [N/m] at a point in contact with primitive ``j``
-    (velocity ``u``); returns ``(f_n, df_n/dp, df_n/dp_dot, V, slip speed, m(s)/s, rate
-    coefficient, tx, ty, tz, p_dot)`` with ``t`` the slip ``u_t`` and ``p_dot`` the rate of
-    penetration."""
+def _point_force(P, j, prm, x, y, z, ux, uy, uz, phi, nx, ny, nz):
+    """The normal law and friction at a point in contact with primitive ``j`` (velocity
+    ``u``): ``(f_n, df_n/dp, df_n/dp_dot, V, f_e, slip speed, m(s)/s, rate coefficient, tx,
+    ty, tz, p_dot)`` with ``t`` the slip ``u_t`` and ``p_dot`` the rate of penetration; the
+    force per length [N/m] is ``f_n n - mu f_n m(s)/s t``."""
     fe, dfe, ddfe, V = _normal_law(prm[R_] - phi, prm[K_], prm[DELTA_])
     sx, sy, sz = surface_velocity(P, j, x, y, z)
     ux -= sx
@@ -201,12 +202,7 @@ def _point_force(P, j, prm, x, y, z, ux, uy, uz, phi, nx, ny, nz, f):
     tx, ty, tz = ux - un * nx, uy - un * ny, uz - un * nz
     s = math.sqrt(tx * tx + ty * ty + tz * tz)
     a, b = _mollifier(s, prm[EPS_])
-    mu = P[j, C_MU]
-    g = mu * fn * a
-    f[0] = fn * nx - g * tx
-    f[1] = fn * ny - g * ty
-    f[2] = fn * nz - g * tz
-    return fn, dfn, dfn_rate, V, s, a, b, tx, ty, tz, -un
+    return fn, dfn, dfn_rate, V, fe, s, a, b, tx, ty, tz, -un
 
 
 @njit(**INNER)
@@ -241,7 +237,6 @@ def _gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf):
     """Every (sample point, body) pair in contact at ``q, v``, one row of ``buf (n, N_ROW)``
     each (the columns ``W_*``), in element order; returns their number. ``buf`` has a row
     for every pair: ``n_el n_s`` samples times the bodies, plus the last node's."""
-    f = np.empty(3)
     r = prm[R_]
     n = 0
     for e in range(n_el):
@@ -259,8 +254,8 @@ def _gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf):
                 if phi >= r:
                     continue
                 ux, uy, uz = _point(v, base, S, p)
-                fn, dfn, dfr, V, sp, a, b, tx, ty, tz, pr = _point_force(
-                    P, j, prm, x, y, z, ux, uy, uz, phi, nx, ny, nz, f)
+                fn, dfn, dfr, V, fe, sp, a, b, tx, ty, tz, pr = _point_force(
+                    P, j, prm, x, y, z, ux, uy, uz, phi, nx, ny, nz)
                 row = buf[n]
                 row[W_E], row[W_P], row[W_J], row[W_W] = e, p, j, _weight(e, p, n_el, w)
                 row[W_X], row[W_X + 1], row[W_X + 2] = x, y, z
@@ -270,7 +265,7 @@ def _gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf):
                 row[W_SP], row[W_A], row[W_B] = sp, a, b
                 row[W_T], row[W_T + 1], row[W_T + 2] = tx, ty, tz
                 row[W_PR] = pr
-                row[W_FE] = _normal_law(r - phi, prm[K_], prm[DELTA_])[0]
+                row[W_FE] = fe
                 row[W_U], row[W_U + 1], row[W_U + 2] = ux, uy, uz
                 row[W_PEN] = r - phi
                 n += 1

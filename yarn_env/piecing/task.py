@@ -354,10 +354,7 @@ class PiecingTask:
             on_eye = np.flatnonzero(first[:end, eye] >= 0)
             if on_eye.size:
                 k = int(on_eye[0])
-                i = int(first[k, eye])
-                point = nearest_surface_point(self.hook.parts["eye"], frames[k + 1][i],
-                                              frames[k + 1][i + 1])
-                self.eye_contact = {"part": "eye", "t": float(times[k]), "point": point.tolist()}
+                self._record_eye(frames[k + 1], int(first[k, eye]), times[k])
         if touched.size and self.contact is None:
             row = [-1] * len(self.parts)
             row[arm] = int(first[end - 1, arm])
@@ -372,11 +369,15 @@ class PiecingTask:
             eye = self.parts.index("eye")
             i = first[eye]
             if i is not None and i >= 0 and self.eye_contact is None:
-                point = nearest_surface_point(self.hook.parts["eye"], self._prev[i],
-                                              self._prev[i + 1])
-                self.eye_contact = {"part": "eye", "t": float(t), "point": point.tolist()}
+                self._record_eye(self._prev, i, t)
             first[eye] = None
         return self._record_contact(first, t)
+
+    def _record_eye(self, points: np.ndarray, i: int, t: float) -> None:
+        """Keep the first touch of the eye's wire (``"rested"``): yarn capsule ``i`` of
+        ``points (n_samples, 3)`` [m] at ``t`` [s], in :attr:`eye_contact`."""
+        point = nearest_surface_point(self.hook.parts["eye"], points[i], points[i + 1])
+        self.eye_contact = {"part": "eye", "t": float(t), "point": point.tolist()}
 
     def _clearances(self, clearance) -> None:
         """Lower the running clearances to ``clearance`` (per part, in ``parts`` order, [m])

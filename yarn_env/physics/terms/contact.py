@@ -185,14 +185,14 @@ class ContactTerm(ForceTerm):
         # a row for every (sample point, body) pair
         self.buf = np.zeros(((n_el * n_s + 1) * max(geometry.n_bodies, 1), ck.N_ROW))
 
+    def _args(self):
+        """The kernels' arguments after the state: ``n_el``, then :meth:`fused_data`'s fields."""
+        return (self.n_el,) + tuple(self.fused_data())
+
     def fused_data(self):
         return ContactData(self.node_dof, self.S, self.w, self.hb, self.l / 3.0,
                            self.geometry.P, self.geometry.B, self.prm, self.cand, self.bounds,
                            self.buf)
-
-    def _args(self):
-        return (self.n_el, self.node_dof, self.S, self.w, self.hb, self.l / 3.0,
-                self.geometry.P, self.geometry.B, self.prm, self.cand, self.bounds, self.buf)
 
     def add_force(self, q, v, t, out):
         ck.contact_force(q, v, *self._args(), out)
