@@ -60,10 +60,14 @@ def test_a_touch_of_the_support_arm_ends_the_episode():
     ({"settle": 0.1}, "task.settle"),
 ])
 def test_bad_task_table_names_the_field(task, field):
+    """At load (the scene's ``task`` spec) and from the table itself."""
+    from yarn_env.scene import parse_scene
     scene = load_scene("piecing_contact")
-    bad = type(scene)(**{**scene.__dict__, "raw": {**scene.raw, "task": task}})
     with pytest.raises(SceneError) as err:
-        TaskSettings.from_scene(bad)
+        parse_scene({**scene.raw, "task": task})
+    assert err.value.field == field
+    with pytest.raises(SceneError) as err:
+        TaskSettings.from_table(task, contact=True)
     assert err.value.field == field
 
 

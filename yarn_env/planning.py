@@ -454,14 +454,12 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
     (``PlanResult.partial`` says where it stopped; nothing more is played), or None
     before the start schedule was scored.
     """
-    from .piecing.randomize import parse_ranges
-
     t0 = time.perf_counter()
     if not _is_int(check_draws) or check_draws < 0:
         raise PlanSettingError("check_draws", check_draws, "an integer >= 0")
     if robust and (not _is_int(draws) or not 1 <= draws <= MAX_DRAWS):
         raise PlanSettingError("draws", draws, f"an integer in [1, {MAX_DRAWS}]")
-    randomized = bool(parse_ranges(scene.raw.get("random")))
+    randomized = bool(scene.random)
     if robust and not randomized:
         raise UsageError(f"--robust: the scene {scene.name} has no [random] ranges to draw from "
                          "(scenes/piecing_random.toml has some)")

@@ -212,13 +212,11 @@ def draw_shapes_3d(ax, shapes: Shapes) -> None:
 
 def load_hook(scene: Scene):
     """The scene's guide hook (:class:`yarn_env.piecing.hook.Hook`) or ``None`` without a ``[hook]`` table."""
-    table = scene.raw.get("hook") if scene.raw else None
-    if not table:
+    if scene.hook is None:
         return None
-    from .piecing.hook import HookSpec, HookSpecError, build_hook
-    base = Path(scene.source).parent if scene.source else None
+    from .bodies.hook import HookSpecError, build_hook
     try:
-        return build_hook(HookSpec.from_dict(table, base_dir=base))
+        return build_hook(scene.hook)
     except (HookSpecError, ValueError, OSError) as exc:
         raise YarnEnvError(f"plot: cannot build the scene's hook: {exc}") from None
 

@@ -20,6 +20,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .bodies.hook_spec import HookSpec, hook_spec_of
 from .bodies.spec import parse_bodies
 from .bundled import resolve_scene
 from .errors import SceneError, unknown_key_error
@@ -28,6 +29,7 @@ from .physics.elements import ELEMENTS
 # importing the terms registers the built-in effects; their specs and choices stay public here
 from .physics.terms import (BENDING_RATES, DRAG_MODELS, VISCOSITY_MODELS,  # noqa: F401
                             DragSpec, GravitySpec, ViscositySpec)
+from .task_spec import EnvSettings, TaskSettings, parse_ranges
 from .scene_fields import _check_keys, _float, _finite_float, _int, _bool, _choice, _vec3, _unit
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
@@ -483,8 +485,8 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class Scene:
-    """A whole validated scene. ``raw`` keeps the TOML tables for sections
-    handled by other modules (``hook``, ``env``, ``random``)."""
+    """A whole validated scene: every section as a frozen spec. ``raw`` keeps the TOML
+    tables as written (the base of overrides and of the scenes ``[random]`` draws)."""
 
     name: str
     yarn: YarnSpec
@@ -499,6 +501,14 @@ class Scene:
     initial: InitialSpec = field(default_factory=InitialSpec)
     #: the rigid bodies of ``[[bodies]]`` (:class:`~yarn_env.bodies.spec.BodySpec`)
     bodies: tuple = ()
+    #: the guide hook of ``[hook]`` (:class:`~yarn_env.bodies.hook_spec.HookSpec`), None without
+    hook: HookSpec | None = None
+    #: ``[env]`` (:class:`~yarn_env.task_spec.EnvSettings`)
+    env: EnvSettings = field(default_factory=EnvSettings)
+    #: ``[task]`` (:class:`~yarn_env.task_spec.TaskSettings`)
+    task: TaskSettings = field(default_factory=TaskSettings)
+    #: the ranges of ``[random]`` (:class:`~yarn_env.task_spec.Range`), empty without
+    random: tuple = ()
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
@@ -532,7 +542,7 @@ def _check_contact(scene: Scene) -> None:
     """Contact needs a body to touch and the implicit integrator (its penalty is stiff)."""
     if scene.effects.contact is None:
         return
-    if not scene.bodies and "hook" not in scene.raw:
+    if not scene.bodies and scene.hook is None:
         raise SceneError("effects.contact", scene.raw["effects"]["contact"],
                          "a scene with bodies to touch ([[bodies]] or [hook])")
     if scene.solver.integrator != "generalized-alpha":
@@ -567,11 +577,13 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
     for key in ("name", "description"):
         if key in data and not isinstance(data[key], str):
             raise SceneError(key, data[key], "a string")
+    effects = EffectsSpec.parse(data.get("effects", {}))
+    contact = effects.contact is not None
     scene = Scene(
         name=str(data.get("name", name)),
         yarn=yarn,
         model=model,
-        effects=EffectsSpec.parse(data.get("effects", {})),
+        effects=effects,
         ends=EndsSpec.parse(data.get("ends", {})),
         gripper=GripperSpec.parse(data.get("gripper", {})),
         solver=SolverSpec.parse(data.get("solver", {})),
@@ -581,6 +593,10 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
         initial=InitialSpec.parse(_table(data, "initial")),
         bodies=parse_bodies(data.get("bodies"),
                             Path(source).resolve().parent if source else None),
+        hook=None if "hook" not in data else hook_spec_of(data["hook"], source),
+        env=EnvSettings.from_table(data.get("env")),
+        task=TaskSettings.from_table(data.get("task"), contact=contact),
+        random=parse_ranges(data.get("random")),
         raw=data,
     )
     _check_bending(scene)

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import SceneError
+
 logger = logging.getLogger(__name__)
 
 _PERPENDICULAR_TOL = 1e-6
@@ -325,6 +327,15 @@ def _mesh_path(name: str, value: object) -> Path:
     return path
 
 
-# --------------------------------------------------------------------------
-# built hook
-# --------------------------------------------------------------------------
+def hook_spec_of(table, source: str | None = None) -> HookSpec:
+    """The :class:`~yarn_env.bodies.hook_spec.HookSpec` of a ``[hook]`` table (mesh paths
+    relative to the scene file ``source``); a :class:`~yarn_env.errors.SceneError` naming
+    the field for a wrong entry."""
+    if table is None:
+        raise SceneError("hook", "<missing>", "a [hook] table (type = \"pigtail\", position, normal, ...)")
+    base = Path(source).resolve().parent if source else None
+    try:
+        return HookSpec.from_dict(table, base_dir=base)
+    except HookSpecError as exc:
+        value = table.get(exc.field, "<table>") if isinstance(table, Mapping) else table
+        raise SceneError(f"hook.{exc.field}", value, "a valid hook entry", str(exc)) from None

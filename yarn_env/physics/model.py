@@ -13,15 +13,18 @@ start end.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 
 from ..linalg.banded import BandMatrix
-from ..scene import Scene
 from .elements import ElementKind, element_of
 from .effects import EFFECTS
 from .terms import ForceTerm
+
+if TYPE_CHECKING:   # physics reads a scene's specs; it never imports the scene module
+    from ..scene import Scene
 
 
 @dataclass

@@ -22,7 +22,7 @@ from ..bundled import scenes_dir
 from ..envs_registration import DEFAULT_SCENE_NAME, ENV_ID, episode_steps
 from ..errors import SceneError, SimulationError, ValidityError
 from ..simulate import ContactLog
-from .env_settings import EnvSettings, TaskSettings, load_hook
+from .env_settings import EnvSettings, load_hook  # noqa: F401  (EnvSettings: re-exported)
 from ..solvers import make_integrator
 from ..solvers.base import StepRecord
 from ..physics.model import State, build_model
@@ -233,7 +233,7 @@ class YarnPiecingEnv(gym.Env):
         else:
             scene = load_scene(DEFAULT_SCENE if scene is None else scene, overrides)
         self.scene = scene
-        self.settings = EnvSettings.from_table(scene.raw.get("env"))
+        self.settings = scene.env
         if max_episode_time is None:
             max_episode_time = self.settings.max_episode_time
         if not (isinstance(max_episode_time, (int, float)) and not isinstance(max_episode_time, bool)
@@ -258,9 +258,9 @@ class YarnPiecingEnv(gym.Env):
         self.observe_time = bool(observe_time)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.control_dt)}
 
-        from .randomize import check_ranges, parse_ranges
+        from .randomize import check_ranges
         self.base_scene = scene
-        self.ranges = parse_ranges(scene.raw.get("random"))
+        self.ranges = scene.random
         check_ranges(scene, self.ranges, check=load_hook)
         self._build(scene)
         self.integrator.check_horizon(self.model, self.model.initial_state(), self.max_episode_time)
@@ -306,7 +306,7 @@ class YarnPiecingEnv(gym.Env):
         self._chunks = (max(1, math.ceil(self.control_dt / scene.solver.dt - 1e-9))
                         if scene.solver.integrator == "rk45" else 1)
         self.hook = load_hook(scene)
-        rule = TaskSettings.from_scene(scene)
+        rule = scene.task
         self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
                                 self.settings.success_min_time, rule.success, rule.settle_time)
         self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)

@@ -13,55 +13,11 @@ Allowed paths: ``yarn.*`` and ``hook.*`` values (numbers or 3-vectors).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any, Mapping
-
 import numpy as np
 
 from ..errors import SceneError
 from ..scene import Scene, apply_overrides, parse_scene
-
-ALLOWED_SECTIONS = ("yarn", "hook")
-
-
-@dataclass(frozen=True)
-class Range:
-    """A uniform range for the scene value at ``path`` (scalars or (3,) vectors)."""
-
-    path: str
-    low: np.ndarray
-    high: np.ndarray
-
-    def draw(self, rng: np.random.Generator):
-        value = np.asarray(rng.uniform(self.low, self.high))
-        return float(value) if value.ndim == 0 else [float(x) for x in value]
-
-
-def parse_ranges(table: Mapping[str, Any] | None) -> tuple[Range, ...]:
-    """Validate a ``[random]`` table into :class:`Range` objects (empty if absent)."""
-    if not table:
-        return ()
-    if not isinstance(table, Mapping):
-        raise SceneError("random", table, 'a table of "section.key" = { low = ..., high = ... }')
-    out = []
-    for path, spec in table.items():
-        name = f"random.{path}"
-        parts = path.split(".")
-        if len(parts) != 2 or parts[0] not in ALLOWED_SECTIONS:
-            raise SceneError(name, path, "a path section.key with section in " + ", ".join(ALLOWED_SECTIONS))
-        if not isinstance(spec, Mapping) or set(spec) != {"low", "high"}:
-            raise SceneError(name, spec, "an inline table { low = ..., high = ... }")
-        try:
-            low = np.asarray(spec["low"], dtype=float)
-            high = np.asarray(spec["high"], dtype=float)
-        except (TypeError, ValueError):
-            raise SceneError(name, spec, "numbers or lists of 3 numbers for low and high") from None
-        if low.shape != high.shape or low.ndim > 1 or (low.ndim == 1 and low.size != 3):
-            raise SceneError(name, spec, "low and high of the same shape: numbers or 3-vectors")
-        if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low <= high)):
-            raise SceneError(name, spec, "finite bounds with low <= high")
-        out.append(Range(path, low, high))
-    return tuple(out)
+from ..task_spec import ALLOWED_SECTIONS, Range, parse_ranges  # noqa: F401  (defined with the scene)
 
 
 def _scene_with(base: Scene, values: dict) -> Scene:

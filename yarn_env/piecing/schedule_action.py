@@ -199,7 +199,7 @@ class ScheduleAction:
                              "the hook (observe_hook=True)")
         n = env.model.n_nodes
         eye_index = 3 * n * (2 if env.observe_velocities else 1)
-        raw = env.base_scene.raw.get("hook", {})
-        eye_ref = tuple(raw.get("position", env.hook.eye.centre))
+        spec = env.base_scene.hook
+        eye_ref = tuple(env.hook.eye.centre if spec is None else spec.position)
         return cls(start=start, translate=translate, eye_index=eye_index, eye_ref=eye_ref,
                    start_ref=tuple(env.base_scene.yarn.start), **kw)

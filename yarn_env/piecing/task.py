@@ -70,9 +70,9 @@ Weights come from the scene's ``[env.reward]`` table (:class:`RewardWeights`).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from types import MappingProxyType
-from typing import Any, Mapping
+from typing import Mapping
 
 import numpy as np
 from scipy.spatial.distance import cdist
@@ -80,7 +80,7 @@ from scipy.spatial.distance import cdist
 from .contact import ContactChecker, EyeCrossing
 from .contact_parts import _polyline
 from .eye import _eye_crossing, _polyline_distance, point_polyline_distance
-from ..errors import SceneError, unknown_key_error
+from ..task_spec import RewardWeights
 from .hook import Hook
 
 __all__ = ["CentrelineSampler", "PiecingTask", "RewardWeights", "StepStatus", "TERM_NAMES",
@@ -121,53 +121,6 @@ class CentrelineSampler:
     def __call__(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Samples ``(n_samples, 3)`` [m] of the centre-line of ``q (n_dof,)``."""
         return np.matmul(self.W, q.reshape(-1, 3), out=out)
-
-
-@dataclass(frozen=True)
-class RewardWeights:
-    """Weights of the reward terms (scene table ``[env.reward]``).
-
-    Attributes
-    ----------
-    progress : float [1/m]
-        Per metre of decrease of the yarn-to-eye-centre distance.
-    clearance : float [-]
-        Largest penalty per step for getting close to the hook.
-    clearance_scale : float [m]
-        ``c0``: the clearance below which the clearance penalty starts.
-    contact : float [-]
-        Penalty on the step the hook is first touched.
-    success : float [-]
-        Bonus on the step the yarn is hooked.
-    control : float [-]
-        Weight of the squared normalized action.
-    """
-
-    progress: float = 100.0
-    clearance: float = 0.1
-    clearance_scale: float = 0.002
-    contact: float = 10.0
-    success: float = 10.0
-    control: float = 0.01
-
-    @classmethod
-    def from_table(cls, table: Mapping[str, Any] | None, section: str = "env.reward") -> "RewardWeights":
-        """Validated weights from a scene table; missing keys keep their defaults."""
-        table = {} if table is None else table
-        if not isinstance(table, Mapping):
-            raise SceneError(section, table, "a table of reward weights")
-        names = [f.name for f in fields(cls)]
-        kw = {}
-        for key, value in table.items():
-            if key not in names:
-                raise unknown_key_error(section, key, names)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise SceneError(f"{section}.{key}", value, "a finite number")
-            if value < 0 or (key == "clearance_scale" and value == 0):
-                raise SceneError(f"{section}.{key}", value,
-                                 "a value > 0 [m]" if key == "clearance_scale" else "a value >= 0")
-            kw[key] = float(value)
-        return cls(**kw)
 
 
 @dataclass(frozen=True)
