@@ -332,3 +332,37 @@ def test_schedule_agents_validate():
         ScheduleAgent([((0, 6, 0), 0.01)], control_dt=0.01, v_max=5.0)
     with pytest.raises(KeyError, match="did you mean 'table3'"):
         get_agent("tabel3")
+
+
+def test_the_observation_holds_the_same_material_points_at_every_mesh():
+    """``[env] observation_points`` K = 9 (the default): at 8 elements the nodes exactly; at
+    16 and 32 the nodes at the same arc lengths (every 2nd, 4th), so one layout serves every
+    mesh; at 12 elements (points between nodes) the element's own interpolation, which
+    ``model.centreline`` also uses; 0 observes every node."""
+    obs = {}
+    for n_el in (8, 16, 32, 12):
+        e = YarnPiecingEnv(overrides=[f"model.elements={n_el}"], observe_velocities=True)
+        o, _ = e.reset(seed=0)
+        o, *_ = e.step(np.array([0.0, 1.0, 0.5], np.float32))
+        assert o.shape == (6 * 9,) and e.n_points == 9
+        pos = o[:27].reshape(9, 3)
+        nodes = e.model.positions(e.state.q)
+        if n_el % 8 == 0:
+            np.testing.assert_array_equal(pos, nodes[:: n_el // 8].astype(np.float32))
+        else:   # 12 elements: the points at k L / 8 are on the centre line (2 samples per element)
+            line = e.model.centreline(e.state.q, per_element=2)      # every l / 2 = L / 24
+            np.testing.assert_allclose(pos, line[::3], atol=1e-7)
+        obs[n_el] = o
+        e.close()
+    # the same motion at every mesh: the free end and the gripper agree to discretization error
+    assert np.abs(obs[16][:3] - obs[32][:3]).max() < 2e-3
+    e = YarnPiecingEnv(overrides=["model.elements=16", "env.observation_points=0"])
+    assert e.observation_space.shape == (3 * 17,)
+    e.close()
+
+
+@pytest.mark.parametrize("value", [1, -1, 2.5, True, "9", 1001])
+def test_a_wrong_observation_points_value_names_the_field(value):
+    from yarn_env.errors import SceneError
+    with pytest.raises(SceneError, match=r"env\.observation_points"):
+        YarnPiecingEnv(overrides=[f"env.observation_points={value!r}".replace("True", "true").replace("'", '"')])

@@ -24,6 +24,10 @@ __all__ = ["ALLOWED_SECTIONS", "EnvSettings", "Range", "RewardWeights", "SETTLE_
 SUCCESS_RULES = ("rested", "threaded")
 #: how long the yarn must stay threaded through the eye for ``"rested"`` [s]
 SETTLE_TIME = 0.03
+#: the material points of the observation by default (``[env] observation_points``)
+OBSERVATION_POINTS = 9
+#: the most material points an observation may hold
+MAX_OBSERVATION_POINTS = 1000
 #: the sections whose values ``[random]`` may draw
 ALLOWED_SECTIONS = ("yarn", "hook")
 
@@ -140,14 +144,23 @@ class EnvSettings:
         Earliest time at which the yarn may count as hooked; default 0 s.
     reward : RewardWeights
         The ``[env.reward]`` sub-table.
+    observation_points : int
+        ``K``: the observation holds the yarn at ``K`` material points evenly spaced in arc
+        length along the unstretched yarn, the start end first and the far end last, so
+        that a policy sees the same layout at every element count. Default
+        :data:`OBSERVATION_POINTS` (9): the nodes of the environment's default mesh of 8
+        elements, so at 8 elements (and 16, 32, ...) every point is a node and the
+        observation is the nodes' positions exactly; 0 observes every node instead (the
+        layout then grows with ``model.elements``).
     """
 
     control_dt: float = DEFAULT_CONTROL_DT
     max_episode_time: float = DEFAULT_MAX_EPISODE_TIME
     success_min_time: float = 0.0
     reward: RewardWeights = field(default_factory=RewardWeights)
+    observation_points: int = OBSERVATION_POINTS
 
-    KEYS = ("control_dt", "max_episode_time", "success_min_time", "reward")
+    KEYS = ("control_dt", "max_episode_time", "success_min_time", "reward", "observation_points")
 
     @classmethod
     def from_table(cls, table: Mapping[str, Any] | None) -> "EnvSettings":
@@ -169,6 +182,13 @@ class EnvSettings:
                                      "a finite number " + ("> 0" if lo_open else ">= 0") + " [s]")
                 kw[key] = float(value)
         kw["reward"] = RewardWeights.from_table(table.get("reward"))
+        if "observation_points" in table:
+            k = table["observation_points"]
+            if (isinstance(k, bool) or not isinstance(k, int)
+                    or not (k == 0 or 2 <= k <= MAX_OBSERVATION_POINTS)):
+                raise SceneError("env.observation_points", k,
+                                 f"0 (every node) or an integer in [2, {MAX_OBSERVATION_POINTS}]")
+            kw["observation_points"] = k
         settings = cls(**kw)
         if settings.success_min_time > settings.max_episode_time:
             raise SceneError("env.success_min_time", settings.success_min_time,

@@ -87,17 +87,20 @@ class YarnPiecingEnv(gym.Env):
     The scene's own ``gripper.schedule`` is not used.
 
     ## Observation Space
-    ``Box(low, high, (3 n_nodes + extra,) float32)``; ``n_nodes =
-    model.elements + 1`` (9 in the bundled scene), node 0 the free end, the
-    last node the gripper. By default ``extra = 0`` (27 entries in the bundled
-    scene); each option appends its block after the ones before it, in this
-    order: ``observe_velocities=True`` ``3 n_nodes``, ``observe_hook=True`` 6,
-    ``observe_time=True`` 1.
+    ``Box(low, high, (3 K + extra,) float32)``: the yarn at ``K`` material points
+    (``[env] observation_points``, default 9), evenly spaced in arc length along the
+    unstretched yarn, point 0 at the start end (the free end of the bundled scenes), the
+    last at the far end (the gripper); at the default
+    mesh of 8 elements (and 16, 32, ...) every point is a node, so a policy sees the same
+    layout at every element count (``observation_points = 0``: every node, ``K =
+    model.elements + 1``). By default ``extra = 0`` (27 entries); each option appends its
+    block after the ones before it, in this order: ``observe_velocities=True`` ``3 K``,
+    ``observe_hook=True`` 6, ``observe_time=True`` 1.
 
     | Num (default layout + options) | Observation                        | Unit | Bounds           |
     |--------------------------------|------------------------------------|------|------------------|
-    | 3 i .. 3 i + 2                 | position (x, y, z) of node i       | m    | position box     |
-    | next 3 n (observe_velocities)  | velocity of node i                 | m/s  | +-50             |
+    | 3 i .. 3 i + 2                 | position (x, y, z) of point i      | m    | position box     |
+    | next 3 K (observe_velocities)  | velocity of point i                | m/s  | +-50             |
     | next 3 (observe_hook)          | eye centre (``hook.eye.centre``)   | m    | position box     |
     | next 3 (observe_hook)          | eye normal (``hook.eye.normal``)   | unit | [-1, 1]          |
     | last 1 (observe_time)          | ``t / max_episode_time``           | -    | [0, 1 + dt / T]  |
@@ -177,7 +180,7 @@ class YarnPiecingEnv(gym.Env):
     |----------------------|-----------------------------|------------------------------------------|
     | `scene`              | `scenes/paper_piecing.toml` | scene file (or a loaded `Scene`)         |
     | `render_mode`        | `None`                      | `"rgb_array"` or `"human"` (Rendering)   |
-    | `observe_velocities` | `False`                     | append node velocities                   |
+    | `observe_velocities` | `False`                     | append the points' velocities            |
     | `overrides`          | `()`                        | `"section.key=value"` strings (`--set`)  |
     | `max_episode_time`   | `[env]` value or 0.4 s      | truncation time [s]                      |
     | `observe_hook`       | `False`                     | append the eye centre (3, m) and normal (3) |
@@ -265,7 +268,7 @@ class YarnPiecingEnv(gym.Env):
         self._build(scene)
         self.integrator.check_horizon(self.model, self.model.initial_state(), self.max_episode_time)
 
-        n = self.model.n_nodes
+        n = self.n_points
         grip0 = self.model.q0[self.model.drive]
         half = 1.5 * scene.yarn.length + self.v_max * self.max_episode_time
         low = np.tile(grip0 - half, n)
@@ -310,6 +313,13 @@ class YarnPiecingEnv(gym.Env):
         self.task = PiecingTask(self.hook, 0.5 * scene.yarn.diameter, self.settings.reward,
                                 self.settings.success_min_time, rule.success, rule.settle_time)
         self.sampler = CentrelineSampler(self.model, SAMPLES_PER_ELEMENT)
+        # the observed material points (``[env] observation_points``; 0: the nodes)
+        k = self.settings.observation_points
+        s = (np.linspace(0.0, scene.yarn.length, k) if k else
+             np.arange(self.model.n_nodes) * self.model.l)
+        self._points_map = np.ascontiguousarray(self.model.material_map(s))
+        #: the yarn points the observation holds
+        self.n_points = self._points_map.shape[0]
         # with effects.contact: the deepest penetration and the bodies touched over the
         # episode's sub-steps
         self._touch = ContactLog(self.model)
@@ -505,14 +515,13 @@ class YarnPiecingEnv(gym.Env):
 
     # ------------------------------------------------------------------
     def _observation(self) -> np.ndarray:
-        n = self.model.n_nodes
-        s = self.model.node_dof
-        q = self.state.q[:n * s].reshape(n, s)
+        n = self.n_points
+        c = self.model.n_centre
         obs = np.empty(self._obs_low.shape, dtype=np.float32)
-        obs[: 3 * n].reshape(n, 3)[...] = q[:, :3]
+        obs[: 3 * n].reshape(n, 3)[...] = self._points_map @ self.state.q[:c].reshape(-1, 3)
         i = 3 * n
         if self.observe_velocities:
-            obs[i: i + 3 * n].reshape(n, 3)[...] = self.state.v[:n * s].reshape(n, s)[:, :3]
+            obs[i: i + 3 * n].reshape(n, 3)[...] = self._points_map @ self.state.v[:c].reshape(-1, 3)
             i += 3 * n
         if self.observe_hook:
             obs[i: i + 3] = self.hook.eye.centre

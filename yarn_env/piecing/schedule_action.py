@@ -197,7 +197,7 @@ class ScheduleAction:
         if translate and not env.observe_hook:
             raise SceneError("schedule.translate", True, "false unless the environment observes "
                              "the hook (observe_hook=True)")
-        n = env.model.n_nodes
+        n = env.n_points
         eye_index = 3 * n * (2 if env.observe_velocities else 1)
         spec = env.base_scene.hook
         eye_ref = tuple(env.hook.eye.centre if spec is None else spec.position)
