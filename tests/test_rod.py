@@ -285,3 +285,78 @@ def test_simulate_json_snapshots_carry_energy_and_momentum(capsys):
     assert snap["energy"]["dissipated"] > 0 and snap["energy"]["work"] > 0
     assert len(snap["momentum"]["linear"]) == 3 and len(snap["momentum"]["angular"]) == 3
     assert math.isfinite(snap["momentum"]["angular"][0])
+
+
+def _arc_modes(element, viscosity, n_el=16, radius=0.15, count=6):
+    """The lowest ``count`` modes of a clamped-clamped arc (the spin test's arc, in the x-z
+    plane; no gravity or drag), linearized about the arc (a static equilibrium: end moments
+    only): ``(omega [rad/s], zeta, out-of-plane share of the centre line's motion)`` from the
+    eigenvalues of ``M x'' + C x' + K x = 0``, ``K`` and ``C`` by central differences of the
+    model's force (not its Newton matrices)."""
+    scene = parse_scene({"yarn": {**COTTON, "path": _arc(radius)},
+                         "model": {"element": element, "elements": n_el},
+                         "effects": {"viscosity": viscosity},
+                         "ends": {"start": "clamped", "end": "clamped"}})
+    m = build_model(scene)
+    q, v = m.q0.copy(), np.zeros(m.n_dof)
+    fi = np.arange(m.n_dof)[m.free_sel]
+    assert np.abs(m.force(q, v, 0.0)[fi]).max() < 1e-9          # the arc is an equilibrium
+    band = m.new_band()
+    m.newton_matrix(band, q, v, 0.0, 1.0, 0.0, 0.0)
+    M = band.to_dense()
+    n = fi.size
+    K, C = np.zeros((n, n)), np.zeros((n, n))
+    for a, j in enumerate(fi):
+        dq = np.zeros(m.n_dof)
+        dq[j] = 1e-7
+        K[:, a] = -(m.force(q + dq, v, 0.0) - m.force(q - dq, v, 0.0))[fi] / 2e-7
+        C[:, a] = -(m.force(q, v + dq, 0.0) - m.force(q, v - dq, 0.0))[fi] / 2e-7
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam, V = np.linalg.eig(A)
+    keep = lam.imag > 1e-6
+    lam, V = lam[keep], V[:n, keep]
+    order = list(np.argsort(np.abs(lam))[:count])
+    centre = (fi < m.n_centre) & (fi % m.node_dof < 3)      # the nodes' positions
+    y = centre & (fi % 3 == 1)
+    out = []
+    while order:
+        # a pair of equal frequencies (the circular section) spans an in-plane and an
+        # out-of-plane mode: the combinations of least and most out-of-plane motion
+        group = [k for k in order if abs(abs(lam[k]) / abs(lam[order[0]]) - 1) < 1e-3]
+        order = [k for k in order if k not in group]
+        Vg = V[:, group]
+        combos = np.linalg.svd(Vg[y])[2].conj() if len(group) > 1 else np.ones((1, 1))
+        for c in combos:
+            shape = Vg @ c
+            out.append((abs(lam[group[0]]), -lam[group[0]].real / abs(lam[group[0]]),
+                        np.linalg.norm(shape[y]) / np.linalg.norm(shape[centre])))
+    return out, scene.yarn.E_L
+
+
+ARC_ETA = 2.5e5   # Pa s: the issue's clamped-clamped arc
+
+
+@pytest.mark.parametrize("element", ["rod", "beam"])
+def test_arc_modes_are_damped_by_the_kelvin_voigt_law_in_and_out_of_plane(element):
+    """In-plane and out-of-plane bending modes of a clamped-clamped arc (radius 0.15 m, 16
+    elements, eta = 2.5e5 Pa s): zeta within 10 % of the Kelvin-Voigt law eta omega / (2 E)
+    (measured: within 0.01 % for the six lowest modes of both elements; the rod's first
+    in-plane and out-of-plane modes both at 18.3 rad/s, near the straight clamped-clamped
+    beam's 22.37 sqrt(EI / (rho A L^4)) = 18.2: a naturally straight rod bent into an arc by
+    its end moments keeps the straight rod's bending stiffness)."""
+    modes, E = _arc_modes(element, {"eta": ARC_ETA, "model": "continuum"})
+    out_of_plane = [mode for mode in modes if mode[2] > 0.9]
+    in_plane = [mode for mode in modes if mode[2] < 0.1]
+    assert out_of_plane and in_plane
+    for omega, zeta, _ in out_of_plane[:1] + in_plane[:1]:
+        law = ARC_ETA * omega / (2 * E)
+        assert abs(zeta / law - 1) < 0.1, (omega, zeta, law)
+    assert 17.0 < modes[0][0] < 20.0
+
+
+def test_arc_modes_without_bending_damping_fail_the_law():
+    """The check can fail: the axial-only reading of eq. 28 leaves the bending modes
+    undamped (zeta far below the law)."""
+    modes, E = _arc_modes("rod", {"eta": ARC_ETA, "model": "axial"})
+    omega, zeta, _ = modes[0]
+    assert zeta < 0.1 * ARC_ETA * omega / (2 * E)
