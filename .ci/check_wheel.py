@@ -4,9 +4,11 @@ Builds the wheel, installs it into a fresh virtual environment (with the
 system site-packages, so nothing is downloaded; ``--no-deps``), and from a
 folder outside the repository checks that
 
-* the wheel holds every module of ``yarn_env/``, every file of ``scenes/``
-  (as ``yarn_env/scenes/``) and no other top-level package (``agents`` stays
-  in the source checkout);
+* the wheel holds every module of ``yarn_env/`` (``yarn_env.training`` among them, with
+  its hyperparameter files), every file of ``scenes/`` (as ``yarn_env/scenes/``) and no
+  other top-level package (``agents`` stays in the source checkout);
+* ``import yarn_env`` and the whole ``yarn-env`` parser (``train`` and ``evaluate``
+  included) import neither torch nor stable-baselines3;
 * the venv imports the wheel's ``yarn_env`` (not the editable one), whose
   version is the distribution's;
 * ``gymnasium.make("yarn_env:yarn_env/YarnPiecing-v0")`` builds the default
@@ -20,7 +22,11 @@ folder outside the repository checks that
   without ``agents`` and torch, or, where the repository ships none, exits 2 with
   "no shipped trained agent in this installation";
 * ``python -m yarn_env.scenes.place_hook paper_piecing`` (the script that
-  ships with the scenes) prints the hook pose.
+  ships with the scenes) prints the hook pose;
+* ``yarn-env train`` trains a tiny PPO run (128 environment steps) into a temporary
+  folder with the wheel's hyperparameter file, and ``yarn-env evaluate --agent DIR
+  --episodes 2 --json`` evaluates it; both exit 0 (torch and stable-baselines3 come from
+  the system site-packages).
 
     python .ci/check_wheel.py        # from the repository root; exit 0 when all hold
 """
@@ -90,11 +96,13 @@ def check_contents(wheel: Path) -> None:
     want |= {"yarn_env/scenes/" + p.name for p in (ROOT / "scenes").iterdir() if p.is_file()}
     want |= {p.relative_to(ROOT).as_posix() for p in (ROOT / "yarn_env" / "agents_data").rglob("*")
              if p.is_file()}  # the shipped trained agent, where there is one
+    want |= {p.relative_to(ROOT).as_posix() for p in (ROOT / "yarn_env" / "training" / "hyperparams").glob("*.yml")}
     missing = sorted(want - names)
     if missing:
         sys.exit(f"check_wheel: the wheel lacks {missing} (pyproject.toml [tool.setuptools] packages "
                  "or package-data)")
-    print(f"  wheel: {len(names)} files, every module of yarn_env/ and file of scenes/, no agents")
+    print(f"  wheel: {len(names)} files, every module of yarn_env/ and file of scenes/, the training "
+          "hyperparameter files, no agents")
 
 
 CHECK_ENV = r"""
@@ -114,6 +122,20 @@ print(json.dumps({
     "scenes": list(bundled_scenes()), "obs_shape": list(obs.shape)}))
 """
 
+NO_TORCH_AT_IMPORT = r"""
+import sys
+import yarn_env
+from yarn_env.cli import build_parser
+parser = build_parser()                         # every sub-command, train and evaluate included
+heavy = sorted(m for m in ("torch", "stable_baselines3") if m in sys.modules)
+sys.exit(f"import yarn_env / the yarn-env parser imported {heavy}" if heavy else 0)
+"""
+
+#: a tiny training run: PPO, one env, 128 steps in rollouts of 32, one evaluation episode
+TINY_TRAIN = ["--scene", "paper_piecing", "--algo", "ppo", "--n-envs", "1", "--n-steps", "32",
+              "--steps", "128", "--hp", "batch_size=32", "--hp", "n_epochs=1", "--eval-freq", "128",
+              "--eval-episodes", "1", "--checkpoint-freq", "0", "--set", "gripper.ramp=0.01"]
+
 REPLAY_WITHOUT_AGENTS = r"""
 import sys
 sys.modules["agents"] = None   # any `import agents` now fails
@@ -121,6 +143,27 @@ sys.modules["torch"] = None    # and `import torch`: a shipped agent runs in Num
 from yarn_env.cli import main
 sys.exit(main(["replay", "paper_piecing", "--agent", sys.argv[1], "--json"]))
 """
+
+
+def check_train_and_evaluate(cli: Path, away: Path, folder: Path, site: Path, env: dict) -> None:
+    """``yarn-env train`` (:data:`TINY_TRAIN`) into ``folder``, then ``yarn-env evaluate`` of
+    it, both run in ``away`` with the venv's ``cli``; the run read the wheel's
+    hyperparameter file (under ``site``)."""
+    run([cli, "train", *TINY_TRAIN, "--out", folder], cwd=away, env=env)
+    cfg = json.loads((folder / "config.json").read_text())
+    if not (cfg["complete"] and cfg["total_timesteps"] == 128 and (folder / "model.zip").is_file()):
+        sys.exit(f"check_wheel: yarn-env train left complete={cfg['complete']}, total_timesteps="
+                 f"{cfg['total_timesteps']}, model.zip {(folder / 'model.zip').is_file()} (expected a "
+                 "complete run of 128 steps with its model.zip)")
+    if not Path(cfg["hyperparams"]["file"]).resolve().is_relative_to(site):
+        sys.exit(f"check_wheel: yarn-env train read {cfg['hyperparams']['file']}, not the wheel's file in {site}")
+    res = json.loads(run([cli, "evaluate", "--agent", folder, "--episodes", "2", "--json"], cwd=away,
+                         env=env).stdout)
+    if res["episodes"] != 2 or len(res["per_episode"]) != 2 or res["scene"] != "paper_piecing":
+        sys.exit(f"check_wheel: yarn-env evaluate gave {res['episodes']} episodes on {res['scene']}, "
+                 "expected 2 on paper_piecing")
+    print(f"  yarn-env train: 128 steps, {Path(cfg['hyperparams']['file']).name} from the wheel; "
+          f"yarn-env evaluate --json: {res['episodes']} episodes, success {res['success_rate']:.0%}")
 
 
 def main() -> int:
@@ -185,6 +228,10 @@ def main() -> int:
         if [ln.split(" = ")[0] for ln in lines if ln] != ["position", "normal", "arm_direction"]:
             sys.exit(f"check_wheel: python -m yarn_env.scenes.place_hook printed {lines}")
         print(f"  python -m yarn_env.scenes.place_hook paper_piecing: {lines[0]}")
+
+        run([py, "-c", NO_TORCH_AT_IMPORT], cwd=away, env=env)
+        print("  import yarn_env and the yarn-env parser: no torch, no stable-baselines3")
+        check_train_and_evaluate(cli, away, tmp / "run", site, env)
     print(f"check_wheel: all checks passed ({time.perf_counter() - t0:.0f} s)")
     return 0
 

@@ -1,63 +1,10 @@
-"""A schedule planner as an agent: per episode, the cross-entropy method of
-:mod:`yarn_env.planning` over three ``(v_y, v_z, duration)`` phases from Table 3.
+"""``agents.planner`` is :mod:`yarn_env.training.planner`, which ships with the package.
 
-For the scene an episode is about to play (after ``env.reset``), :meth:`PlannerAgent.plan`
-searches a schedule for that drawn scene (:func:`yarn_env.planning.cem`, scored by
-:class:`yarn_env.planning.Scorer`: hooked ``10 + 1000 * min_clearance [m]``, else
-``-100 * closest approach to the eye centre [m] - 2 * touched``), then ``predict`` plays
-it. ``yarn-env plan SCENE`` is the same search on a scene file.
+Importing this name gives that module itself (``sys.modules`` holds one object under both
+names, so its functions, constants and monkeypatches are shared).
 """
-from __future__ import annotations
+import sys
 
-import numpy as np
+from yarn_env.training import planner as _module
 
-from yarn_env.planning import CEMSettings, Scorer, SearchSpace, cem
-
-from .schedules import SCHEDULES, ScheduleAgent
-
-__all__ = ["PlannerAgent", "PlannerSettings"]
-
-#: the planner's settings (the library's; the name ``agents.*`` uses)
-PlannerSettings = CEMSettings
-
-
-class PlannerAgent:
-    """Plans a schedule per episode (:meth:`plan`), then plays it with ``predict``.
-
-    ``batch`` > 1: each iteration's candidates play at once in a vector env of that many
-    envs (:class:`yarn_env.planning.Scorer`); the plan does not depend on it.
-    """
-
-    def __init__(self, settings: PlannerSettings = PlannerSettings(), batch: int = 1):
-        self.settings = settings
-        self.batch = batch
-        self.agent: ScheduleAgent | None = None
-        self.best_score = -np.inf
-        self.evaluations = 0
-
-    def reset(self):
-        if self.agent is not None:
-            self.agent.reset()
-
-    def plan(self, env) -> tuple:
-        """Search a schedule for ``env``'s current scene; returns the best phases."""
-        base = env.unwrapped
-        s = self.settings
-        scorer = Scorer(base.scene, batch=self.batch)  # the drawn scene, without randomization
-        try:
-            space = SearchSpace(SCHEDULES["table3"], base.control_dt, base.v_max, s.max_phase_steps,
-                                s.velocity_decimals)
-            res = cem(lambda x: scorer.score(space.phases(x)), space.initial(), space.sigma(s), s,
-                      scorer.target(s.good_clearance),
-                      score_many=lambda xs: scorer.score_many([space.phases(x) for x in xs]))
-        finally:
-            scorer.close()
-        phases = space.phases(res.x)
-        self.best_score, self.evaluations = res.score, res.evaluations
-        self.agent = ScheduleAgent(phases, base.control_dt, base.v_max)
-        return phases
-
-    def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        if self.agent is None:
-            raise RuntimeError("PlannerAgent.plan(env) must run before predict")
-        return self.agent.predict(observation, state, episode_start, deterministic)
+sys.modules[__name__] = _module

@@ -44,7 +44,8 @@ def undocumented(parser: argparse.ArgumentParser, prefix: str) -> list[str]:
 def test_every_yarn_env_flag_has_help():
     parser = build_parser()
     commands = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction)).choices
-    assert set(commands) == {"simulate", "static", "plot", "replay", "plan", "bench"}
+    assert set(commands) == {"simulate", "static", "plot", "replay", "plan", "bench", "train", "evaluate",
+                             "warmup"}
     assert undocumented(parser, "yarn-env") == []
 
 

@@ -3,7 +3,8 @@ itself through others (no cycle, counting the imports inside functions too).
 
 The graph is read from the source (``ast``): an edge ``a -> b`` for every ``import b`` or
 ``from b import x`` in ``a``, where ``from p import m`` of a submodule ``m`` is an edge to
-``p.m``. A cycle is a strongly connected component of more than one module.
+``p.m``. A cycle is a strongly connected component of more than one module. Imports under
+``if TYPE_CHECKING:`` (for annotations; they never run) are not edges.
 """
 from __future__ import annotations
 
@@ -25,6 +26,12 @@ def modules() -> dict[str, Path]:
     return {module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).rglob("*.py"))}
 
 
+def _type_checking(node) -> bool:
+    """Whether ``node`` is an ``if TYPE_CHECKING:`` block (imports for annotations only)."""
+    return (isinstance(node, ast.If) and isinstance(node.test, ast.Name)
+            and node.test.id == "TYPE_CHECKING")
+
+
 def import_graph() -> dict[str, set[str]]:
     """``{module: modules it imports}`` over the modules of :data:`PACKAGES`."""
     known = modules()
@@ -32,7 +39,12 @@ def import_graph() -> dict[str, set[str]]:
     for name, path in known.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         edges = set()
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        tree = ast.parse(path.read_text(), str(path))
+        typing_only = {id(n) for block in ast.walk(tree) if _type_checking(block)
+                       for stmt in block.body for n in ast.walk(stmt)}
+        for node in ast.walk(tree):
+            if id(node) in typing_only:
+                continue
             if isinstance(node, ast.Import):
                 targets = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom):
@@ -92,7 +104,8 @@ def test_the_graph_reader_finds_a_cycle():
     assert cycles({"a": {"b"}, "b": {"c"}, "c": set()}) == []
     graph = import_graph()
     assert "yarn_env.physics.fused" in graph["yarn_env.physics.terms.drag"]
-    assert "agents.episodes" in graph["agents.parallel"]
+    assert "yarn_env.training.episodes" in graph["yarn_env.training.parallel"]
+    assert "yarn_env.training.parallel" in graph["agents.parallel"]
 
 
 def test_the_library_never_imports_agents():
@@ -104,3 +117,24 @@ def test_the_library_never_imports_agents():
 
 def test_no_import_cycles():
     assert cycles(import_graph()) == []
+
+
+def test_physics_never_imports_the_scene_module_or_the_task():
+    """Physics reads a scene's frozen specs; it imports neither ``yarn_env.scene`` nor the
+    task (``yarn_env.piecing``), directly or through other modules."""
+    graph = import_graph()
+    physics = [m for m in graph if m.startswith("yarn_env.physics")]
+    assert physics
+
+    def reach(start):
+        seen, todo = set(), [start]
+        while todo:
+            for w in graph.get(todo.pop(), ()):
+                if w not in seen:
+                    seen.add(w)
+                    todo.append(w)
+        return seen
+
+    bad = {m: sorted(w for w in reach(m) if w == "yarn_env.scene" or w.startswith("yarn_env.piecing"))
+           for m in physics}
+    assert not {m: w for m, w in bad.items() if w}

@@ -197,7 +197,7 @@ def _gripper_displacement(overrides):
 
 
 @pytest.mark.parametrize("schedule, ramp, expected", [
-    # README rule: the end of each phase is where the sharp schedule is, less the first
+    # docs/model.md's rule: the end of each phase is where the sharp schedule is, less the first
     # phase's lag v1 ramp / 2. Sharp: 1 m/s for 10 ms = 10 mm; lag 1 * 0.01 / 2 = 5 mm.
     ("[{velocity=[1,0,0],duration=0.01},{velocity=[0,0,0],duration=0.04}]", 0.01, [0.005, 0, 0]),
     # phases longer than 1.5 ramps (no overlap): 10 mm + 20 mm - 2.5 mm
@@ -525,7 +525,7 @@ def test_the_out_of_plane_case_is_stopped_as_outside_the_model():
     """The issue's planar case (E_L = 1e4 Pa, g = 1000 m/s^2, no viscosity): the
     weight is 30 EA, the element at the gripper stretches by more than 100 % by
     13 ms (beam; cable 12 ms), and the out-of-plane section mode of the beam that grows
-    from there (at a rate that does not depend on dt: README, Robustness) is past the
+    from there (at a rate that does not depend on dt: docs/robustness.md) is past the
     model's validity."""
     from yarn_env.errors import ValidityError
     from yarn_env.scene import load_scene
@@ -699,3 +699,21 @@ def test_an_unreachable_ray_address_fails_before_the_work(capsys, tmp_path):
                  "--out", str(out)]) == 2
     assert "no Ray cluster answers there" in one_error_line(capsys) and not out.exists()
     assert time.perf_counter() - start < 20.0
+
+
+def test_the_ray_connection_timeout_is_an_option(capsys, tmp_path):
+    """``--ray-timeout S`` sets how long a cluster address may take to answer (default 30 s);
+    a bad value is one error line naming the option."""
+    from yarn_env import parallel
+    try:
+        out = tmp_path / "bench"
+        assert main(["bench", "accuracy", "--quick", "--ray-address", "127.0.0.1:1",
+                     "--ray-timeout", "1.5", "--out", str(out)]) == 2
+        assert "within 1.5 s" in one_error_line(capsys) and not out.exists()
+        with pytest.raises(SystemExit):
+            main(["bench", "accuracy", "--ray-timeout", "0"])
+        assert "--ray-timeout" in capsys.readouterr().err
+        with pytest.raises(parallel.UsageError, match="timeout"):
+            parallel.set_connect_timeout(-1.0)
+    finally:
+        parallel.set_connect_timeout(parallel.RAY_CONNECT_TIMEOUT)

@@ -11,6 +11,12 @@ Sub-commands::
     yarn-env bench    accuracy|speed|effects [--quick] [--out DIR]
                       (accuracy: [--workers N [--ray-address ADDR]], over Ray workers;
                       [--resume], the runs an interrupt left)
+    yarn-env train    --out DIR [--scene SCENE] [--algo ppo|sac] [--steps N] ...
+                      (the options of python -m agents.train; needs the rl extra)
+    yarn-env evaluate --agent NAME|DIR [--scene SCENE] [--episodes N] [--json] ...
+                      (the options of python -m agents.evaluate)
+    yarn-env warmup   [SCENE ...] [--json]
+                      (compile the bundled scenes' kernels into the kernel cache, once)
     yarn-env --version
 
 SCENE is a scene file or the name of a bundled scene (``paper_drop``; an
@@ -79,21 +85,28 @@ def _check_record_size(scene) -> None:
 
 
 def _check_task_sections(scene) -> None:
-    """Validate the sections a command that does not use them still holds (``[hook]``,
-    ``[env]``, ``[task]``, ``[random]``): a wrong value is an error whichever command reads the scene."""
-    raw = scene.raw
-    if "hook" in raw:
+    """Build the hook of a command that does not use it: a mesh file that does not load is
+    an error whichever command reads the scene (the scene's specs, ``[hook]``, ``[env]``,
+    ``[task]`` and ``[random]``, are validated when it is loaded)."""
+    if scene.hook is not None:
         from .piecing.env_settings import load_hook
         load_hook(scene)
-    if "env" in raw:
-        from .piecing.env_settings import EnvSettings
-        EnvSettings.from_table(raw["env"])
-    if "random" in raw:
-        from .piecing.randomize import parse_ranges
-        parse_ranges(raw["random"])
-    if "task" in raw:
-        from .piecing.env_settings import TaskSettings
-        TaskSettings.from_scene(scene)
+
+
+#: a compile time [s] above which a command says once that the kernels were compiled
+COMPILE_NOTE_S = 2.0
+
+
+def _say_compiled(seconds: float) -> None:
+    """One line on stderr when a run spent ``seconds`` compiling kernels: they compile once
+    per scene kind and are cached (``yarn-env warmup`` compiles the bundled scenes' ahead)."""
+    if seconds < COMPILE_NOTE_S:
+        return
+    from .kernel_cache import active_dir
+    where = active_dir()
+    cached = f"cached in {where}" if where is not None else "not cached (YARN_ENV_KERNEL_CACHE=off)"
+    print(f"yarn-env: compiled the kernels in {seconds:.1f} s, once: {cached} "
+          "(not counted in wall_time_s)", file=sys.stderr)
 
 
 def _centre_coords(scene) -> int:
@@ -195,6 +208,7 @@ def cmd_simulate(args) -> int:
         "steps": traj.steps,
         "rejected_steps": traj.rejected,
         "wall_time_s": traj.wall_time_s,
+        "compile_time_s": traj.compile_time_s,
         "effects": list(scene.effects.names()),
         "warnings": traj.warnings,
         "validity": traj.validity,
@@ -208,6 +222,7 @@ def cmd_simulate(args) -> int:
         result["contact"] = traj.contact
     for text in traj.warnings:
         print(f"yarn-env: warning: {text}", file=sys.stderr)
+    _say_compiled(traj.compile_time_s)
     if args.json:
         print(json.dumps(result))
     else:
@@ -385,9 +400,54 @@ def _print_plan(res, out) -> None:
     print("# paste in place of the scene's [gripper] table:")
 
 
+def cmd_warmup(args) -> int:
+    """Compile the kernels of the bundled scenes (or the named ones) into the kernel cache."""
+    import time
+    from .bundled import bundled_scenes, resolve_scene
+    from .kernel_cache import active_dir
+    from .precompile import warm_scenes
+    names = args.scenes or list(bundled_scenes())
+    for name in names:
+        resolve_scene(name)   # an unknown name fails before anything compiles
+    where = active_dir()
+    if where is None:
+        raise YarnEnvError("warmup: the kernel cache is off (YARN_ENV_KERNEL_CACHE=off): "
+                           "nothing would be kept")
+    t0 = time.perf_counter()
+    rows = warm_scenes(names, progress=None if args.json else
+                       (lambda n: print(f"  {n} ...", file=sys.stderr, flush=True)))
+    total = time.perf_counter() - t0
+    if args.json:
+        print(json.dumps({"cache": str(where), "wall_time_s": total,
+                          "scenes": [{"scene": n, "simulate_compile_s": a, "env_compile_s": b}
+                                     for n, a, b in rows]}))
+    else:
+        for n, a, b in rows:
+            print(f"{n:24s} simulate {a:6.1f} s   env {b:6.1f} s")
+        print(f"kernels of {len(rows)} scenes cached in {where} ({total:.1f} s)")
+    return 0
+
+
 def cmd_bench(args) -> int:
     from .bench import run_bench
     return run_bench(args)
+
+
+def _add_training_commands(sub) -> None:
+    """``train`` and ``evaluate``: the options and the runs of :mod:`yarn_env.training.train`
+    and :mod:`yarn_env.training.evaluate` (the parsers of ``python -m agents.train`` /
+    ``agents.evaluate`` are built by the same functions). Neither imports torch."""
+    from .training import evaluate, train
+
+    for name, module, summary in (
+            ("train", train, "train a stable-baselines3 agent (needs the rl extra); the options of "
+             "python -m agents.train"),
+            ("evaluate", evaluate, "evaluate an agent (a schedule, the planner, the shipped trained "
+             "agent or a training folder) on seeded episodes")):
+        p = sub.add_parser(name, help=summary, description=module.DESCRIPTION)
+        module.add_arguments(p)
+        p.set_defaults(func=lambda args, p=p, module=module, name=name:
+                       module.run_args(p, args, name=f"yarn-env {name}"))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -472,6 +532,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="accuracy: continue the sweep an interrupt (Ctrl-C, SIGTERM) stopped, running "
                    "only the runs not in --out's accuracy.partial.npz")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("warmup", help="compile the kernels of the bundled scenes into the kernel "
+                       "cache (once per installation: for images and CI)")
+    p.add_argument("scenes", nargs="*", metavar="SCENE",
+                   help="scene files or bundled names (default: every bundled scene)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_warmup)
+
+    _add_training_commands(sub)
     return ap
 
 

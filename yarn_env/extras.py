@@ -4,7 +4,7 @@ The extras of ``pyproject.toml`` and what needs them:
 
 | extra | packages | for |
 |---|---|---|
-| ``rl`` | torch, stable-baselines3, tensorboard | ``python -m agents.train`` (``--tensorboard``), trained agents |
+| ``rl`` | torch, stable-baselines3, tensorboard | ``yarn-env train`` (``--tensorboard``), trained agents |
 | ``viz`` | moviepy | Gymnasium's ``RecordVideo`` |
 | ``ray`` | ray | ``--workers`` / ``--ray-address`` (:mod:`yarn_env.parallel`) |
 

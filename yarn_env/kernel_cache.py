@@ -62,3 +62,11 @@ def configure(version: str) -> Path | None:
     where = cache_dir(version)
     config.CACHE_DIR = str(where)
     return where
+
+
+def active_dir() -> Path | None:
+    """The folder numba caches the package's kernels in now, or None when caching is off."""
+    if os.environ.get(ENV_VAR, "").lower() == "off":
+        return None
+    from numba.core import config
+    return Path(config.CACHE_DIR) if config.CACHE_DIR else None

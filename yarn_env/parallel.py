@@ -28,7 +28,8 @@ from typing import Callable, Iterable, Sequence, TypeVar
 from .errors import UsageError
 from .extras import require
 
-__all__ = ["parallel_map", "check_workers", "add_worker_args", "RAY_INSTALL_HINT"]
+__all__ = ["parallel_map", "check_workers", "add_worker_args", "set_connect_timeout",
+           "RAY_INSTALL_HINT"]
 
 log = logging.getLogger(__name__)
 
@@ -62,15 +63,32 @@ def _positive_int(text: str) -> int:
     return value
 
 
-#: how long [s] a cluster address may take to accept a connection before it is given up
+#: how long [s] a cluster address may take to accept a connection before it is given up, by
+#: default (``--ray-timeout``, :func:`set_connect_timeout`)
 RAY_CONNECT_TIMEOUT = 30.0
+#: the largest ``--ray-timeout`` [s]
+MAX_CONNECT_TIMEOUT = 3600.0
+_connect_timeout = RAY_CONNECT_TIMEOUT
 
 
-def check_reachable(address: str, timeout: float = RAY_CONNECT_TIMEOUT) -> None:
+def set_connect_timeout(seconds: float) -> None:
+    """The connection timeout [s] of :func:`check_reachable` from now on in this process (the
+    ``--ray-timeout`` option of every command that fans out sets it)."""
+    global _connect_timeout
+    if (isinstance(seconds, bool) or not isinstance(seconds, (int, float))
+            or not 0 < seconds <= MAX_CONNECT_TIMEOUT):
+        raise UsageError(f"ray connection timeout = {seconds!r}: expected a number of seconds in "
+                         f"(0, {MAX_CONNECT_TIMEOUT:g}]")
+    _connect_timeout = float(seconds)
+
+
+def check_reachable(address: str, timeout: float | None = None) -> None:
     """Raise :class:`~yarn_env.errors.UsageError` when nothing accepts a TCP connection at a
-    ``HOST:PORT`` or ``ray://HOST:PORT`` cluster address within ``timeout`` [s] (Ray's own
-    connection retries for minutes); ``"auto"`` and other forms are left to Ray."""
+    ``HOST:PORT`` or ``ray://HOST:PORT`` cluster address within ``timeout`` [s] (default the
+    process's, :func:`set_connect_timeout`: Ray's own connection retries for minutes);
+    ``"auto"`` and other forms are left to Ray."""
     import socket
+    timeout = _connect_timeout if timeout is None else timeout
     text = address.strip()
     if text.startswith("ray://"):
         text = text[len("ray://"):]
@@ -95,6 +113,29 @@ def add_worker_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ray-address", default=None, metavar="ADDR",
                         help="a running Ray cluster ('auto', HOST:6379 or ray://HOST:10001; "
                         "started with `ray start --head`); default a local Ray instance")
+    parser.add_argument("--ray-timeout", type=_connect_seconds, default=RAY_CONNECT_TIMEOUT,
+                        action=_SetTimeout, metavar="S",
+                        help=f"seconds the --ray-address may take to accept a connection before "
+                        f"the command fails (default {RAY_CONNECT_TIMEOUT:g})")
+
+
+def _connect_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 < value <= MAX_CONNECT_TIMEOUT:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected a number of seconds in "
+                                         f"(0, {MAX_CONNECT_TIMEOUT:g}]")
+    return value
+
+
+class _SetTimeout(argparse.Action):
+    """``--ray-timeout S``: stored, and the process's connection timeout from then on."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        setattr(namespace, self.dest, values)
+        set_connect_timeout(values)
 
 
 def _import_ray():

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import warmup
+from .compile_clock import CompileClock
 from .interrupt import Interrupted
 from .solvers import make_integrator
 from .physics.budget import EnergyBudget, gripper_force, momentum
@@ -36,7 +37,13 @@ class Trajectory:
     report_times : (n_reports,) [s]
     snapshots : (n_reports, n_nodes, 3) [m] node positions at the report times
     steps, rejected : int
-    wall_time_s : float
+    wall_time_s : float [s]
+        The run's own time: from the start of the time loop to its end, less the time numba
+        spent compiling (or loading from its cache) kernels in between.
+    compile_time_s : float [s]
+        The time numba spent compiling or loading kernels during :func:`simulate`
+        (:class:`~yarn_env.compile_clock.CompileClock`): tens of seconds for a scene's first
+        run with an empty kernel cache, below a second once its kernels are cached.
     warnings : list of str
         Where the run left the model's validity (:mod:`yarn_env.validity`); empty if nowhere.
     validity : dict
@@ -78,6 +85,7 @@ class Trajectory:
     gripper_forces: list = field(default_factory=list)
     contacts: list = field(default_factory=list)
     contact: dict | None = None
+    compile_time_s: float = 0.0
     partial: bool = False
     t_stopped: float = 0.0
 
@@ -151,6 +159,12 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
     progress : bool
         Show a tqdm bar over simulated time (closed, whatever ends the run).
     """
+    with CompileClock() as clock:
+        return _simulate(scene, model, integrator, t_end, record, progress, clock)
+
+
+def _simulate(scene, model, integrator, t_end, record, progress, clock) -> Trajectory:
+    """:func:`simulate` with the compile ``clock`` open."""
     warmup.start()   # a cold numba cache: the scene-independent kernels in a second process
     model = build_model(scene) if model is None else model
     integrator = make_integrator(scene.solver) if integrator is None else integrator
@@ -193,6 +207,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
             bar.update(s.t - bar.n)
 
     start = time.perf_counter()
+    compiled_before = clock.seconds
     integrator.prepare(model, state)
     budget.start(state)
 
@@ -216,7 +231,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
             jump_at(s)
 
     def result(partial: bool) -> Trajectory:
-        wall = time.perf_counter() - start
+        wall = time.perf_counter() - start - (clock.seconds - compiled_before)
         n = min(len(times), len(qs), len(vs))   # an interrupt may land between the appends
         kept = [t for t in report if t in touches] if partial else report
         stats = {k: getattr(integrator, k) for k in ("newton_iterations", "factorizations", "nfev")
@@ -228,7 +243,7 @@ def simulate(scene: Scene, model: Model | None = None, integrator=None, t_end: f
             warnings=monitor.warnings(), validity=monitor.summary(),
             energies=[energies[t] for t in kept], momenta=[momenta[t] for t in kept],
             gripper_forces=[grips[t] for t in kept], contacts=[touches[t] for t in kept],
-            contact=touch.summary(), partial=partial,
+            contact=touch.summary(), partial=partial, compile_time_s=clock.seconds,
             t_stopped=float(times[n - 1] if record else reached[0]))
 
     try:
