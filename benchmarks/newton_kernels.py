@@ -24,7 +24,7 @@ overrides: ``paper_piecing``, 8 cable elements) at the state after 40 uniform ra
 Each compiled kernel is timed twice: called from a compiled loop (``in loop``: what it costs
 inside the compiled step) and from Python (``from Python``: numba's dispatch of its
 arguments on top: 0.3-6 us, the most for the kernels that take the model's nested
-tuples). These are the numbers of the README's "Speed" section ("The
+tuples). These are the numbers of docs/speed.md ("The
 limit"); the ``flop`` column is the count that section gives for one call (8 elements), and
 ``Gflop/s`` their ratio to the in-loop time.
 """
@@ -42,7 +42,7 @@ from yarn_env.physics import cable_kernels as ck
 from yarn_env.physics import drag_kernels as dk
 from yarn_env.physics import fused
 
-#: flop per call at 8 elements, as counted in the README ("The limit")
+#: flop per call at 8 elements, as counted in docs/speed.md ("The limit")
 FLOP_8 = {"joint force": 7.6e3, "drag force": 3.0e3, "block LU factor": 8e3,
           "residual (all terms, mass)": 11e3, "Newton matrix (all terms)": 48e3}
 

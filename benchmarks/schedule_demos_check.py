@@ -12,8 +12,8 @@ with the ``--set`` overrides (e.g. ``solver.dt=5e-4``), and prints the hooked an
 fractions against those recorded. Then a ``--folds``-fold ridge regression (penalty
 ``--ridge`` on standardized observations) of the hooked demonstrations' second actions
 ``(v_y, v_z, steps)`` of phases 1-2 on their observation at the end of phase 0 prints the
-held-out R^2 of each entry (0: no better than the mean action). The README's
-"A second decision" rows.
+held-out R^2 of each entry (0: no better than the mean action). The rows of
+docs/agents.md's "A second decision".
 """
 import argparse
 

@@ -586,7 +586,7 @@ def test_zero_energy_modes_of_the_free_straight_cable(axial_points, zero_modes):
 
 def test_elastica_reference_reproduces_the_readme_tip():
     """Shooting on the inextensible elastica: Case 1 (q L^3 / EI = 54.5) tip at
-    (0.0742, -0.2920) m from the clamp (README, Beam theory table), to its rounding."""
+    (0.0742, -0.2920) m from the clamp (docs/accuracy.md, "Beam theory"), to its rounding."""
     assert np.isclose(CASE1.rho * G * CASE1.L**3 / CASE1.EI, 54.5, atol=0.05)
     x, z = elastica_tip(CASE1)
     assert abs(x - 0.0742) < 5e-5 and abs(z + 0.2920) < 5e-5

@@ -243,7 +243,7 @@ def test_paper_piecing_undamped_bending_without_step_failures(viscosity, drag):
     from yarn_env.simulate import simulate
     # on the cable element: with bending undamped the whip folds elements past the rod's
     # twist measure (the parallel transport between a node's tangents), where its Newton
-    # iteration fails (README, "Objective damping in 3D")
+    # iteration fails (docs/model.md, "Objective damping in 3D")
     sc = load_scene("scenes/paper_piecing.toml", ['model.element="cable"',
                                                   f'effects.viscosity.model="{viscosity}"',
                                                   f'effects.drag.model="{drag}"'])

@@ -213,12 +213,12 @@ def test_an_episode_truncates_at_max_episode_steps_in_both_limits():
     env.close()
 
 
-def test_the_readme_names_every_bundled_scene():
-    """The README's "Bundled:" paragraph and its example error list the scenes of the
-    scenes folder, all of them and no other."""
+def test_the_docs_name_every_bundled_scene():
+    """The "Bundled:" paragraph of docs/usage.md and its example error list the scenes of
+    the scenes folder, all of them and no other."""
     import re
     from yarn_env.bundled import bundled_scenes
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[1] / "docs" / "usage.md").read_text()
     para = text[text.index("Bundled ("):text.index("They live in `scenes/`")]
     named = set(re.findall(r"`([a-z_0-9]+)`", para)) - {"yarn_env"}
     assert named == set(bundled_scenes())

@@ -207,7 +207,7 @@ def test_tiny_self_imitation_run_writes_and_rebuilds_everything(tmp_path):
 def test_the_shipped_agent_is_the_gated_residual_and_its_record_meets_the_target():
     """The shipped files: a translated residual with its gate, whose held-out record (the
     training run's, ``config.json["gate"]["test"]``) is at most 5 % contact with more hooks than
-    the planner's 15 % on seeds 0-99 (README, "The shipped agent")."""
+    the planner's 15 % on seeds 0-99 (docs/agents.md, "The shipped agent")."""
     from yarn_env.policy import load_policy, shipped_dir
     if not (shipped_dir() / "policy.npz").is_file():
         pytest.skip("no trained agent shipped")

@@ -26,8 +26,8 @@ Every case runs a scene through :func:`yarn_env.simulate.simulate` and checks:
 
 Each case runs once (:func:`measure`, cached); the extra physics of a case
 (settling, beam theory at tiny load, folding, dissipation) reuses that run.
-``python -m tests.test_stress`` prints the measured table (the README's
-"Robustness" section). Horizons were chosen from measured cost so that the
+``python -m tests.test_stress`` prints the measured table (docs/robustness.md,
+"The stress suite"). Horizons were chosen from measured cost so that the
 file runs in about 40 s on two cores.
 """
 from __future__ import annotations
@@ -149,7 +149,7 @@ def alternating(n: int, speed: float, duration: float, axis: int = 1) -> list[di
 def test_commanded_position_integrates_the_schedule():
     """The reference path itself. A sharp schedule is piecewise linear. A ramped one
     lags it by ``v1 ramp / 2`` once each centred ramp is over (the first ramp starts
-    at 0; README, "Gripper velocity changes"), and at a scheduled change itself,
+    at 0; docs/model.md, "Gripper velocity changes"), and at a scheduled change itself,
     mid-ramp, is off by a further ``dv ramp / 8``."""
     def scene(ramp):
         return make_scene(ends={"start": "free", "end": "gripper"},
@@ -238,7 +238,7 @@ def _many():
 #: Table 1's viscosity [Pa s] and the bending creep time ``eta / E_L`` [s] it gives (3.6 s)
 LONG_ETA = 3.7e8
 CREEP_TIME = LONG_ETA / POLYESTER["E_L"]
-#: the long case's horizon: 5 creep times [s] (18 s), and its step [s] (README, "Robustness")
+#: the long case's horizon: 5 creep times [s] (18 s), and its step [s] (docs/robustness.md)
 LONG_T_END = round(5 * CREEP_TIME)
 LONG_DT = 4e-3
 
@@ -490,7 +490,7 @@ def test_nan_state_is_a_typed_error_never_nan_positions():
 
 
 def robustness_table() -> str:
-    """The measured table, in Markdown (README "Robustness")."""
+    """The measured table, in Markdown (docs/robustness.md, "The stress suite")."""
     rows = ["| case | scene | steps (rejected) | length: max abs(l/L - 1) (tol) "
             "| energy growth (bound) [J] | gripper error [m] | wall [s] |",
             "|---|---|---|---|---|---|---|"]

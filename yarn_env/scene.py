@@ -34,7 +34,7 @@ from .scene_fields import _check_keys, _float, _finite_float, _int, _bool, _choi
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
 FORMULATIONS = ("nodal", "tied", "lobatto", "ecm", "continuum")
-#: the beam element's elastic form for a scene that names none (README, "Locking")
+#: the beam element's elastic form for a scene that names none (docs/model.md, "Locking")
 DEFAULT_FORMULATION = "tied"
 #: the element of a scene that does not name one
 DEFAULT_ELEMENT = "cable"

@@ -67,7 +67,7 @@ class ElasticTerm(ForceTerm):
       ``axial_points`` Gauss-Lobatto points (nodes and midpoint for 3): the
       transverse shear sampled at the nodes as well, which also frees the
       element of its shear locking, at the price of a looser centre line
-      (README, "Locking");
+      (docs/model.md, "Locking");
     - ``"tied"`` (the default, :data:`yarn_env.scene.DEFAULT_FORMULATION`): as
       ``"nodal"``, with the transverse shear and
       torsion (``2 e12``, ``2 e13``) over the volume at the 3 Gauss-Lobatto points
@@ -75,7 +75,7 @@ class ElasticTerm(ForceTerm):
       element's own coordinates) and the fibre strain ``e11`` over the volume at
       ``axial_points`` Gauss points (:data:`TIED_FIBRE_POINTS` by default, exact):
       it frees the element of the shear locking that ``"nodal"`` leaves and keeps
-      its centre line as tight as ``"nodal"`` (README, "Locking").
+      its centre line as tight as ``"nodal"`` (docs/model.md, "Locking").
 
     The force and the energy are summed point by point; the tangent from the
     element invariants of all sets together (:mod:`yarn_env.physics.invariant_kernels`:

@@ -87,7 +87,8 @@ class RodFrameTerm(ForceTerm):
     l : float [m]; GJ : float [N m^2] torsional stiffness; K : float [N], the director
         penalty's stiffness per unit length (see :data:`yarn_env.physics.rod.PENALTY_RATE`)
     eta_J : float [N m^2 s], a Kelvin-Voigt damping of the twist rate; 0 in every scene (the
-        paper's eq. 28 damps e11 only; README, "The model": what a twist damping does to Case 2)
+        paper's eq. 28 damps e11 only; docs/model.md, "Elements": what a twist damping does
+        to Case 2)
     length : float [-], the directors' length (:data:`yarn_env.physics.rod.DIRECTOR_LENGTH`)
     """
 
