@@ -6,10 +6,10 @@ import math
 import numpy as np
 from numba import njit
 
-from .physics.kernels import CACHE
+from .physics.kernels import OUTER
 
 
-@njit(cache=CACHE, nogil=True)
+@njit(**OUTER, nogil=True)
 def frame_bounds(q, n_nodes, s, l, rx_prev, limit, peak, k_el, turn):
     """Chord stretch and gradient turn of the states ``q (n, n_dof)``; returns the index of
     the first state whose stretch is beyond ``limit`` [-] (``n``: none).

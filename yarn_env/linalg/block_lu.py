@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
-from ..physics.kernels import CACHE
+from ..physics.kernels import OUTER
 
 
 #: smallest pivot, relative to the largest entry of its (equilibrated) block,
@@ -58,7 +58,7 @@ def node_blocks(free_index, n_nodes):
     return np.array(bo, dtype=np.int64)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def _dense_lu(D, m, piv):
     """In-place LU with partial pivoting of ``D[:m, :m]`` (``piv``: the row exchanged
     with row ``j`` at step ``j``); returns the smallest |pivot|
@@ -103,7 +103,7 @@ def _dense_lu(D, m, piv):
     return small / big
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def _dense_lu_solve(D, m, piv, b):
     """``b = D^-1 b`` in place from :func:`_dense_lu`'s factors."""
     for j in range(m):
@@ -124,7 +124,7 @@ def _dense_lu_solve(D, m, piv, b):
         b[i] = s / D[i, i]
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def _dense_lu_solve_rows(D, m, piv, B, nc):
     """``B[:m, :nc] = D^-1 B`` in place (all columns at once, by rows)."""
     for j in range(m):
@@ -149,7 +149,7 @@ def _dense_lu_solve_rows(D, m, piv, B, nc):
             B[i, c] *= inv
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def _size(bo, b, mb):
     """The size of block ``b``: ``mb`` where it is given (a constant), else from ``bo``."""
     return mb if mb else bo[b + 1] - bo[b]
@@ -172,7 +172,7 @@ def _block_size_impl(layout):
     return lambda layout: 0
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, mb=0):
     """Factorize the block-tridiagonal ``S A S`` (``S = diag(s)``, ``s_i = 1/sqrt|A_ii|``).
 
@@ -236,7 +236,7 @@ def block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, mb=0):
     return worst
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def block_lu_solve(bo, Dlu, Dpiv, G, Lb, s, b, x, mb=0):
     """``x = A^-1 b`` from :func:`block_lu_factor`'s factors (``x`` may be ``b``; ``mb``
     as there)."""
@@ -292,7 +292,7 @@ class Factors:
                        np.zeros(0, dtype=layout))
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def factor(ab, kl, ku, fac):
     """Factorize ``ab`` into ``fac`` (:class:`Factors`); False when the matrix is singular,
     not finite, or a block pivot is below :data:`BLOCK_PIVOT_MIN`."""
@@ -301,7 +301,7 @@ def factor(ab, kl, ku, fac):
     return block_lu_factor(ab, kl, ku, bo, Dlu, Dpiv, G, Lb, s, mb) >= BLOCK_PIVOT_MIN
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def solve(fac, b, x):
     """``x = A^-1 b`` with the factors of :func:`factor` (``x`` may be ``b``)."""
     bo, Dlu, Dpiv, G, Lb, s, layout = fac

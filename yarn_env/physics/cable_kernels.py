@@ -42,7 +42,7 @@ from .cable_point_kernels import (_add_columns, _bend_geometry, _bend_weight, _c
                                   _jacobian_rate, _jt, _kv_columns, _lincomb3, _matrix_blocks,
                                   _outer_diag, _scale3, _scale_columns, _scatter3, _scatter6,
                                   _scatter_axial_force, _scatter_bend_force)
-from .kernels import CACHE, INNER
+from .kernels import OUTER, INNER
 
 
 # -------------------------------------------------------- element kernels
@@ -265,7 +265,7 @@ def _cable_axial_strain(q, n_el, sx, out):
 _EXACT = np.full((0, 0), np.nan)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def cable_elastic_energy(q, n_el, ax, bd, EA, EI):
     """Elastic energy ``U`` [J] of ``n_el`` elements.
 
@@ -275,13 +275,13 @@ def cable_elastic_energy(q, n_el, ax, bd, EA, EI):
     return _cable_elastic_energy(q, n_el, ax, bd, EA, EI)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def cable_elastic_force(q, n_el, ax, bd, EA, EI, out):
     """``out (n_dof,) += Q = -dU/dq`` [N, N m]."""
     _cable_elastic_force(q, n_el, ax, bd, EA, EI, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def _elastic_tangents_entry(q, n_el, ax, bd, EA, EI, ke_all, nm):
     _cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm)
 
@@ -294,19 +294,19 @@ def cable_elastic_tangents(q, n_el, ax, bd, EA, EI, ke_all, nm=None):
     _elastic_tangents_entry(q, n_el, ax, bd, EA, EI, ke_all, _EXACT if nm is None else nm)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, out):
     """:func:`_viscoelastic_force` for Python callers."""
     _viscoelastic_force(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, cq, cv, ke_all, nm):
     """:func:`_viscoelastic_tangents` for Python callers."""
     _viscoelastic_tangents(q, v, n_el, ax, bd, EA, EI, etaA, etaI, d2, cq, cv, ke_all, nm)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out, d2=-1.0):
     """Kelvin-Voigt damping of the strains, added into ``out (n_dof,)`` [N, N m]::
 
@@ -327,7 +327,7 @@ def cable_kv_force(q, v, n_el, ax, bd, etaA, etaI, out, d2=-1.0):
     _viscoelastic_force(q, v, n_el, ax, bd, 0.0, 0.0, etaA, etaI, d2, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def _kv_tangents_entry(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2, nm):
     _viscoelastic_tangents(q, v, n_el, ax, bd, 0.0, 0.0, etaA, etaI, d2, cq, cv, ke_all, nm)
 
@@ -341,13 +341,13 @@ def cable_kv_tangents(q, v, n_el, ax, bd, etaA, etaI, cq, cv, ke_all, d2=-1.0, n
                        _EXACT if nm is None else nm)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, nm):
     """:func:`_cable_axial_iterate` for Python callers."""
     _cable_axial_iterate(q, v, dx, free_index, cq, cv, n_el, sx, cE, cV, mode, nm)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def cable_axial_strain(q, n_el, sx):
     """Centre-line Green strain ``eps (n_el, p)`` [-] at the points of ``sx (p, 4)``."""
     out = np.empty((n_el, sx.shape[0]))

@@ -57,7 +57,7 @@ from numba import njit
 
 from ..bodies.distance_kernels import (C_BOUND, C_BOUND_R, C_MU, C_TRAVEL, CAPSULE,
                                        signed_distance, surface_velocity)
-from ..jit import CACHE, INNER
+from ..jit import OUTER, INNER
 from .kernels import scatter_band
 
 R_, K_, DELTA_, EPS_, TRAVEL_, ZETA_, RHO_, TOL_ = range(8)
@@ -272,7 +272,7 @@ def _gather(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf):
     return n
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def contact_force(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, out):
     """Add the contact force ``Q (n_dof,)`` [N] into ``out``; returns the contact energy
     ``sum w_p V`` [J] and the power drawn from the yarn by friction and the normal dashpot
@@ -299,7 +299,7 @@ def contact_force(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, out
     return energy, power
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def contact_matrix(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, cq, cv, free_index,
                    ab, off, ke):
     """Add ``cq K + cv C`` of the contact force (``K = -dQ/dq``, ``C = -dQ/dv``, see the
@@ -338,7 +338,7 @@ def contact_matrix(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, cq
             scatter_band(ke, free_index, s * e, 1.0, ab, off)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, B, prm, cand, bounds):
     """False where a step from ``q0`` to ``q1`` moves a sample point, near a body, by more
     than ``prm[TRAVEL_]`` of ``(feature + r)`` along the body's normal (at either end of
@@ -375,7 +375,7 @@ def contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, B, prm, cand, bounds):
     return True
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def contact_tolerance(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, tol):
     """The Newton tolerance [m] at ``q``: ``tol``, or where a sample point is in contact
     ``prm[TOL_]`` times the deepest penetration ``p`` if that is less (at least 1e-13 m).
@@ -394,7 +394,7 @@ def contact_tolerance(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf,
     return min(tol, max(1e-13, prm[TOL_] * deepest))
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def contact_points(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, out):
     """The sample points in contact, one row each into ``out (n_max, 9)``: body index,
     point (3) [m], normal force ``w f_n`` [N], slip speed [m/s], penetration [m], element,

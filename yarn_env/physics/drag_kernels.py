@@ -39,7 +39,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .kernels import CACHE, INLINE, INNER, scatter_band
+from .kernels import OUTER, INLINE, INNER, scatter_band
 
 
 @njit(**INNER)
@@ -229,13 +229,13 @@ def _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
                         out[base + 3 * k + i] += wk * g[i]
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out):
     """:func:`_drag_force` for Python callers."""
     _drag_force(q, v, n_el, S, sx, w, paper, crossflow, wind, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def drag_power(q, v, n_el, S, sx, w, paper, crossflow, wind):
     """``-Q . v`` [W]: the power drawn from the yarn (``>= 0`` in still air).
 
@@ -311,7 +311,7 @@ def _drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu
     return worst / mu
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu, slope):
     """:func:`_drag_tangent_ratio` for Python callers."""
     return _drag_tangent_ratio(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, mu, slope)
@@ -359,7 +359,7 @@ def _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, fre
         scatter_band(ke, free_index, base, -1.0, ab, off)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, free_index, ab, off):
     """:func:`_drag_add_jacobian` for Python callers."""
     _drag_add_jacobian(q, v, n_el, S, sx, w, paper, crossflow, wind, cq, cv, free_index, ab, off)

@@ -36,7 +36,7 @@ from numba import njit, types
 from numba.extending import overload
 
 from . import kernels as kn
-from .kernels import CACHE
+from .kernels import OUTER
 
 
 @dataclass(frozen=True)
@@ -221,7 +221,7 @@ def _parts_iterate_impl(q, v, dx, free_index, cq, cv, n_el, parts, mode):
                      [_slot_of(t).iterate for t in parts.types])
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def fused_iterate(q, v, dx, free_index, cq, cv, data, mode):
     """Set the stresses that the Newton matrix's geometric parts use (the mixed integration
     point Newton of :mod:`yarn_env.solvers.ga_kernel`), in every part that has them.
@@ -235,7 +235,7 @@ def fused_iterate(q, v, dx, free_index, cq, cv, data, mode):
     _parts_iterate(q, v, dx, free_index, cq, cv, n_el, parts, mode)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def fused_step_ok(q0, q1, data):
     """Whether every term accepts a step from ``q0`` to ``q1 (n_dof,)`` (the terms' ``step_ok``
     kernels; True for a model without one)."""
@@ -243,7 +243,7 @@ def fused_step_ok(q0, q1, data):
     return _parts_step_ok(q0, q1, n_el, parts)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def fused_tolerance(q, v, data, tol):
     """The Newton tolerance [m] at the iterate ``q, v``: ``tol``, or less where a term asks
     for less (contact while a point is in contact)."""
@@ -251,7 +251,7 @@ def fused_tolerance(q, v, data, tol):
     return _parts_tolerance(q, v, n_el, parts, tol)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def terms_force(q, v, data, out):
     """``out (n_dof,) = Q(q, v)`` [N]: the sum of all terms; ``data``: :meth:`FusedTerms.data`."""
     for i in range(out.shape[0]):
@@ -260,13 +260,13 @@ def terms_force(q, v, data, out):
     _parts_force(q, v, n_el, parts, out)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def fused_force(q, v, data, out):
     """``out (n_dof,) = Q(q, v)`` [N]: the sum of all terms; ``data``: :meth:`FusedTerms.data`."""
     terms_force(q, v, data, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def fused_newton_matrix(q, v, data, mass_ab, cm, cq, cv, free_index, ab, off, ke_all, ke):
     """``ab = cm M + cq K + cv C`` in LAPACK band layout (``K = -dQ/dq``, ``C = -dQ/dv``);
     ``mass_ab``: ``M`` in the same layout, ``ke_all (n_el, n_e, n_e)``, ``ke (n_e, n_e)``
@@ -278,7 +278,7 @@ def fused_newton_matrix(q, v, data, mass_ab, cm, cq, cv, free_index, ab, off, ke
     _parts_matrix(q, v, n_el, parts, cq, cv, free_index, ab, off, ke_all, ke)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def fused_residual(x, free, q, v, q_base, v_base, cqx, cvx, mass_csr, inertia, Q, r, data):
     """The generalized-alpha residual at the acceleration iterate ``x (n_free,)``.
 

@@ -40,7 +40,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .kernels import CACHE, INNER, _point_stress, scatter_band
+from .kernels import OUTER, INNER, _point_stress, scatter_band
 
 
 
@@ -155,13 +155,13 @@ def _invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all):
                         ke[3 * l + b, 3 * k + a] = s
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all):
     """:func:`_invariant_tangents` for Python callers."""
     _invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def invariant_assemble(q, n_el, C2, sx, sy, sz, w, D, free_index, scale, ab, off, ke_all):
     """Add ``scale`` times the elastic tangent of every element into band ``ab``."""
     _invariant_tangents(q, n_el, C2, sx, sy, sz, w, D, ke_all)

@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..jit import CACHE, INLINE, INNER  # noqa: F401 (the package's compile options)
+from ..jit import CACHE, INLINE, INNER, OUTER  # noqa: F401 (the package's compile options)
 
 
 @njit(**INNER)
@@ -109,7 +109,7 @@ def scatter_band(ke, free_index, base, scale, ab, off):
             ab[off + fi - fj, fj] += scale * ke[i, j]
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def elastic_energy(q, n_el, sx, sy, sz, w, D):
     """Strain energy ``U = 1/2 int gamma^T D gamma dV`` [J]."""
     J = np.empty((3, 3))
@@ -156,13 +156,13 @@ def _elastic_force(q, n_el, sx, sy, sz, w, D, out):
                     out[base + 3 * k + a] -= wg * (P[a, 0] * sxg[k] + P[a, 1] * syg[k] + P[a, 2] * szg[k])
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def elastic_force(q, n_el, sx, sy, sz, w, D, out):
     """:func:`_elastic_force` for Python callers."""
     _elastic_force(q, n_el, sx, sy, sz, w, D, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def elastic_element_tangents(q, n_el, sx, sy, sz, w, D, ke_all):
     """Exact tangent stiffness ``K_e = d^2 U / de^2`` of every element into ``ke_all (n_el, 24, 24)``."""
     J = np.empty((3, 3))
@@ -219,7 +219,7 @@ def copy_into(dst, src):
         dst[i] = src[i]
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def band_matvec(ab, off, x, out):
     """``out = A x`` for a band matrix ``A`` stored as in LAPACK's ``gbtrf`` layout (kl = ku)."""
     n = x.shape[0]
@@ -234,7 +234,7 @@ def band_matvec(ab, off, x, out):
             out[i] += ab[off + i - j, j] * xj
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def csr_matvec(csr, x, out):
     """``out = A x`` for the nonzeros ``csr = (indptr (n + 1,), indices (nnz,), values (nnz,))``
     of a square ``A`` (:meth:`~yarn_env.linalg.banded.BandMatrix.nonzeros`): each row summed
@@ -256,7 +256,7 @@ def _scatter_elements(ke_all, free_index, stride, scale, ab, off):
         scatter_band(ke_all[e], free_index, stride * e, scale, ab, off)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def scatter_elements(ke_all, free_index, stride, scale, ab, off):
     """:func:`_scatter_elements` for Python callers."""
     _scatter_elements(ke_all, free_index, stride, scale, ab, off)
@@ -278,7 +278,7 @@ def _rx(q, base, sxg, out):
         out[a] = s
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def fibre_strain(q, n_el, sx, out):
     """Axial Green-Lagrange strain ``e11`` at every point into ``out (n_el * n_gp,)``."""
     J1 = np.empty(3)
@@ -376,31 +376,31 @@ def _fibre_tangent(q, v, n_el, sx, w, k_mod, b, eta, cq, cv, free_index, ab, off
         scatter_band(ke, free_index, base, 1.0, ab, off)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def kv_force(q, v, n_el, sx, w, eta, out):
     """Kelvin-Voigt fibre force, stress ``eta de11/dt`` (:func:`_fibre_force`), for Python callers."""
     _fibre_force(q, v, n_el, sx, w, 0.0, None, eta, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def kv_jacobian(q, v, n_el, sx, w, eta, cq, cv, free_index, ab, off, ke):
     """:func:`kv_force`'s ``cq K + cv C`` (:func:`_fibre_tangent`), for Python callers."""
     _fibre_tangent(q, v, n_el, sx, w, 0.0, None, eta, cq, cv, free_index, ab, off, ke)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def fibre_force(q, n_el, sx, w, k_mod, b, out):
     """Fibre stress ``k_mod e11 + b[point]`` (:func:`_fibre_force`), for Python callers."""
     _fibre_force(q, q, n_el, sx, w, k_mod, b, 0.0, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def fibre_tangent(q, n_el, sx, w, k_mod, b, cq, free_index, ab, off, ke):
     """:func:`fibre_force`'s ``cq K`` (:func:`_fibre_tangent`), for Python callers."""
     _fibre_tangent(q, q, n_el, sx, w, k_mod, b, 0.0, cq, 0.0, free_index, ab, off, ke)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def band_equilibrate(ab, off, half, s, out):
     """``out = diag(s) A diag(s)`` with ``s = 1 / sqrt(|A_ii|)``, in LAPACK band layout
     (the fill-in rows zeroed). Returns False (``out`` undefined) if a diagonal
@@ -425,7 +425,7 @@ def band_equilibrate(ab, off, half, s, out):
     return True
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def state_extremes(q, v, node_dof):
     """``(finite, max node speed [m/s], max |gradient component| [-])`` of a state
     with ``node_dof`` coordinates per node (position first)."""

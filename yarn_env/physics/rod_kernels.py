@@ -37,7 +37,7 @@ import numpy as np
 from numba import njit
 
 from .cable_point_kernels import _gather3
-from .kernels import CACHE, INNER
+from .kernels import OUTER, INNER
 
 
 @njit(**INNER, inline="always")
@@ -220,19 +220,19 @@ def _frame_matrix(q, n_el, dbase, GJ_l, ct, kp, iL, cq, cv, free_index, ab, off,
         _scatter_local(ke, e, dbase, free_index, 1.0, ab, off)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def frame_force(q, v, n_el, dbase, GJ_l, ct, kp, iL, out):
     """:func:`_frame_force` for Python callers; returns ``(energy [J], power [W])``."""
     return _frame_force(q, v, n_el, dbase, GJ_l, ct, kp, iL, out)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def frame_matrix(q, n_el, dbase, GJ_l, ct, kp, iL, cq, cv, free_index, ab, off, ke):
     """:func:`_frame_matrix` for Python callers."""
     _frame_matrix(q, n_el, dbase, GJ_l, ct, kp, iL, cq, cv, free_index, ab, off, ke)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def twist_angles(q, n_el, dbase, out):
     """The twist ``Theta`` [rad] of every element into ``out (n_el,)``."""
     g = np.empty(18)
@@ -441,7 +441,7 @@ def _damping_pass(q, v, n_el, dbase, sx, sxx, NA, NB, cw, out, free_index, cq, c
     return power
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def damping_force(q, v, n_el, dbase, sx, sxx, NA, NB, cw, out):
     """Add the material-frame bending damping force into ``out (n_dof,)`` [N]."""
     ke = np.zeros((18, 18))
@@ -449,14 +449,14 @@ def damping_force(q, v, n_el, dbase, sx, sxx, NA, NB, cw, out):
                   ke, 0, ke, np.int64(0))
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def damping_matrix(q, v, n_el, dbase, sx, sxx, NA, NB, cw, free_index, cq, cv, ab, off, ke):
     """Add ``cq K + cv C`` of the material-frame bending damping into the band."""
     _damping_pass(q, v, n_el, dbase, sx, sxx, NA, NB, cw, q[:0].copy(), free_index, cq, cv, ab,
                   off, ke, np.int64(1))
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def damping_power(q, v, n_el, dbase, sx, sxx, NA, NB, cw):
     """Dissipated power ``sum etaI w |beta|^2`` [W]."""
     ke = np.zeros((18, 18))

@@ -35,7 +35,7 @@ import math
 import numpy as np
 from numba import njit
 
-from yarn_env.physics.kernels import CACHE, INNER
+from yarn_env.physics.kernels import OUTER, INNER
 
 __all__ = ["CompiledChains", "check_intervals"]
 
@@ -306,7 +306,7 @@ def _check_interval(pieces, groups, ranges, prm, x0, x1, first, clear):
                                         mids, half_len, half, depth)
 
 
-@njit(cache=CACHE, nogil=True)
+@njit(**OUTER, nogil=True)
 def check_intervals(pieces, groups, ranges, prm, frames, stop_at_contact, first, clear):
     """Swept contact over the intervals ``frames[k] -> frames[k + 1]`` in order.
 

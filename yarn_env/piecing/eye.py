@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from yarn_env.physics.kernels import CACHE
+from yarn_env.physics.kernels import OUTER
 from yarn_env.piecing.contact_parts import ContactInputError, _is_number, _polyline
 from yarn_env.piecing.hook import Hook
 
@@ -88,7 +88,7 @@ def _eye_crossing(hook: Hook, pts: np.ndarray, margin: float) -> EyeCrossing | N
                        direction=1 if h[i + 1] > h[i] else -1)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def _crossing(pts, h, centre, limit, point):
     """The first segment ``i`` of ``pts (n, 3)`` [m] whose ends' heights ``h (n,)`` [m]
     lie on different sides of the plane (``h > 0`` and not) and whose intersection
@@ -128,7 +128,7 @@ def point_polyline_distance(c: object, pts: object) -> float:
     return _polyline_distance(c, pts)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def _polyline_distance(c, pts):
     """:func:`point_polyline_distance` of float64 arrays of checked shapes.
 

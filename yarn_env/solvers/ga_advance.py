@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from ..physics.fused import fused_iterate, fused_step_ok
-from ..physics.kernels import CACHE, copy_into, state_extremes
+from ..physics.kernels import OUTER, copy_into, state_extremes
 from .ga_kernel import ga_newton, ga_prepare
 
 # -- cfg: settings ----------------------------------------------------------------
@@ -63,7 +63,7 @@ DONE, PAUSED, NO_CONVERGENCE, BLOW_UP = 0, 1, 2, 3
 RUN, EVERY_STEP, EVERY_ATTEMPT = 0, 1, 2
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def ga_plan(cfg, clk, cnt, v, drive, v_drive):
     """The next step's size [s], or 0 when the target is reached.
 
@@ -112,7 +112,7 @@ def ga_plan(cfg, clk, cnt, v, drive, v_drive):
     return h
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     """One step of size ``h`` from the state ``st`` into ``wk``'s ``qn, vn, x, alg``
     (backward Euler while the step grows after a jump and is below ``start_euler dt``);
@@ -182,7 +182,7 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     return it
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def _blow_up(cfg, qn, vn, node_dof):
     """0 if the state is finite and physical, else the code of :data:`N_BLOW`."""
     finite, vmax, gmax = state_extremes(qn, vn, node_dof)
@@ -195,7 +195,7 @@ def _blow_up(cfg, qn, vn, node_dof):
     return 0
 
 
-@njit(cache=CACHE, nogil=True)
+@njit(**OUTER, nogil=True)
 def ga_advance(cfg, clk, cnt, sysm, lin, wk, st, rec, data, node_dof, stop):
     """Advance ``st`` to ``clk[K_TARGET]``; returns :data:`DONE`, :data:`PAUSED`
     (``stop`` reached or the records full), :data:`NO_CONVERGENCE` (at the smallest

@@ -9,7 +9,7 @@ limit and the convergence tests, with no return to Python in between. The
 rules are documented in :mod:`yarn_env.solvers.generalized_alpha`;
 :func:`ga_prepare` sets up the step's equations and prediction. The step control
 around them is :mod:`yarn_env.solvers.ga_advance`; ``tests/reference_newton.py``
-holds the same rules in Python, and ``tests/test_integrators.py`` checks that
+holds the same rules in Python, and ``tests/solvers/test_integrators.py`` checks that
 both take the same iterations to the same solution.
 """
 from __future__ import annotations
@@ -20,10 +20,10 @@ from numba import njit
 from ..linalg.block_lu import factor, solve
 from ..physics.fused import (fused_iterate, fused_newton_matrix, fused_residual,
                              fused_tolerance)
-from ..physics.kernels import CACHE
+from ..physics.kernels import OUTER
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def _correction(fac, r, dx, cq):
     """``dx = J^-1 r``; returns its size ``cq max |dx|`` [m, -] (inf if not finite)."""
     solve(fac, r, dx)
@@ -38,7 +38,7 @@ def _correction(fac, r, dx, cq):
     return c if c < np.inf else np.inf
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def _set_state(x, free, q, v, q_base, v_base, cq, cv):
     """``q[free] = q_base + cq x``, ``v[free] = v_base + cv x``."""
     for i in range(free.shape[0]):
@@ -47,7 +47,7 @@ def _set_state(x, free, q, v, q_base, v_base, cq, cv):
         v[j] = v_base[i] + cv * x[i]
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def _refresh(x, free, q, v, q_base, v_base, cq, cv, data, mass_ab, ab, kl, ku, free_index, fac,
              ke_all, ke):
     """The Newton matrix at ``x`` and its factorization; False if it is singular."""
@@ -56,12 +56,12 @@ def _refresh(x, free, q, v, q_base, v_base, cq, cv, data, mass_ab, ab, kl, ku, f
     return factor(ab, kl, ku, fac)
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def _converged(corr, prev, tol):
     return corr <= tol or (corr <= 10.0 * tol and corr > 0.5 * prev)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**OUTER, inline="always")
 def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
     """Newton on the step's acceleration ``x (n_free,)`` in place.
 
@@ -177,7 +177,7 @@ def ga_newton(cq, cv, refresh_first, settings, sysm, lin, wk, data):
     return 0
 
 
-@njit(cache=CACHE)
+@njit(**OUTER)
 def ga_prepare(q0, v0, acc, alg, acc_prev, prev_scale, predict_ratio, h, am, af, gamma, beta,
                free, q_base, v_base, x):
     """The equations of a step of size ``h`` [s] from ``(q0, v0, acc, alg)`` and its prediction.
