@@ -22,6 +22,8 @@ class EvalResult:
     ----------
     episodes : int
     success_rate, contact_rate : float in [0, 1]
+        The episodes that hooked the yarn; that ended on a touch of the hook (any part under
+        ``[task] success = "threaded"``, the support arm under ``"rested"``).
     mean_min_clearance_m : float [m], the least clearance to any hook part, averaged
     wall_time_s : float
     per_episode : list of dict (seed, success, contact part, min clearance, steps)
@@ -35,10 +37,13 @@ class EvalResult:
     mean_min_clearance_m: float
     wall_time_s: float
     per_episode: list = field(default_factory=list)
+    #: the episodes in which the yarn touched the hook's support arm [0, 1] (the paper's rule
+    #: forbids it whatever else happens)
+    arm_contact_rate: float = 0.0
 
 
 def make_env(scene: str | None = None, *, agent=None, residual: str | None = None,
-             residual_scale: float | None = None, **kwargs):
+             residual_scale: float | None = None, more_overrides=(), **kwargs):
     """The piecing environment (``gymnasium.make`` with ``kwargs``).
 
     Parameters
@@ -56,6 +61,9 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
         (``config.json["residual"]["translate"]``) is moved to each drawn scene as in training;
         its go / no-go gate (``config.json["gate"]``, ``gate.npz``) stops the gripper where it
         says no go.
+    more_overrides : sequence of str
+        ``section.key=value`` scene overrides applied after the agent's and ``kwargs``' own
+        (``yarn-env evaluate --set``).
     """
     import gymnasium as gym
 
@@ -76,8 +84,8 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
             residual_scale = cfg["residual"]["scale"] if residual_scale is None else residual_scale
             translate = ResidualBase.from_config(cfg["residual"]).translate
             gate = load_gate(agent_folder(agent), cfg)
-    if "overrides" in kwargs:
-        kwargs["overrides"] = tuple(kwargs["overrides"])
+    if "overrides" in kwargs or more_overrides:
+        kwargs["overrides"] = tuple(kwargs.get("overrides") or ()) + tuple(more_overrides)
     env = gym.make("yarn_env/YarnPiecing-v0", scene=scene, **kwargs)
     if residual is not None:
         env = ResidualWrapper(env, residual, DEFAULT_SCALE if residual_scale is None else residual_scale,
@@ -237,6 +245,7 @@ def summarize(rows: list, name: str, scene: str, wall: float) -> EvalResult:
         agent=name, scene=scene, episodes=len(rows),
         success_rate=sum(r["success"] for r in rows) / n,
         contact_rate=sum(r["contact"] is not None for r in rows) / n,
+        arm_contact_rate=sum(r["contact"] == "arm" for r in rows) / n,
         mean_min_clearance_m=float(np.nanmean([r["min_clearance_m"] for r in rows])) if rows else float("nan"),
         wall_time_s=wall, per_episode=rows)
 

@@ -1,7 +1,7 @@
 """One evaluation loop for every agent (anything with ``predict``).
 
     yarn-env evaluate --agent table3|planner|trained|DIR --scene SCENE --episodes N [--json]
-        [--workers W [--ray-address ADDR]]
+        [--set SECTION.KEY=VALUE ...] [--workers W [--ray-address ADDR]]
     (or python -m agents.evaluate, the same options)
 
 ``DIR`` is a folder written by :mod:`yarn_env.training.train` (``model.zip`` and, when
@@ -52,6 +52,10 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
                     "agents.export (policy.npz)")
     ap.add_argument("--scene", default=None, help="scene file or bundled scene name (default: a "
                     "training folder's scene from its config.json, else the bundled paper_piecing)")
+    ap.add_argument("--set", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    dest="overrides",
+                    help="override a scene value (TOML syntax, repeatable; after a training "
+                    "folder's own overrides), e.g. --set model.elements=16")
     ap.add_argument("--episodes", type=int, default=10, help="number of episodes (default 10)")
     ap.add_argument("--seed", type=int, default=0,
                     help="seed of the first episode; episode i uses seed + i (default 0)")
@@ -86,13 +90,18 @@ def run_args(ap: argparse.ArgumentParser, args: argparse.Namespace, name: str = 
     if not 0 <= args.seed <= SEED_MAX - args.episodes + 1:
         ap.error(f"--seed {args.seed}: expected an integer in [0, {SEED_MAX - args.episodes + 1}]")
     from yarn_env.errors import YarnEnvError
+    from yarn_env.scene import parse_override
     try:
+        for text in args.overrides:
+            parse_override(text)      # a malformed --set fails before anything is built
         if args.workers > 1 or args.ray_address is not None:
             from .parallel import AgentSpec, evaluate_parallel
-            res = evaluate_parallel(AgentSpec(args.agent, args.scene), args.episodes, args.seed,
+            res = evaluate_parallel(AgentSpec(args.agent, args.scene, overrides=tuple(args.overrides)),
+                                    args.episodes, args.seed,
                                     args.workers, args.ray_address, progress=not args.json)
         else:
-            env = make_env(args.scene, agent=args.agent)  # a training folder's config.json: its env
+            # a training folder's config.json: its env, then --set
+            env = make_env(args.scene, agent=args.agent, more_overrides=args.overrides)
             agent = load_agent(args.agent, args.scene, env, args.batch)
             res = evaluate(agent, env, args.episodes, args.seed, progress=not args.json, name=args.agent)
     except (YarnEnvError, ValueError) as exc:
@@ -102,7 +111,7 @@ def run_args(ap: argparse.ArgumentParser, args: argparse.Namespace, name: str = 
         print(json.dumps(asdict(res)))
     else:
         print(f"{res.agent} on {res.scene}: {res.episodes} episodes, success {res.success_rate:.0%}, "
-              f"contact {res.contact_rate:.0%}, mean min clearance {1e3 * res.mean_min_clearance_m:.2f} mm, "
+              f"contact {res.contact_rate:.0%} (arm {res.arm_contact_rate:.0%}), mean min clearance {1e3 * res.mean_min_clearance_m:.2f} mm, "
               f"{res.wall_time_s:.1f} s")
     return 0
 

@@ -5,7 +5,7 @@ agent restarted (a planner plans the drawn scene with its own seeded RNG). So
 each worker builds the environment and the agent once (from an
 :class:`AgentSpec`, not from live objects) and plays the episodes it is sent;
 the per-episode records are the same as a serial run's, bit for bit
-(``tests/test_parallel.py``).
+(``tests/runtime/test_parallel.py``).
 
 On a cluster, this checkout (``agents`` is not in the wheel), the scene file
 and a training folder must be readable at the same path on every node (the
@@ -31,12 +31,14 @@ class AgentSpec:
     ``agent``: a schedule name, ``"planner"`` or a training folder;
     ``scene``: a scene file (None: the agent's default); ``planner``: the
     planner's settings (None: :class:`~yarn_env.training.planner.PlannerSettings`
-    defaults).
+    defaults); ``overrides``: ``section.key=value`` scene overrides after the agent's own
+    (``--set``).
     """
 
     agent: str
     scene: str | None = None
     planner: PlannerSettings | None = None
+    overrides: tuple = ()
 
     def absolute(self) -> "AgentSpec":
         """The same spec with the scene file and a training folder made absolute paths."""
@@ -45,14 +47,15 @@ class AgentSpec:
         def fix(p):
             return str(Path(p).resolve()) if p is not None and Path(p).exists() else p
         named = self.agent in SCHEDULES or self.agent == "planner"
-        return AgentSpec(self.agent if named else fix(self.agent), fix(self.scene), self.planner)
+        return AgentSpec(self.agent if named else fix(self.agent), fix(self.scene), self.planner,
+                         tuple(self.overrides))
 
 
 @functools.lru_cache(maxsize=4)
 def build(spec: AgentSpec):
     """``(env, agent)`` for ``spec``; built once per worker process."""
     from .episodes import load_agent, make_env
-    env = make_env(spec.scene, agent=spec.agent)
+    env = make_env(spec.scene, agent=spec.agent, more_overrides=spec.overrides)
     if spec.agent == "planner" and spec.planner is not None:
         from .planner import PlannerAgent
         agent = PlannerAgent(spec.planner)
