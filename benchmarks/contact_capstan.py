@@ -1,6 +1,6 @@
 """The capstan law on the contact model: a table and a figure.
 
-A yarn over a fixed drum (the scene of ``tests/test_contact_physics.py``: the hanging side
+A yarn over a fixed drum (the scene of ``tests/physics/test_contact_physics.py``: the hanging side
 free, the gripper side pulled at 3 cm/s) for wraps of pi/2, pi and 3 pi/2 and friction
 0.1, 0.3, 0.5; the measured ``T_out / T_in`` against the capstan equation with the weight of
 the wrapped arc, at 8 (half a turn only) and 32 elements.

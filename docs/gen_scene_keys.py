@@ -18,7 +18,7 @@ Run from the repository root::
     python docs/gen_scene_keys.py            # rewrite docs/reference/scene_keys.md
     python docs/gen_scene_keys.py --check    # exit 1 if the page is not the code's
 
-``tests/test_docs_reference.py`` runs the check.
+``tests/cli/test_docs_reference.py`` runs the check.
 """
 from __future__ import annotations
 

@@ -4,7 +4,7 @@ the compiled ones.
 :class:`ReferenceGeneralizedAlpha` is :class:`~yarn_env.solvers.GeneralizedAlpha` with
 its compiled advance (:mod:`yarn_env.solvers.ga_advance`, :mod:`yarn_env.solvers.ga_kernel`)
 replaced by the same rules written as a Python loop on the model's term-by-term evaluation
-(``Model.force``, ``Model.newton_matrix``) and LAPACK's band LU. ``tests/test_integrators.py``
+(``Model.force``, ``Model.newton_matrix``) and LAPACK's band LU. ``tests/solvers/test_integrators.py``
 checks that both take the same steps, corrections and factorizations to the same states.
 The rules are documented once, in :mod:`yarn_env.solvers.generalized_alpha`.
 """

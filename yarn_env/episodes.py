@@ -7,7 +7,7 @@ a single env; :func:`play_batch` runs a list of them in a
 :class:`~yarn_env.piecing.vector_env.YarnPiecingVectorEnv`, one vector step advancing
 every env that has an episode, each env taking the next episode of the list when its
 own ends. Each episode starts from its own seeded reset and is played by the same
-env code, so both give the same outcomes, bit for bit (``tests/test_plan.py``).
+env code, so both give the same outcomes, bit for bit (``tests/policies/test_plan.py``).
 """
 from __future__ import annotations
 

@@ -29,7 +29,7 @@ with fewer Gauss points than the bending term is the known remedy. Measured
 on the heavy elastica of Case 1 (``scenes/paper_drop.toml``: ``q L^3 / EI =
 54.5``, clamped horizontally; inextensible elastica tip (0.0742, -0.2920) m),
 tip error [mm] by elements (rows) and axial Gauss points (columns), 2 bending
-points (``tests/test_cable.py::test_membrane_locking_table`` recomputes it)::
+points (``tests/physics/test_cable.py::test_membrane_locking_table`` recomputes it)::
 
     elements |      2       3       4       5
     ---------+--------------------------------
@@ -99,7 +99,7 @@ mesh, so that refining the mesh does not change the law. A smaller ``delta`` mak
 0 / 0 / 4 with 0.25 1/m). Case 1 is planar and does not depend on ``delta``; Case 2
 (``scenes/paper_piecing.toml``) whips, and the objective law changes it by 25 cm
 against the vector form, which had damped the rotation of the bent yarn. The force and its exact tangents are smooth in ``q`` and ``v``
-(``tests/test_cable.py``: objectivity, the power, the vector form in a plane, bending
+(``tests/physics/test_cable.py``: objectivity, the power, the vector form in a plane, bending
 out of straight, finite differences bent and nearly straight).
 """
 from __future__ import annotations
