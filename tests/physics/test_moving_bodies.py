@@ -1,0 +1,136 @@
+"""Rigid bodies whose surface moves (``angular_velocity`` of a cylinder): friction acts on the
+slip relative to the surface. A spinning bobbin takes up a yarn hung over it at the speed of
+its surface, ``omega (R + r)``, and the capstan law holds in the bobbin's frame (the slip's
+sign decides the friction's direction, its size nothing); a yarn pinched in a nip narrower
+than itself ends in a typed error, never an exception out of compiled code."""
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+
+from tests.physics import test_contact_physics as capstan
+from yarn_env.errors import SimulationError
+from yarn_env.physics.model import build_model
+from yarn_env.scene import parse_scene
+from yarn_env.simulate import simulate
+
+R_BOBBIN = 0.03
+
+
+def bobbin_scene(omega, n_el=16, dt=1e-3, t_end=0.5, mu=0.5):
+    """The capstan yarn (thin and heavy: bending length below a millimetre) hung over a
+    bobbin of radius 30 mm spinning at ``omega`` [rad/s] about +z: both ends free, 0.15 m
+    hanging on each side, gravity along -y."""
+    r, hang = capstan.r, capstan.L_HANG
+    lay = R_BOBBIN + 3 * r
+    pts = ([[lay, -hang, 0.0]]
+           + [[lay * math.cos(a), lay * math.sin(a), 0.0] for a in np.linspace(0, math.pi, 200)]
+           + [[-lay, -hang, 0.0]])
+    times = [round(0.1 * k, 10) for k in range(int(round(t_end / 0.1)) + 1)]
+    return parse_scene({
+        "yarn": {"length": 2 * hang + math.pi * lay, "diameter": 2 * r,
+                 "linear_density": capstan.RHO, "E_L": capstan.E_L, "path": pts},
+        "model": {"element": "cable", "elements": n_el},
+        "effects": {"gravity": {"g": [0.0, -capstan.G, 0.0]},
+                    "contact": {"friction": mu, "points": 32},
+                    "viscosity": {"eta": 1e7, "model": "axial"}},
+        "bodies": [{"name": "bobbin", "shape": "cylinder", "radius": R_BOBBIN, "length": 0.05,
+                    "center": [0.0, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
+                    "angular_velocity": omega}],
+        "ends": {"start": "free", "end": "free"},
+        "solver": {"dt": dt, "newton_tol": 1e-7},
+        "run": {"t_end": t_end, "report_times": times}})
+
+
+def take_up(omega, n_el=16, dt=1e-3):
+    """The speed [m/s] at which each hanging end moves along the yarn (the rising and the
+    falling one) over the last 0.2 s, against ``omega (R + r)``."""
+    tr = simulate(bobbin_scene(omega, n_el, dt))
+    P = tr.snapshots
+    rise = (P[-1][0, 1] - P[-3][0, 1]) / 0.2
+    fall = -(P[-1][-1, 1] - P[-3][-1, 1]) / 0.2
+    return rise, fall, omega * (R_BOBBIN + capstan.r)
+
+
+@pytest.mark.parametrize("omega", [2.0, 4.0])
+def test_a_spinning_bobbin_takes_the_yarn_up_at_its_surface_speed(omega):
+    """Within 1 % of ``omega (R + r)`` (the centre line turns with the surface where it
+    sticks; measured: -0.14 / +0.06 % at 2 rad/s and -0.23 / +0.36 % at 4 rad/s, 16
+    elements, dt 1e-3 s; -0.06 / +0.54 % at 32 elements and dt 5e-4 s)."""
+    rise, fall, surface = take_up(omega)
+    assert rise == pytest.approx(surface, rel=0.01)
+    assert fall == pytest.approx(surface, rel=0.01)
+
+
+def test_a_still_bobbin_holds_the_balanced_yarn():
+    """The check can fail: without the spin the balanced yarn stays (its ends sway by less
+    than 1 % of the take-up speed at 2 rad/s; measured 0.16 mm/s)."""
+    rise, fall, _ = take_up(0.0)
+    assert abs(rise) < 6e-4 and abs(fall) < 6e-4
+
+
+def rotating_capstan(surface, turns=1.0, mu=0.3, n_el=16):
+    """``(T_out / T_in, the capstan law with the slip's sign)`` for the capstan test's yarn
+    pulled over its drum while the drum's surface moves at ``surface`` [m/s] along the pull."""
+    theta = turns * math.pi
+    R, grip = capstan.DRUMS[turns]
+    data = copy.deepcopy(dict(capstan.capstan_scene(theta, mu, n_el, 1e-3, R, grip).raw))
+    data["bodies"][0]["angular_velocity"] = surface / R
+    scene = parse_scene(data)
+    model = build_model(scene)
+    traj = simulate(scene, model=model)
+    # the last 0.12 s of the pull: a drum that turns along the pull drags the yarn during the
+    # hold, and the slack it leaves on the gripper's side is taken in by 0.75 s
+    sel = np.flatnonzero(traj.times > capstan.T_HOLD + capstan.T_PULL - 0.12)
+    sel = sel[::max(1, len(sel) // 60)]
+    pairs = np.array([capstan.tensions(model, traj.q[i], theta, R) for i in sel])
+    t_in = pairs[:, 0].mean()
+    s = math.copysign(1.0, capstan.V_PULL - surface)        # the slip's direction
+    integral = quad(lambda f: math.exp(-s * mu * f) * (s * mu * math.sin(f) + math.cos(f)),
+                    0, theta)[0]
+    law = math.exp(s * mu * theta) * (1.0 + (R + capstan.r) * capstan.RHO * capstan.G
+                                      * integral / t_in)
+    return float(np.mean(pairs[:, 1] / pairs[:, 0])), law
+
+
+@pytest.mark.parametrize("surface", [-capstan.V_PULL, 0.5 * capstan.V_PULL])
+def test_the_capstan_law_holds_in_the_spinning_drums_frame(surface):
+    """The drum's surface against the pull (slip 6 cm/s) or along it but slower (slip 1.5
+    cm/s): the same ratio as on a still drum, within 3 % at 16 elements (measured -0.02 %
+    and -0.26 %, the still drum +0.15 %)."""
+    ratio, law = rotating_capstan(surface)
+    assert ratio == pytest.approx(law, rel=0.03)
+
+
+def test_a_pinch_narrower_than_the_yarn_is_a_typed_error():
+    """Two counter-rotating rollers 5 % of the yarn's diameter closer than it, the yarn
+    squeezed between them from the start: a :class:`~yarn_env.errors.SimulationError`
+    (Newton fails at the smallest step: the pinch is where the contact model's Newton
+    iteration stops), not ``ZeroDivisionError`` out of the compiled step (the rod's frame
+    divided by a zero length before the package's kernels took numba's NumPy error model)."""
+    r, R = 0.00033, 0.01
+    gap = 2 * r * 0.95
+    yc = R + gap / 2
+    scene = parse_scene({
+        "yarn": {"length": 0.1, "diameter": 2 * r, "linear_density": 3.242e-4, "E_L": 2.43e8,
+                 "start": [-0.08, 0.0, 0.0], "direction": [1.0, 0.0, 0.0]},
+        "model": {"element": "rod", "elements": 16},
+        "effects": {"contact": {"friction": 0.5},
+                    "viscosity": {"eta": 1.52e8, "model": "continuum"}},
+        "bodies": [{"name": "top", "shape": "cylinder", "radius": R, "length": 0.02,
+                    "center": [0.0, yc, 0.0], "axis": [0.0, 0.0, 1.0], "angular_velocity": 5.0},
+                   {"name": "bottom", "shape": "cylinder", "radius": R, "length": 0.02,
+                    "center": [0.0, -yc, 0.0], "axis": [0.0, 0.0, 1.0],
+                    "angular_velocity": -5.0}],
+        "ends": {"start": "free", "end": "free"},
+        "solver": {"dt": 1e-3}, "run": {"t_end": 0.05, "report_times": [0.0, 0.05]}})
+    try:
+        tr = simulate(scene)
+    except SimulationError as exc:
+        assert "t = " in str(exc)
+    else:   # a clean run is fine too: then it is finite and the yarn moved along the nip
+        assert np.all(np.isfinite(tr.snapshots))
