@@ -220,6 +220,30 @@ def copy_into(dst, src):
 
 
 @njit(**OUTER)
+def prescribed_motion(q0, v0, prescribed, drive, drive_acc, drive_target, t, h, until, q, v):
+    """The gripper-ramp rule, the one definition for every integrator: the prescribed
+    coordinates ``q[prescribed], v[prescribed]`` a time ``h`` [s] after ``t`` [s] from
+    ``q0, v0 (n_dof,)``. They move at their velocity; while a ramp runs (``until`` [s], its
+    end, after ``t``) the drive's coordinates ``drive (3,)`` also accelerate at ``drive_acc
+    (3,)`` [m/s^2], and a step that reaches the ramp's end lands on ``drive_target (3,)``
+    [m/s] exactly. A step must not straddle the end of a ramp. Returns whether a ramp runs
+    (the drive's acceleration then enters the equations through the mass coupling)."""
+    for j in prescribed:
+        q[j] = q0[j] + h * v0[j]
+        v[j] = v0[j]
+    ramping = until > t and drive.shape[0] > 0
+    if ramping:
+        for i in range(drive.shape[0]):
+            j = drive[i]
+            q[j] += 0.5 * h * h * drive_acc[i]
+            v[j] += h * drive_acc[i]
+        if t + h >= until - 1e-12 * max(1.0, abs(until)):
+            for i in range(drive.shape[0]):
+                v[drive[i]] = drive_target[i]
+    return ramping
+
+
+@njit(**OUTER)
 def band_matvec(ab, off, x, out):
     """``out = A x`` for a band matrix ``A`` stored as in LAPACK's ``gbtrf`` layout (kl = ku)."""
     n = x.shape[0]

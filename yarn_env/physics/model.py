@@ -368,22 +368,18 @@ class Model:
             state.drive_target = velocity.copy()
 
     def advance_prescribed(self, state: State, q, v, h: float) -> np.ndarray:
-        """Move the prescribed coordinates of ``q, v`` over a step ``h`` from ``state``.
+        """Move the prescribed coordinates of ``q, v`` over a step ``h`` from ``state``
+        (:func:`~yarn_env.physics.kernels.prescribed_motion`, the rule every integrator uses).
 
         The step must not straddle the end of a ramp. Returns the drive's
         acceleration (3,) [m/s^2] during the step (zeros outside ramps).
         """
-        p = self.prescribed
-        q[p] = state.q[p] + h * state.v[p]
-        v[p] = state.v[p]
-        if state.ramping and self.drive.size:
-            a = state.drive_acc
-            q[self.drive] += 0.5 * h * h * a
-            v[self.drive] += h * a
-            if state.t + h >= state.drive_until - 1e-12 * max(1.0, abs(state.drive_until)):
-                v[self.drive] = state.drive_target
-            return a
-        return np.zeros(3)
+        from .kernels import prescribed_motion
+        ramping = prescribed_motion(state.q, state.v, self.prescribed, self.drive,
+                                    np.asarray(state.drive_acc, dtype=float),
+                                    np.asarray(state.drive_target, dtype=float), state.t, h,
+                                    state.drive_until, q, v)
+        return np.array(state.drive_acc, dtype=float) if ramping else np.zeros(3)
 
 
 def build_terms(scene: Scene, n_el: int, l: float) -> list[ForceTerm]:

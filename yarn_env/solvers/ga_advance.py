@@ -33,7 +33,7 @@ import numpy as np
 from numba import njit
 
 from ..physics.fused import fused_iterate, fused_step_ok
-from ..physics.kernels import OUTER, copy_into, state_extremes
+from ..physics.kernels import OUTER, copy_into, prescribed_motion, state_extremes
 from .ga_kernel import ga_newton, ga_prepare
 
 # -- cfg: settings ----------------------------------------------------------------
@@ -122,22 +122,13 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     q, v, acc, alg, acc_prev, drive_acc, drive_target, v_drive = st
     am, af, g, b = cfg[C_AM], cfg[C_AF], cfg[C_GAMMA], cfg[C_BETA]
     t = clk[K_T]
-    # the prescribed coordinates over the step (Model.advance_prescribed)
+    # the prescribed coordinates over the step (the gripper-ramp rule)
     copy_into(qn, q)
     copy_into(vn, v)
-    for j in prescribed:
-        qn[j] = q[j] + h * v[j]
-    ramping = clk[K_DRIVE_UNTIL] > t and drive.shape[0] > 0
+    ramping = prescribed_motion(q, v, prescribed, drive, drive_acc, drive_target, t, h,
+                                clk[K_DRIVE_UNTIL], qn, vn)
     inertia[:] = 0.0
     if ramping:
-        until = clk[K_DRIVE_UNTIL]
-        for i in range(drive.shape[0]):
-            j = drive[i]
-            qn[j] += 0.5 * h * h * drive_acc[i]
-            vn[j] += h * drive_acc[i]
-        if t + h >= until - 1e-12 * max(1.0, abs(until)):
-            for i in range(drive.shape[0]):
-                vn[drive[i]] = drive_target[i]
         for r in range(M_fd.shape[0]):
             s = 0.0
             for i in range(drive.shape[0]):
@@ -204,7 +195,7 @@ def ga_advance(cfg, clk, cnt, sysm, lin, wk, st, rec, data, node_dof, stop):
 
     Every accepted step appends ``t, q, v`` to ``rec`` while it has room.
     """
-    free, prescribed, drive = sysm[0], sysm[1], sysm[2]
+    drive = sysm[2]
     work, Q, qn, vn, x, alg_new, inertia, stats = wk
     q, v, acc, alg, acc_prev, drive_acc, drive_target, v_drive = st
     rec_t, rec_q, rec_v = rec

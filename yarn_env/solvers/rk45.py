@@ -16,6 +16,7 @@ import numpy as np
 from scipy.integrate import RK45 as _DormandPrince
 
 from ..errors import BlowUpError, SimulationError
+from ..physics.kernels import prescribed_motion
 from .base import Integrator, check_finite
 
 #: the real-axis stability boundary of Dormand-Prince 5(4): stable for h |lambda| up to about 3.3
@@ -134,25 +135,25 @@ class RK45(Integrator):
         f, p = model.free, model.prescribed
         nf = f.size
         t0 = state.t
-        q_p0 = state.q[p].copy()
-        v_p = state.v[p].copy()
         q = state.q.copy()
         v = state.v.copy()
         Q = np.empty(model.n_dof)
         na = state.aux.size
         ramp = state.ramping
-        a_d = state.drive_acc.copy() if ramp else np.zeros(3)
+        a_d = np.array(state.drive_acc, dtype=float) if ramp else np.zeros(3)
+        target = np.array(state.drive_target, dtype=float)
+        until = float(state.drive_until)
         inertia_p = model.M_fd @ a_d if ramp else None
-        vd0 = state.v[model.drive].copy()
-        qd0 = state.q[model.drive].copy()
+        q0, v0 = state.q.copy(), state.v.copy()
+
+        def prescribed(tau, q, v):
+            """The prescribed coordinates ``tau`` [s] into the advance (the gripper-ramp rule)."""
+            prescribed_motion(q0, v0, p, model.drive, a_d, target, t0, tau, until, q, v)
 
         def rhs(t, y):
             q[f] = y[:nf]
             v[f] = y[nf:2 * nf]
-            q[p] = q_p0 + (t - t0) * v_p
-            if ramp:
-                q[model.drive] = qd0 + (t - t0) * vd0 + 0.5 * (t - t0) ** 2 * a_d
-                v[model.drive] = vd0 + (t - t0) * a_d
+            prescribed(t - t0, q, v)
             dy = np.empty_like(y)
             aux = y[2 * nf:]
             if na:
@@ -182,15 +183,10 @@ class RK45(Integrator):
         state.q[f] = y[:nf]
         state.v[f] = y[nf:2 * nf]
         state.aux = y[2 * nf:].copy()
-        state.q[p] = q_p0 + (t_target - t0) * v_p
-        if ramp:
-            dt_ = t_target - t0
-            state.q[model.drive] = qd0 + dt_ * vd0 + 0.5 * dt_**2 * a_d
-            state.v[model.drive] = vd0 + dt_ * a_d
-            if t_target >= state.drive_until - 1e-12:
-                state.v[model.drive] = state.drive_target
-                state.drive_acc = np.zeros(3)
-                state.drive_until = -np.inf
+        prescribed(t_target - t0, state.q, state.v)
+        if ramp and t_target >= until - 1e-12 * max(1.0, abs(until)):
+            state.drive_acc = np.zeros(3)
+            state.drive_until = -np.inf
         state.acc = None
         check_finite(model, state, self.steps)
         if on_step is not None:
