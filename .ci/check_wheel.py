@@ -111,7 +111,7 @@ from pathlib import Path
 import gymnasium as gym
 env = gym.make("yarn_env:yarn_env/YarnPiecing-v0")       # no `import yarn_env` before
 import yarn_env
-from yarn_env.bundled import bundled_scenes, scenes_dir
+from yarn_env.scene.bundled import bundled_scenes, scenes_dir
 obs, info = env.reset(seed=0)
 print(json.dumps({
     "file": yarn_env.__file__, "version": yarn_env.__version__,
@@ -125,7 +125,7 @@ print(json.dumps({
 NO_TORCH_AT_IMPORT = r"""
 import sys
 import yarn_env
-from yarn_env.cli import build_parser
+from yarn_env.tools.cli import build_parser
 parser = build_parser()                         # every sub-command, train and evaluate included
 heavy = sorted(m for m in ("torch", "stable_baselines3") if m in sys.modules)
 sys.exit(f"import yarn_env / the yarn-env parser imported {heavy}" if heavy else 0)
@@ -140,7 +140,7 @@ REPLAY_WITHOUT_AGENTS = r"""
 import sys
 sys.modules["agents"] = None   # any `import agents` now fails
 sys.modules["torch"] = None    # and `import torch`: a shipped agent runs in NumPy
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 sys.exit(main(["replay", "paper_piecing", "--agent", sys.argv[1], "--json"]))
 """
 

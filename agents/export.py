@@ -1,10 +1,10 @@
-"""Export a training run's policy for :mod:`yarn_env.policy` (NumPy, no torch).
+"""Export a training run's policy for :mod:`yarn_env.policies.policy` (NumPy, no torch).
 
     python -m agents.export RUN_DIR --out DIR [--force]
 
 Reads ``RUN_DIR`` (``model.zip`` or ``best_model.zip``, ``vecnormalize.pkl``,
 ``config.json``: :func:`agents.runs.load_trained`) and writes ``DIR/policy.npz`` (the
-layout in :mod:`yarn_env.policy`) and ``DIR/config.json``. ``--out
+layout in :mod:`yarn_env.policies.policy`) and ``DIR/config.json``. ``--out
 yarn_env/agents_data/trained`` makes it the agent that ``--agent trained`` names.
 """
 from __future__ import annotations
@@ -16,9 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from yarn_env.policy import ACTIVATIONS, CONFIG_FILE, POLICY_FILE
+from yarn_env.policies.policy import ACTIVATIONS, CONFIG_FILE, POLICY_FILE
 
-#: torch module class name -> yarn_env.policy activation name
+#: torch module class name -> yarn_env.policies.policy activation name
 _ACTIVATION_NAMES = {"Tanh": "tanh", "ReLU": "relu", "ELU": "elu", "LeakyReLU": "leaky_relu",
                      "SiLU": "silu", "Identity": "identity"}
 
@@ -85,8 +85,8 @@ def policy_arrays(model, vecnormalize=None) -> dict:
 
 def export_run(run_dir, out, force: bool = False) -> Path:
     """Write ``out/policy.npz`` and ``out/config.json`` of the training folder ``run_dir``
-    (and its ``gate.npz``, :mod:`yarn_env.piecing.abort_gate`, where its config names one)."""
-    from yarn_env.piecing.abort_gate import load_gate
+    (and its ``gate.npz``, :mod:`yarn_env.policies.abort_gate`, where its config names one)."""
+    from yarn_env.policies.abort_gate import load_gate
 
     from .runs import load_trained
     out = Path(out)

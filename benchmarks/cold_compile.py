@@ -11,7 +11,7 @@ imports ``yarn_env`` from one of them (``PYTHONPATH=TREE``) and the runs go roun
 in turn (TREE 1, TREE 2, TREE 1, TREE 2, ...), so that a busy machine slows all of them
 alike; without, the installed ``yarn_env``. ``TREE@VAR=VALUE,...`` sets environment
 variables for that tree's runs (``.@YARN_ENV_WARMUP=0``: this checkout without the warm-up
-process of :mod:`yarn_env.warmup`, ``=1``: with it even on a busy machine; its compile time
+process of :mod:`yarn_env.runtime.warmup`, ``=1``: with it even on a busy machine; its compile time
 is not in the CPU column).
 
 Prints, per run, the process's wall time (its start and interpreter included), its CPU
@@ -60,7 +60,7 @@ import gymnasium as gym
 import numpy as np
 import yarn_env
 from yarn_env.scene import load_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 t1 = time.perf_counter()
 simulate(load_scene("paper_drop", ["run.t_end=0.01", "run.report_times=[0.01]"]))
 t2 = time.perf_counter()

@@ -22,11 +22,11 @@ import time
 
 import numpy as np
 
-from yarn_env.bench import format_table
+from yarn_env.tools.bench import format_table
 from yarn_env.piecing.contact import ContactChecker
 from yarn_env.piecing.env import load_hook
 from yarn_env.piecing.frames import substep_frames
-from yarn_env.piecing.schedules import SCHEDULES
+from yarn_env.policies.schedules import SCHEDULES
 from yarn_env.scene import load_scene
 
 CONTROL_DT = 0.01  # s, the environment's default control step

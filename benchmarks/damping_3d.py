@@ -19,7 +19,7 @@ import argparse
 import numpy as np
 
 from yarn_env.scene import load_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 CASE2 = ["run.report_times=[0.0,0.02,0.04,0.06,0.08,0.1,0.12,0.13,0.14,0.16,0.18]"]
 #: the Case 1 polyester yarn (Table 1) whipped with another schedule

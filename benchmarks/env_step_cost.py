@@ -21,7 +21,7 @@ import time
 
 import numpy as np
 
-from yarn_env.bench import format_table
+from yarn_env.tools.bench import format_table
 from yarn_env.physics.model import build_model
 from yarn_env.scene import load_scene
 from yarn_env.solvers import make_integrator

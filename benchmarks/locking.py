@@ -29,7 +29,7 @@ import numpy as np
 from scipy.integrate import solve_bvp
 
 from yarn_env.scene import load_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 from yarn_env.solvers.static import solve_static
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"

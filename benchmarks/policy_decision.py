@@ -1,4 +1,4 @@
-"""The cost of one decision of a trained MLP policy: :mod:`yarn_env.policy` (NumPy) against
+"""The cost of one decision of a trained MLP policy: :mod:`yarn_env.policies.policy` (NumPy) against
 stable-baselines3's ``model.predict`` (torch) on the same weights.
 
 Usage::
@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
     from agents.export import policy_arrays
-    from yarn_env.policy import NumpyPolicy
+    from yarn_env.policies.policy import NumpyPolicy
 
     torch.set_num_threads(1)
     n = args.obs_dim

@@ -23,9 +23,9 @@ import numpy as np
 def replay(demos: dict, n: int, overrides=()) -> dict:
     """The first ``n`` demonstrations replayed: fractions hooked / touched, mean clearance of
     the hooked [m]."""
-    from yarn_env.episodes import play
+    from yarn_env.policies.episodes import play
     from yarn_env.piecing.env import YarnPiecingEnv
-    from yarn_env.piecing.schedule_action import ScheduleAction
+    from yarn_env.policies.schedule_action import ScheduleAction
 
     env = YarnPiecingEnv("piecing_random", observe_hook=True, overrides=tuple(overrides))
     dec = ScheduleAction.for_env(env, decisions=2)

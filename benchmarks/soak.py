@@ -6,11 +6,11 @@ Usage::
 
 Prints a table of resident memory at checkpoints; exit status 1 if any
 observation or reward was non-finite or any exception was raised.
-See :mod:`yarn_env.soak`.
+See :mod:`yarn_env.tools.soak`.
 """
 import sys
 
-from yarn_env.soak import main
+from yarn_env.tools.soak import main
 
 if __name__ == "__main__":
     sys.exit(main())

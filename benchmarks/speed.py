@@ -9,7 +9,7 @@ Writes its table and CSV (and plot) to DIR (default ``bench_out``); see
 """
 import sys
 
-from yarn_env.bench import script_main
+from yarn_env.tools.bench import script_main
 
 if __name__ == "__main__":
     sys.exit(script_main("speed", description=__doc__.split("\n\n")[0]))

@@ -41,7 +41,7 @@ if str(ROOT) not in sys.path:
 from yarn_env import scene as scene_mod  # noqa: E402
 from yarn_env.bodies import hook_spec as hook_mod  # noqa: E402
 from yarn_env.bodies import spec as bodies_mod  # noqa: E402
-from yarn_env.bundled import bundled_scenes, resolve_scene  # noqa: E402
+from yarn_env.scene.bundled import bundled_scenes, resolve_scene  # noqa: E402
 from yarn_env.errors import SceneError  # noqa: E402
 from yarn_env.physics.effects import EFFECTS  # noqa: E402
 from yarn_env.piecing import randomize as random_mod  # noqa: E402
@@ -450,7 +450,7 @@ def sections(base_dir: Path) -> list[tuple[str, Section]]:
 
 
 def _presets():
-    from yarn_env.presets import PRESETS
+    from yarn_env.scene.presets import PRESETS
     return PRESETS
 
 

@@ -51,7 +51,7 @@ def episode_steps(max_episode_time: float, control_dt: float) -> int:
 def default_max_episode_steps() -> int:
     """:func:`episode_steps` of the default scene's ``[env]`` table (40 for the
     bundled ``paper_piecing``: 0.4 s / 0.01 s), read without building the scene."""
-    from .bundled import bundled_scene
+    from .scene.bundled import bundled_scene
 
     with bundled_scene(DEFAULT_SCENE_NAME).open("rb") as fh:
         table = tomllib.load(fh).get("env", {})

@@ -104,7 +104,7 @@ class BlowUpError(SimulationError):
 
 class ValidityError(SimulationError):
     """The state left the range where the yarn model means anything (e.g. a strain
-    far beyond any yarn's breaking strain); see :mod:`yarn_env.validity`.
+    far beyond any yarn's breaking strain); see :mod:`yarn_env.runtime.validity`.
 
     Attributes
     ----------

@@ -1,13 +1,13 @@
 """Interrupted work is kept: Ctrl-C (SIGINT), and SIGTERM during a ``yarn-env`` command.
 
-A long loop of the package (the time loop of :func:`~yarn_env.simulate.simulate`, the
-search of :func:`~yarn_env.planning.cem` and :func:`~yarn_env.planning.plan_schedule`,
+A long loop of the package (the time loop of :func:`~yarn_env.runtime.simulate.simulate`, the
+search of :func:`~yarn_env.policies.planning.cem` and :func:`~yarn_env.policies.planning.plan_schedule`,
 the runs of ``yarn-env bench``) that a ``KeyboardInterrupt`` stops raises
 :class:`Interrupted` instead: still a ``KeyboardInterrupt``, so code that catches that
 goes on working, but carrying what was finished (``partial``: the trajectory so far, the
 best schedule so far, the benchmark rows so far) and one line saying where it stopped
 (``message``). The command line writes that work to its outputs, each marked partial
-(:mod:`yarn_env.cli`), prints one line on stderr and exits with :data:`EXIT_STATUS`.
+(:mod:`yarn_env.tools.cli`), prints one line on stderr and exits with :data:`EXIT_STATUS`.
 
 :func:`sigterm_as_interrupt` turns a SIGTERM (``kill PID``, a batch system's time limit)
 into the same ``KeyboardInterrupt`` for the duration of a command, so both keep the

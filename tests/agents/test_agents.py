@@ -74,8 +74,8 @@ def test_planner_improves_on_its_start():
     """Seed 2 of piecing_random: Table 3 touches the eye; the planner finds a better schedule."""
     env = make_env("scenes/piecing_random.toml")
     env.reset(seed=2)
-    from yarn_env.piecing.schedules import SCHEDULES
-    from yarn_env.planning import Scorer
+    from yarn_env.policies.schedules import SCHEDULES
+    from yarn_env.policies.planning import Scorer
     start = Scorer(env.unwrapped.scene).score(SCHEDULES["table3"])
     planner = PlannerAgent(PlannerSettings(population=6, elites=2, iterations=2, seed=0))
     phases = planner.plan(env)

@@ -1,4 +1,4 @@
-"""Self-imitation and the go / no-go gate (``agents.sil``, ``yarn_env.piecing.abort_gate``):
+"""Self-imitation and the go / no-go gate (``agents.sil``, ``yarn_env.policies.abort_gate``):
 the gate's closed form and its one rule in both playing paths, the fit of the policy to
 kept pairs, and a tiny run that writes and rebuilds every artefact."""
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from yarn_env.errors import YarnEnvError
-from yarn_env.piecing.abort_gate import GATE_FILE, AbortGate, load_gate
+from yarn_env.policies.abort_gate import GATE_FILE, AbortGate, load_gate
 
 SCENE = "scenes/piecing_random.toml"
 OPTS = {"observe_hook": True, "observe_time": True}
@@ -104,8 +104,8 @@ def test_policy_agent_and_the_wrapper_apply_the_same_gate():
     pytest.importorskip("stable_baselines3")
     from agents.episodes import make_env
     from agents.residual import ResidualWrapper, scene_action
-    from yarn_env.piecing.residual_base import ResidualBase
-    from yarn_env.policy import NumpyPolicy, PolicyAgent
+    from yarn_env.policies.residual_base import ResidualBase
+    from yarn_env.policies.policy import NumpyPolicy, PolicyAgent
 
     from tests.recording import Recorder
     translate = scene_action(SCENE, (), OPTS, "table3")
@@ -168,7 +168,7 @@ def test_tiny_self_imitation_run_writes_and_rebuilds_everything(tmp_path):
     from agents.episodes import evaluate, load_agent, make_env
     from agents.export import export_run
     from agents.residual import find_residual
-    from yarn_env.policy import load_policy
+    from yarn_env.policies.policy import load_policy
     run = tmp_path / "sil"
     flags = ["--scene", SCENE, "--residual", "table3", "--residual-scale", "0.1", "--residual-translate",
              "--observe-hook", "--observe-time", "--n-envs", "4", "--steps", "0", "--sil-rounds", "2",
@@ -208,7 +208,7 @@ def test_the_shipped_agent_is_the_gated_residual_and_its_record_meets_the_target
     """The shipped files: a translated residual with its gate, whose held-out record (the
     training run's, ``config.json["gate"]["test"]``) is at most 5 % contact with more hooks than
     the planner's 15 % on seeds 0-99 (docs/agents.md, "The shipped agent")."""
-    from yarn_env.policy import load_policy, shipped_dir
+    from yarn_env.policies.policy import load_policy, shipped_dir
     if not (shipped_dir() / "policy.npz").is_file():
         pytest.skip("no trained agent shipped")
     policy = load_policy("trained")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 from yarn_env.training.config import MODES, TrainConfig
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -147,7 +147,7 @@ def test_python_m_agents_still_runs(module):
 
 def test_import_and_the_parser_do_not_import_torch():
     code = ("import sys, yarn_env, yarn_env.training, yarn_env.training.train, yarn_env.training.evaluate\n"
-            "from yarn_env.cli import build_parser\n"
+            "from yarn_env.tools.cli import build_parser\n"
             "build_parser()\n"
             "print(sorted(m for m in ('torch', 'stable_baselines3') if m in sys.modules))")
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=300)
@@ -206,7 +206,7 @@ def test_train_config_is_frozen_and_picks_the_mode(tmp_path):
 def test_evaluate_takes_scene_overrides_and_reports_arm_contact(capsys):
     """``--set SECTION.KEY=VALUE`` like the other commands (after a training folder's own
     overrides), and ``arm_contact_rate`` beside ``success_rate`` in ``--json``."""
-    from yarn_env.cli import main
+    from yarn_env.tools.cli import main
     from yarn_env.training.episodes import make_env
     assert main(["evaluate", "--agent", "table3", "--scene", "paper_piecing", "--episodes", "1",
                  "--set", "model.elements=4", "--json"]) == 0

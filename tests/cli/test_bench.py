@@ -1,4 +1,4 @@
-"""Smoke and logic tests of the benchmark tools (yarn_env.bench): seconds, not minutes."""
+"""Smoke and logic tests of the benchmark tools (yarn_env.tools.bench): seconds, not minutes."""
 from __future__ import annotations
 
 import csv
@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from yarn_env import bench
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 from yarn_env.physics.model import build_model
 
 from tests.helpers import one_error_line
@@ -146,7 +146,7 @@ def test_the_effects_table_runs_every_variant_and_notes_the_two_section_laws(tmp
     """``yarn-env bench effects --quick`` end to end (Case 1, one repeat each, about 5 s): a
     row per variant, the bundled scene 0 m from itself, dropping an effect moves the yarn,
     and the note gives the distance between the two section laws at nu 0.3."""
-    from yarn_env.bench.effects import CONTINUUM_NU03, EFFECT_VARIANTS, bench_effects
+    from yarn_env.tools.bench.effects import CONTINUUM_NU03, EFFECT_VARIANTS, bench_effects
 
     rows = bench_effects(True, tmp_path)
     assert [r["variant"] for r in rows] == [label for label, _, _ in EFFECT_VARIANTS]

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 DROP = str(ROOT / "scenes" / "paper_drop.toml")
@@ -225,7 +225,7 @@ def test_messages_name_the_flag_the_user_gave(capsys, tmp_path):
     """``plan --start trained`` on another observation layout (every node of 16 elements;
     the default 9 points serve every mesh) says ``--start``, an existing ``--gif`` says
     ``--gif``, and a failed static solve has no time and step."""
-    from yarn_env.policy import shipped_dir
+    from yarn_env.policies.policy import shipped_dir
     if (shipped_dir() / "policy.npz").is_file():
         assert main(["plan", "piecing_random", "--start", "trained", "--set", "model.elements=16",
                      "--set", "env.observation_points=0",

@@ -10,7 +10,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 from yarn_env.envs_registration import ENV_ID, register_envs
 from yarn_env.errors import MissingDependencyError
 from yarn_env.extras import require

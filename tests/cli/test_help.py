@@ -6,7 +6,7 @@ import argparse
 
 import pytest
 
-from yarn_env.cli import build_parser
+from yarn_env.tools.cli import build_parser
 
 
 class _Parsed(Exception):

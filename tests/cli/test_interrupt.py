@@ -22,12 +22,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import yarn_env.bench.accuracy as accuracy
-import yarn_env.bench.effects as effects
-import yarn_env.planning as planning
-from yarn_env.bench import RESUME_FILE, BenchRun, accuracy_jobs
-from yarn_env.bench.core import PARTIAL_COLUMN
-from yarn_env.cli import main
+import yarn_env.tools.bench.accuracy as accuracy
+import yarn_env.tools.bench.effects as effects
+import yarn_env.policies.planning as planning
+from yarn_env.tools.bench import RESUME_FILE, BenchRun, accuracy_jobs
+from yarn_env.tools.bench.core import PARTIAL_COLUMN
+from yarn_env.tools.cli import main
 from yarn_env.interrupt import Interrupted
 from yarn_env.physics.model import build_model
 from yarn_env.solvers.generalized_alpha import GeneralizedAlpha

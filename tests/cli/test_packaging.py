@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 import yarn_env
-from yarn_env.bundled import bundled_scene, bundled_scenes, resolve_scene, scenes_dir
-from yarn_env.cli import main
+from yarn_env.scene.bundled import bundled_scene, bundled_scenes, resolve_scene, scenes_dir
+from yarn_env.tools.cli import main
 from yarn_env.envs_registration import (DEFAULT_SCENE_NAME, ENV_ID, default_max_episode_steps,
                                         episode_steps, register_envs)
 from yarn_env.errors import SceneError
@@ -119,9 +119,9 @@ def test_pyproject_lists_every_package_and_maps_the_scenes():
         if path.is_file() and path.suffix != ".py":
             assert any(path.match(p) for p in patterns), f"{path.name} would not ship"
     assert cfg["dynamic"]["version"] == {"attr": "yarn_env.__version__"}
-    # the shipped trained agent's files (yarn_env.policy.shipped_dir), where there are any
-    from yarn_env.piecing.abort_gate import GATE_FILE
-    from yarn_env.policy import CONFIG_FILE, POLICY_FILE, shipped_dir
+    # the shipped trained agent's files (yarn_env.policies.policy.shipped_dir), where there are any
+    from yarn_env.policies.abort_gate import GATE_FILE
+    from yarn_env.policies.policy import CONFIG_FILE, POLICY_FILE, shipped_dir
     shipped = [f"agents_data/trained/{name}" for name in (POLICY_FILE, CONFIG_FILE, GATE_FILE)]
     assert cfg["package-data"]["yarn_env"] == shipped
     assert shipped_dir() == ROOT / "yarn_env" / "agents_data" / "trained"
@@ -149,7 +149,7 @@ def test_the_library_imports_nothing_from_agents():
 
 def test_replay_agents_work_with_agents_unimportable(monkeypatch):
     monkeypatch.setitem(sys.modules, "agents", None)  # `import agents` raises ImportError
-    from yarn_env.piecing.replay import make_agent
+    from yarn_env.tools.replay import make_agent
     env = SimpleNamespace(control_dt=0.01, v_max=5.0,
                           scene=SimpleNamespace(gripper=SimpleNamespace(schedule=[])))
     agent = make_agent("table3", env)
@@ -159,10 +159,10 @@ def test_replay_agents_work_with_agents_unimportable(monkeypatch):
 def test_agents_schedules_re_exports_the_library_schedules():
     import agents
     import agents.schedules
-    import yarn_env.piecing.schedules
+    import yarn_env.policies.schedules
     for name in ("SCHEDULES", "ScheduleAgent", "get_agent"):
-        assert getattr(agents.schedules, name) is getattr(yarn_env.piecing.schedules, name)
-        assert getattr(agents, name) is getattr(yarn_env.piecing.schedules, name)
+        assert getattr(agents.schedules, name) is getattr(yarn_env.policies.schedules, name)
+        assert getattr(agents, name) is getattr(yarn_env.policies.schedules, name)
 
 
 # --------------------------------------------------------------------------
@@ -217,7 +217,7 @@ def test_the_docs_name_every_bundled_scene():
     """The "Bundled:" paragraph of docs/usage.md and its example error list the scenes of
     the scenes folder, all of them and no other."""
     import re
-    from yarn_env.bundled import bundled_scenes
+    from yarn_env.scene.bundled import bundled_scenes
     text = (Path(__file__).resolve().parents[2] / "docs" / "usage.md").read_text()
     para = text[text.index("Bundled ("):text.index("They live in `scenes/`")]
     named = set(re.findall(r"`([a-z_0-9]+)`", para)) - {"yarn_env"}

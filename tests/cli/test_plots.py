@@ -1,4 +1,4 @@
-"""Figures of yarn shapes (yarn_env.plots) on short, cheap versions of the paper scenes."""
+"""Figures of yarn shapes (yarn_env.tools.plots) on short, cheap versions of the paper scenes."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,9 +6,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 from yarn_env.errors import YarnEnvError
-from yarn_env.plots import motion_kind, plot_scene, plot_viscosity_comparison
+from yarn_env.tools.plots import motion_kind, plot_scene, plot_viscosity_comparison
 from yarn_env.scene import load_scene
 
 from tests.helpers import CHEAP, one_error_line
@@ -86,7 +86,7 @@ def test_plot_scene_draws_the_hook_in_both_kinds(tmp_path):
 
 
 def test_cli_plot(tmp_path, capsys):
-    from yarn_env.cli import main
+    from yarn_env.tools.cli import main
     out = tmp_path / "cli.png"
     args = ["plot", str(DROP), "--out", str(out)]
     for s in CHEAP_DROP:

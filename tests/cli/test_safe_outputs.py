@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 from yarn_env.errors import YarnEnvError
 from yarn_env.safe_write import atomic_path, file_id, folder_lock, temp_path
 
@@ -152,7 +152,7 @@ def test_a_locked_folder_refuses_a_second_run_and_is_free_afterwards(tmp_path):
 
 def _competing_simulate(monkeypatch, target: Path, content: bytes):
     """``simulate`` as usual, except that another run writes ``target`` while it runs."""
-    sim = importlib.import_module("yarn_env.simulate")
+    sim = importlib.import_module("yarn_env.runtime.simulate")
     real = sim.simulate
 
     def simulate(*args, **kwargs):
@@ -187,7 +187,7 @@ def test_simulate_force_replaces_the_old_file_but_not_a_newer_one(capsys, tmp_pa
 def test_replay_gif_goes_through_a_temporary_file(capsys, tmp_path, monkeypatch):
     """The GIF writer gets a temporary name beside ``--gif``; a GIF another run wrote
     meanwhile stays."""
-    rp = importlib.import_module("yarn_env.piecing.replay")
+    rp = importlib.import_module("yarn_env.tools.replay")
     gif = tmp_path / "roll.gif"
     given = []
 
@@ -214,7 +214,7 @@ def test_replay_gif_goes_through_a_temporary_file(capsys, tmp_path, monkeypatch)
 
 
 def test_plot_out_written_meanwhile_by_another_run_is_kept(capsys, tmp_path, monkeypatch):
-    plots = importlib.import_module("yarn_env.plots")
+    plots = importlib.import_module("yarn_env.tools.plots")
     out = tmp_path / "shapes.png"
     real = plots.run_shapes
 
@@ -229,7 +229,7 @@ def test_plot_out_written_meanwhile_by_another_run_is_kept(capsys, tmp_path, mon
 
 
 def test_bench_files_a_rerun_replaces_and_those_another_run_wrote(tmp_path):
-    from yarn_env.bench.core import Report, output_ids, write_csv
+    from yarn_env.tools.bench.core import Report, output_ids, write_csv
     csv_path, txt = tmp_path / "speed.csv", tmp_path / "speed.txt"
     csv_path.write_text("an earlier run's table\n")
     seen = output_ids([csv_path, txt])
@@ -244,7 +244,7 @@ def test_bench_files_a_rerun_replaces_and_those_another_run_wrote(tmp_path):
 
 
 def test_a_second_bench_into_a_folder_in_use_is_refused_before_any_work(capsys, tmp_path, monkeypatch):
-    bench = importlib.import_module("yarn_env.bench")
+    bench = importlib.import_module("yarn_env.tools.bench")
     monkeypatch.setattr(bench, "bench_effects", lambda quick, out: pytest.fail("the benchmark ran"))
     with folder_lock(tmp_path):
         assert main(["bench", "effects", "--quick", "--out", str(tmp_path)]) == 2

@@ -9,11 +9,11 @@ hooking at every mesh with the eye clearance moving by less than 0.3 mm).
 import numpy as np
 import pytest
 
-from yarn_env.bench import variant
+from yarn_env.tools.bench import variant
 from yarn_env.physics.model import build_model
-from yarn_env.piecing.replay import replay
+from yarn_env.tools.replay import replay
 from yarn_env.scene import load_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 from yarn_env.solvers.static import solve_static
 
 from .test_cable import CASE1, CASE2, elastica_tip

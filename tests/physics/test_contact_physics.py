@@ -26,7 +26,7 @@ from scipy.integrate import quad
 from yarn_env.physics.model import build_model
 from yarn_env.physics.terms.contact import contact_term
 from yarn_env.scene import parse_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 # the capstan yarn: thin against the drums (bending length sqrt(EI / T) <= 1.3 mm against
 # R = 10 and 30 mm) and heavy (tensions of 0.15-1.5 N)

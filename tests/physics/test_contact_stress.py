@@ -17,7 +17,7 @@ import trimesh
 from yarn_env.errors import SimulationError
 from yarn_env.physics.model import build_model
 from yarn_env.scene import parse_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 R_YARN = 0.00033
 YARN = {"diameter": 2 * R_YARN, "linear_density": 3.242e-4, "E_L": 2.43e8}

@@ -16,7 +16,7 @@ from tests.physics import test_contact_physics as capstan
 from yarn_env.errors import SimulationError
 from yarn_env.physics.model import build_model
 from yarn_env.scene import parse_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 R_BOBBIN = 0.03
 

@@ -26,7 +26,7 @@ from yarn_env.physics.kernels import _scatter_elements
 from yarn_env.physics.model import build_model, section_frame
 from yarn_env.physics.terms.base import ForceTerm
 from yarn_env.scene_fields import _check_keys, _float, _vec3
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 
 class FoundationData(NamedTuple):

@@ -11,7 +11,7 @@ from yarn_env.physics import budget
 from yarn_env.physics.model import build_model
 from yarn_env.physics.terms.rod import RodBendingDampingTerm, RodFrameTerm
 from yarn_env.scene import load_scene, parse_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 from yarn_env.solvers import make_integrator
 
 COTTON = {"length": 0.32, "diameter": 0.00066, "linear_density": 3.242e-4, "E_L": 2.43e8}
@@ -275,7 +275,7 @@ def test_bending_rate_must_belong_to_the_element(element, bending):
 
 
 def test_simulate_json_snapshots_carry_energy_and_momentum(capsys):
-    from yarn_env.cli import main
+    from yarn_env.tools.cli import main
     assert main(["simulate", "scenes/paper_piecing.toml", "--set", 'model.element="rod"',
                  "--json"]) == 0
     import json

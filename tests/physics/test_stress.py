@@ -1,7 +1,7 @@
 """Hard cases for the model, each short enough for CI (marker ``stress``), and
 blow-ups as typed errors.
 
-Every case runs a scene through :func:`yarn_env.simulate.simulate` and checks:
+Every case runs a scene through :func:`yarn_env.runtime.simulate.simulate` and checks:
 
 * the run completes and every recorded coordinate and velocity is finite;
 * the yarn's length ``model.arc_length(q)`` stays within a tolerance of ``L`` at
@@ -41,7 +41,7 @@ import numpy as np
 import pytest
 
 from yarn_env.physics.model import State, build_model
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 from yarn_env.solvers.static import solve_static
 
 from tests.conftest import POLYESTER, make_scene

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from yarn_env.physics.model import build_model
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 from tests.conftest import make_scene
 

@@ -1,4 +1,4 @@
-"""The thread pool of the vector env (yarn_env.piecing.advance_pool): results in job
+"""The thread pool of the vector env (yarn_env.runtime.advance_pool): results in job
 order, serial jobs on the calling thread, failures raised after every job ran."""
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import threading
 import numpy as np
 import pytest
 
-from yarn_env.piecing.advance_pool import AdvancePool, check_threads, default_threads
+from yarn_env.runtime.advance_pool import AdvancePool, check_threads, default_threads
 from yarn_env.piecing.contact_kernels import check_intervals
 from yarn_env.solvers.ga_advance import ga_advance
 

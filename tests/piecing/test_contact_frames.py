@@ -19,7 +19,7 @@ from yarn_env.piecing.contact import ContactChecker, ContactInputError
 from yarn_env.piecing.env import load_hook
 from yarn_env.piecing.frames import substep_frames
 from yarn_env.piecing.hook import HookSpec, build_hook
-from yarn_env.piecing.schedules import SCHEDULES
+from yarn_env.policies.schedules import SCHEDULES
 from yarn_env.piecing.task import PiecingTask
 from yarn_env.scene import load_scene
 

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from agents import get_agent
-from yarn_env.piecing.schedules import ScheduleAgent
-from yarn_env.cli import main
+from yarn_env.policies.schedules import ScheduleAgent
+from yarn_env.tools.cli import main
 from yarn_env.piecing import render
 from yarn_env.piecing.env import YarnPiecingEnv
 from yarn_env.piecing.hook import HookSpec, build_hook
@@ -292,7 +292,7 @@ def test_a_gif_slowdown_beyond_the_format_fails_before_the_episode(tmp_path, cap
     """``--gif-slowdown 1e5``: a 10 ms step would show 1000 s, past the GIF's 655.35 s (a
     16-bit count of 1/100 s). A clean error naming the flag and the largest value, before
     the episode runs, and no file."""
-    import yarn_env.piecing.replay as rp
+    import yarn_env.tools.replay as rp
     with pytest.raises(ValueError, match=r"slowdown = 100000.0: expected at most 65535"):
         gif_timing(0.01, 1e5)
     assert gif_timing(0.01, 65535)[1] == 655350

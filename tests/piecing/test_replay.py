@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 
 from agents import SCHEDULES
-from yarn_env.cli import main
-from yarn_env.piecing.replay import replay
+from yarn_env.tools.cli import main
+from yarn_env.tools.replay import replay
 
 from tests.helpers import one_error_line
 
@@ -53,7 +53,7 @@ def test_late_schedule_misses_the_eye():
 
 
 def test_cli_exit_code_on_failure(monkeypatch, capsys):
-    import yarn_env.piecing.replay as rp
+    import yarn_env.tools.replay as rp
     fake = {"success": False, "contact": {"part": "arm", "t": 0.19}}
     monkeypatch.setattr(rp, "replay", lambda *a, **k: fake)
     assert main(["replay", str(LATE), "--agent", "table3_late", "--json"]) == 1

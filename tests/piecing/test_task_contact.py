@@ -8,7 +8,7 @@ import pytest
 from yarn_env.errors import SceneError
 from yarn_env.piecing.env import YarnPiecingEnv
 from yarn_env.piecing.env_settings import TaskSettings
-from yarn_env.piecing.schedules import get_agent
+from yarn_env.policies.schedules import get_agent
 from yarn_env.scene import load_scene
 
 CONTACT = ['effects.contact={friction=0.3}']

@@ -1,4 +1,4 @@
-"""``yarn-env plan`` and :mod:`yarn_env.planning`: the search on a closed-form score, the
+"""``yarn-env plan`` and :mod:`yarn_env.policies.planning`: the search on a closed-form score, the
 search space, the printed ``[gripper]`` block replayed through ``yarn-env replay --agent
 scene``, the robust score's draws, and the errors."""
 from __future__ import annotations
@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from yarn_env.cli import main
-from yarn_env.piecing.schedules import SCHEDULES, ScheduleAgent
-from yarn_env.planning import (ROBUST_WEIGHT, CEMSettings, Outcome, PlanSettingError, SearchSpace, cem,
+from yarn_env.tools.cli import main
+from yarn_env.policies.schedules import SCHEDULES, ScheduleAgent
+from yarn_env.policies.planning import (ROBUST_WEIGHT, CEMSettings, Outcome, PlanSettingError, SearchSpace, cem,
                                phases_from_actions, robust_score, schedule_toml)
 from yarn_env.scene import load_scene, parse_scene
 
@@ -178,7 +178,7 @@ def test_batch_scoring_gives_the_outcomes_of_one_env(scene, seeds):
     """Scorer(batch=3) plays the episodes in a vector env of 3 (the episodes of a
     schedule on different envs, an env playing several in turn): the outcomes and
     scores are those of one env playing them one after the other."""
-    from yarn_env.planning import Scorer
+    from yarn_env.policies.planning import Scorer
 
     space = SearchSpace(SCHEDULES["table3"], 0.01, 5.0, max_phase_steps=30, velocity_decimals=3)
     rng = np.random.default_rng(2)
@@ -210,7 +210,7 @@ def test_a_given_list_of_phases_starts_the_search():
     """The hook for a policy's rollout: phases in, and with 0 iterations the plan is them,
     scored like any schedule (Table 3 as 18 one-step phases hooks the bundled scene as
     Table 3 does: the same actions)."""
-    from yarn_env.planning import plan_schedule
+    from yarn_env.policies.planning import plan_schedule
     actions = np.array([ScheduleAgent(SCHEDULES["table3"]).action_at(k) for k in range(18)])
     phases = phases_from_actions(actions, 0.01, 5.0)
     assert len(phases) == 3          # equal actions merge back into Table 3's three phases
@@ -224,9 +224,9 @@ def test_the_trained_start_is_the_shipped_agents_rollout(capsys):
     phases; played as a schedule they give its episode (the same clearances to float32
     round-off of the actions), and ``--iterations 0`` prints them."""
     from yarn_env.piecing.randomize import nominal_scene
-    from yarn_env.piecing.replay import shipped_rollout
-    from yarn_env.planning import plan_schedule, start_phases
-    from yarn_env.policy import shipped_dir
+    from yarn_env.tools.replay import shipped_rollout
+    from yarn_env.policies.planning import plan_schedule, start_phases
+    from yarn_env.policies.policy import shipped_dir
     if not (shipped_dir() / "policy.npz").is_file():
         pytest.skip("no trained agent shipped")
     scene = load_scene("piecing_random")
@@ -246,7 +246,7 @@ def test_the_trained_start_is_the_shipped_agents_rollout(capsys):
 def test_batch_beyond_the_episodes_played_at_once_is_capped(capsys, monkeypatch):
     """``--batch 1000`` with a population of 3 builds no vector env of more than the
     episodes a scorer plays at once (3, and 2 x 2 check draws), and says so."""
-    import yarn_env.planning as planning
+    import yarn_env.policies.planning as planning
     sizes = []
     real = planning.Scorer.__init__
 

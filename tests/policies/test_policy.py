@@ -1,4 +1,4 @@
-"""The NumPy policy of :mod:`yarn_env.policy` against stable-baselines3's own
+"""The NumPy policy of :mod:`yarn_env.policies.policy` against stable-baselines3's own
 ``predict(normalized obs, deterministic=True)``, the exporter, the shipped-agent lookup."""
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize  # noqa: 
 
 from agents.export import export_run, policy_arrays  # noqa: E402
 from yarn_env.errors import YarnEnvError  # noqa: E402
-from yarn_env.policy import NumpyPolicy, PolicyAgent, load_policy, shipped_dir  # noqa: E402
+from yarn_env.policies.policy import NumpyPolicy, PolicyAgent, load_policy, shipped_dir  # noqa: E402
 
 OBS_DIM = 7
 
@@ -108,7 +108,7 @@ def test_residual_policy_agent_adds_the_schedule():
 @pytest.mark.skipif((shipped_dir() / "policy.npz").is_file(), reason="a trained agent is shipped")
 def test_no_shipped_agent_is_a_clear_error(capsys):
     from agents.evaluate import main as evaluate_main
-    from yarn_env.cli import main
+    from yarn_env.tools.cli import main
     with pytest.raises(YarnEnvError, match="no shipped trained agent in this installation"):
         load_policy("trained")
     assert main(["replay", "paper_piecing", "--agent", "trained"]) == 2

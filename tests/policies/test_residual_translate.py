@@ -12,10 +12,10 @@ pytest.importorskip("stable_baselines3")
 from agents.episodes import evaluate, load_agent, make_env  # noqa: E402
 from agents.residual import ResidualWrapper, find_residual, scene_action  # noqa: E402
 from yarn_env.errors import SceneError  # noqa: E402
-from yarn_env.piecing.residual_base import ResidualBase  # noqa: E402
-from yarn_env.piecing.schedule_action import ScheduleAction  # noqa: E402
-from yarn_env.piecing.schedules import SCHEDULES  # noqa: E402
-from yarn_env.policy import NumpyPolicy, PolicyAgent  # noqa: E402
+from yarn_env.policies.residual_base import ResidualBase  # noqa: E402
+from yarn_env.policies.schedule_action import ScheduleAction  # noqa: E402
+from yarn_env.policies.schedules import SCHEDULES  # noqa: E402
+from yarn_env.policies.policy import NumpyPolicy, PolicyAgent  # noqa: E402
 
 from tests.recording import Recorder, ZeroPolicy  # noqa: E402
 
@@ -55,7 +55,7 @@ def test_zero_policy_plays_the_translated_schedule_exactly(translate):
         assert len(inner.actions) == res.per_episode[0]["steps"]
         for k, a in enumerate(inner.actions):
             assert a.tobytes() == want.action_at(k).astype(np.float64).tobytes(), k
-        # the closed form of the translation (module yarn_env.piecing.schedule_action)
+        # the closed form of the translation (module yarn_env.policies.schedule_action)
         e = np.asarray(u.scene.raw["hook"]["position"]) - np.asarray(translate.eye_ref)
         s = np.asarray(u.scene.yarn.start)
         v0 = np.asarray(SCHEDULES["table3"][0][0]) + (e - s) / 0.08

@@ -13,9 +13,9 @@ pytest.importorskip("stable_baselines3")
 
 import yarn_env  # noqa: E402,F401
 from yarn_env.errors import SceneError  # noqa: E402
-from yarn_env.piecing.schedule_action import ScheduleAction  # noqa: E402
-from yarn_env.piecing.schedules import SCHEDULES  # noqa: E402
-from yarn_env.policy import PolicyAgent  # noqa: E402
+from yarn_env.policies.schedule_action import ScheduleAction  # noqa: E402
+from yarn_env.policies.schedules import SCHEDULES  # noqa: E402
+from yarn_env.policies.policy import PolicyAgent  # noqa: E402
 
 
 class _TwoStage:
@@ -139,7 +139,7 @@ def test_demos_clone_export_and_evaluate(tmp_path):
         assert (run / name).is_file()
     torch_agent = load_trained(run)
     exported = export_run(run, tmp_path / "exp")
-    from yarn_env.policy import load_policy
+    from yarn_env.policies.policy import load_policy
     numpy_policy = load_policy(exported.parent)
     for obs in (data["obs_first"], data["obs_second"]):
         a_torch, _ = torch_agent.predict(obs, deterministic=True)

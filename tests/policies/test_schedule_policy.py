@@ -15,9 +15,9 @@ import gymnasium as gym  # noqa: E402
 
 import yarn_env  # noqa: E402,F401
 from yarn_env.errors import SceneError  # noqa: E402
-from yarn_env.piecing.schedule_action import ScheduleAction  # noqa: E402
-from yarn_env.piecing.schedules import SCHEDULES, ScheduleAgent  # noqa: E402
-from yarn_env.policy import PolicyAgent, shipped_dir  # noqa: E402
+from yarn_env.policies.schedule_action import ScheduleAction  # noqa: E402
+from yarn_env.policies.schedules import SCHEDULES, ScheduleAgent  # noqa: E402
+from yarn_env.policies.policy import PolicyAgent, shipped_dir  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 EYE = (0.2845, 0.0171, 0.0870)  # scenes/paper_piecing.toml [hook] position

@@ -7,10 +7,10 @@ import time
 
 from numba import njit
 
-from yarn_env.cli import main
-from yarn_env.compile_clock import CompileClock
+from yarn_env.tools.cli import main
+from yarn_env.runtime.compile_clock import CompileClock
 from yarn_env.scene import load_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 
 def test_the_clock_counts_a_compilation_once_and_a_compiled_call_not_at_all():

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from yarn_env import bench
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 from yarn_env.errors import UsageError
 from yarn_env.parallel import check_workers, parallel_map
 
@@ -160,7 +160,7 @@ def test_accuracy_chains_keep_each_cost_key_in_order():
 
 
 def test_bench_workers_apply_to_accuracy_only(capsys):
-    from yarn_env.cli import main
+    from yarn_env.tools.cli import main
     assert main(["bench", "speed", "--workers", "2"]) == 2
     assert "only 'bench accuracy' runs on several workers" in capsys.readouterr().err
 

@@ -1,4 +1,4 @@
-"""The run loop (:mod:`yarn_env.simulate`): the gripper ramp rule, also for the first phase,
+"""The run loop (:mod:`yarn_env.runtime.simulate`): the gripper ramp rule, also for the first phase,
 and each command given at its time."""
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def _gripper_displacement(overrides):
 
     from yarn_env.physics.model import build_model
     from yarn_env.scene import load_scene
-    from yarn_env.simulate import simulate
+    from yarn_env.runtime.simulate import simulate
     scene = load_scene(PIECING, overrides)
     model = build_model(scene)
     traj = simulate(scene, model=model, record=True)
@@ -62,7 +62,7 @@ def test_run_commands_gives_each_command_at_its_time():
 
     from yarn_env.physics.model import build_model
     from yarn_env.scene import load_scene
-    from yarn_env.simulate import run_commands
+    from yarn_env.runtime.simulate import run_commands
     from yarn_env.solvers import make_integrator
     scene = load_scene(PIECING)
     model, integ = build_model(scene), make_integrator(scene.solver)

@@ -1,17 +1,17 @@
-"""Where the model stops being valid (:mod:`yarn_env.validity`): a typed error beyond the
+"""Where the model stops being valid (:mod:`yarn_env.runtime.validity`): a typed error beyond the
 limit, a warning in the JSON and in the environment's info near it, none for the paper's
 scene."""
 from __future__ import annotations
 
 import pytest
 
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 
 from tests.helpers import DROP, PIECING, one_error_line
 
 
 # ----------------------------------------------------------------------------
-# where the model stops being valid (yarn_env.validity)
+# where the model stops being valid (yarn_env.runtime.validity)
 # ----------------------------------------------------------------------------
 
 PULL = ["--set", 'ends.start="pinned"', "--set", "gripper.schedule=[{velocity=[50,0,0],duration=0.01}]"]
@@ -22,7 +22,7 @@ WHIP = BEAM + ["--set", "gripper.schedule=[{velocity=[0,50,0],duration=0.01},{ve
 
 def test_a_pull_to_twice_the_length_is_a_typed_error(capsys):
     """A pinned far end pulled at 50 m/s for 10 ms: 0.5 m on a 0.32 m yarn."""
-    from yarn_env.validity import STRAIN_LIMIT
+    from yarn_env.runtime.validity import STRAIN_LIMIT
     assert main(["simulate", PIECING] + PULL) == 2
     line = one_error_line(capsys)
     assert line.startswith("outside the yarn model's validity: axial strain")
@@ -43,7 +43,7 @@ def test_an_unresolved_whip_is_reported_in_the_json(capsys):
 def test_the_paper_scene_is_within_the_bounds(capsys, element):
     import json
 
-    from yarn_env.validity import STRAIN_WARN, TURN_WARN
+    from yarn_env.runtime.validity import STRAIN_WARN, TURN_WARN
     assert main(["simulate", PIECING, "--json", "--set", f'model.element="{element}"']) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["warnings"] == []
@@ -83,7 +83,7 @@ def test_the_out_of_plane_case_is_stopped_as_outside_the_model():
     model's validity."""
     from yarn_env.errors import ValidityError
     from yarn_env.scene import load_scene
-    from yarn_env.simulate import simulate
+    from yarn_env.runtime.simulate import simulate
     scene = load_scene(DROP, ['model.element="beam"', "yarn.E_L=1e4", "effects.gravity.g=[0,0,-1000]",
                               "effects.viscosity.eta=0", "run.t_end=0.05", "run.report_times=[0.05]"])
     with pytest.raises(ValidityError) as info:

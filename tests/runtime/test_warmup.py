@@ -1,4 +1,4 @@
-"""The numba warm-up (:mod:`yarn_env.warmup`): it compiles its kernels for exactly the argument
+"""The numba warm-up (:mod:`yarn_env.runtime.warmup`): it compiles its kernels for exactly the argument
 types that a run passes them (else the run would compile them again and the warm-up would
 gain nothing), and it starts no process where it is off or the cache is warm."""
 from __future__ import annotations
@@ -12,7 +12,7 @@ import pytest
 import yarn_env  # noqa: F401  (registers the environment)
 from yarn_env import warmup
 from yarn_env.scene import load_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 
 def test_a_run_compiles_no_other_signature_of_the_warmed_kernels():

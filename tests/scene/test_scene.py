@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from yarn_env.errors import SceneError, SimulationError
 from yarn_env.scene import apply_overrides, load_scene, parse_override, parse_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 from tests.conftest import POLYESTER
 from tests.helpers import DROP

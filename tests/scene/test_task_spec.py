@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 
 from yarn_env.bodies.hook_spec import HookSpec
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 from yarn_env.errors import SceneError
 from yarn_env.scene import load_scene
-from yarn_env.task_spec import EnvSettings, Range, RewardWeights, TaskSettings
+from yarn_env.scene.task_spec import EnvSettings, Range, RewardWeights, TaskSettings
 
 from tests.helpers import CHEAP, PIECING, one_error_line
 

@@ -116,7 +116,7 @@ def test_newton_matrix_of_a_whipping_yarn():
     from yarn_env.solvers import GeneralizedAlpha
     from yarn_env.physics.model import build_model
     from yarn_env.scene import load_scene
-    from yarn_env.simulate import drive_to
+    from yarn_env.runtime.simulate import drive_to
     sc = load_scene("scenes/paper_piecing.toml", ["solver.dt=2e-3"])
     m = build_model(sc)
     integ = GeneralizedAlpha(dt=2e-3, rho_inf=0.5)
@@ -147,7 +147,7 @@ def test_nonzeros_matvec_is_the_band_matvec_bit_for_bit():
     from yarn_env.physics.kernels import band_matvec, csr_matvec
     from yarn_env.physics.model import build_model
     from yarn_env.scene import load_scene
-    from yarn_env.bundled import bundled_scene
+    from yarn_env.scene.bundled import bundled_scene
 
     mass = build_model(load_scene(bundled_scene("paper_piecing"))).mass
     indptr, indices, values = csr = mass.nonzeros()

@@ -11,7 +11,7 @@ import pytest
 from yarn_env.solvers import make_integrator
 from yarn_env.physics.model import build_model
 from yarn_env.scene import load_scene
-from yarn_env.simulate import simulate
+from yarn_env.runtime.simulate import simulate
 
 from tests.conftest import make_scene
 

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 from scipy.linalg import eigh
 
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 from yarn_env.errors import BlowUpError
 from yarn_env.solvers import RK45, GeneralizedAlpha
 from yarn_env.physics.model import build_model
@@ -118,7 +118,7 @@ def test_gripper_motion_met_to_round_off():
                     gripper={"schedule": [{"velocity": [0.5, 0.2, -0.1], "duration": 0.05},
                                           {"velocity": [-1.0, 0.0, 0.3], "duration": 0.03}]},
                     run={"t_end": 0.1, "report_times": [0.05, 0.08, 0.1]})
-    from yarn_env.simulate import simulate
+    from yarn_env.runtime.simulate import simulate
     tr = simulate(sc)
     p0 = np.array([0.32, 0.0, 0.0])
     expect = [p0 + 0.05 * np.array([0.5, 0.2, -0.1])]
@@ -151,7 +151,7 @@ def test_accepted_newton_iterates_pass_a_fresh_check():
     along the iteration): every accepted iterate is within 10 newton_tol of the step's
     solution by a fresh Newton correction, and no step is rejected."""
     from yarn_env.scene import load_scene
-    from yarn_env.simulate import simulate
+    from yarn_env.runtime.simulate import simulate
     sc = load_scene("scenes/paper_drop.toml", ['effects.viscosity.model="axial"', "run.t_end=0.08",
                                                "run.report_times=[0.08]"])
     s = sc.solver
@@ -186,7 +186,7 @@ def _assert_compiled_equals_reference(scene, overrides):
     """The compiled step and tests/reference_newton.py over 0.1 s of ``scene``: the same
     accepted and rejected steps, corrections and factorizations within 2, states within 1e-8."""
     from yarn_env.scene import load_scene
-    from yarn_env.simulate import simulate
+    from yarn_env.runtime.simulate import simulate
     sc = load_scene(scene, overrides + ["run.t_end=0.1", "run.report_times=[0.1]"])
     runs = []
     for kind in (GeneralizedAlpha, ReferenceGeneralizedAlpha):
@@ -242,7 +242,7 @@ def test_paper_piecing_undamped_bending_without_step_failures(viscosity, drag):
     (it happens in one of the four cases with the compiled band LU, in none with
     LAPACK's; the step is then halved and the run goes on)."""
     from yarn_env.scene import load_scene
-    from yarn_env.simulate import simulate
+    from yarn_env.runtime.simulate import simulate
     # on the cable element: with bending undamped the whip folds elements past the rod's
     # twist measure (the parallel transport between a node's tangents), where its Newton
     # iteration fails (docs/model.md, "Objective damping in 3D")

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from yarn_env.cli import main
+from yarn_env.tools.cli import main
 
 from tests.helpers import ROOT, one_error_line
 

@@ -70,7 +70,7 @@ from yarn_env.piecing.contact_parts import (ContactInputError, _ChainPart, _Fine
                                             _is_number, _MeshPart, _near_pieces, _polyline,
                                             _segment_distances, _YarnCapsule)
 from yarn_env.piecing.eye import EyeCrossing, crosses_eye, eye_crossing
-from yarn_env.piecing.hook import PART_NAMES, Hook
+from yarn_env.bodies.hook import PART_NAMES, Hook
 
 logger = logging.getLogger(__name__)
 

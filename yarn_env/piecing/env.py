@@ -17,17 +17,17 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .. import warmup
-from ..bundled import scenes_dir
+from ..runtime import warmup
+from ..scene.bundled import scenes_dir
 from ..envs_registration import DEFAULT_SCENE_NAME, ENV_ID, episode_steps
 from ..errors import SceneError, SimulationError, ValidityError
-from ..simulate import ContactLog
+from ..runtime.simulate import ContactLog
 from .env_settings import EnvSettings, load_hook  # noqa: F401  (EnvSettings: re-exported)
 from ..solvers import make_integrator
 from ..solvers.base import StepRecord
 from ..physics.model import State, build_model
 from ..scene import Scene, load_scene, with_changes
-from ..validity import ValidityMonitor
+from ..runtime.validity import ValidityMonitor
 from .task import TERM_NAMES, CentrelineSampler, PiecingTask, StepStatus
 
 log = logging.getLogger(__name__)
@@ -35,7 +35,7 @@ log = logging.getLogger(__name__)
 __all__ = ["DEFAULT_SCENE", "ENV_ID", "EnvSettings", "YarnPiecingEnv", "load_hook"]
 
 #: the bundled Case 2 scene (Li et al. 2019, Table 3) with its guide hook
-#: (``scenes/paper_piecing.toml``; in a wheel, package data: :mod:`yarn_env.bundled`)
+#: (``scenes/paper_piecing.toml``; in a wheel, package data: :mod:`yarn_env.scene.bundled`)
 DEFAULT_SCENE = scenes_dir() / f"{DEFAULT_SCENE_NAME}.toml"
 
 #: bound [m/s] of the optional velocity observations (values beyond are clipped)
@@ -63,11 +63,11 @@ class YarnPiecingEnv(gym.Env):
     on the hook, and piecing is judged by the paper's rule (``"rested"``): the yarn passes
     the gap and rests inside the eye, touching the eye's wire as it may, and never touches
     the support arm. The paper's Table 3 schedule
-    (``yarn_env.piecing.schedules.get_agent("table3")``) solves both bundled scenes.
+    (``yarn_env.policies.schedules.get_agent("table3")``) solves both bundled scenes.
 
     All quantities are SI (m, s, m/s) in the world frame: X along the straight
     yarn, Z up (gravity -Z). The hook pose and size are in the scene's
-    ``[hook]`` table (see :mod:`yarn_env.piecing.hook`).
+    ``[hook]`` table (see :mod:`yarn_env.bodies.hook`).
 
     ## Action Space
     ``Box(-1, 1, (3,), float32)``: the gripper velocity divided by the scene's
@@ -150,7 +150,7 @@ class YarnPiecingEnv(gym.Env):
     physics stops at that sub-step, ``info["reason"] = "contact: <part>"``). *Truncated* at ``max_episode_time``
     (``"time_limit"``: after ``max_episode_steps = ceil(max_episode_time /
     control_dt)`` control steps, 40 in the bundled scene), when the yarn leaves the
-    model's validity (a strain beyond :data:`~yarn_env.validity.STRAIN_LIMIT`:
+    model's validity (a strain beyond :data:`~yarn_env.runtime.validity.STRAIN_LIMIT`:
     ``"model_invalid: <message>"``) or when the simulation fails (a
     :class:`~yarn_env.errors.SimulationError`: ``"blow_up: <message>"``; the
     last good observation is returned), and so when a reward term or the
@@ -165,7 +165,7 @@ class YarnPiecingEnv(gym.Env):
     the nearest point of the touched part's surface [m]: the contact that ended the
     episode), ``min_clearance`` (per part, over the episode) [m], ``reason`` (at the end),
     ``warnings`` (list of str: where the episode left the model's validity,
-    :mod:`yarn_env.validity`; empty when it did not). With ``effects.contact`` also
+    :mod:`yarn_env.runtime.validity`; empty when it did not). With ``effects.contact`` also
     ``eye_contact`` (the first touch of the eye's wire, like ``contact``, or None) and
     ``contact_summary`` (``{"max_penetration" [m], "bodies_touched"}`` over the episode's
     sub-steps, as ``yarn-env simulate --json``'s ``contact``).

@@ -1,10 +1,10 @@
 """The environment's view of a scene: its ``[env]``, ``[task]`` specs (defined with the scene,
-:mod:`yarn_env.task_spec`) and its guide hook."""
+:mod:`yarn_env.scene.task_spec`) and its guide hook."""
 from __future__ import annotations
 
 from ..bodies.load import hook_of
 from ..scene import Scene
-from ..task_spec import SETTLE_TIME, SUCCESS_RULES, EnvSettings, TaskSettings  # noqa: F401
+from ..scene.task_spec import SETTLE_TIME, SUCCESS_RULES, EnvSettings, TaskSettings  # noqa: F401
 
 __all__ = ["EnvSettings", "TaskSettings", "load_hook"]
 

@@ -17,7 +17,7 @@ from numba import njit
 
 from yarn_env.physics.kernels import OUTER
 from yarn_env.piecing.contact_parts import ContactInputError, _is_number, _polyline
-from yarn_env.piecing.hook import Hook
+from yarn_env.bodies.hook import Hook
 
 __all__ = ["EyeCrossing", "crosses_eye", "eye_crossing", "point_polyline_distance"]
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..physics.model import build_model
-from ..simulate import run_commands
+from ..runtime.simulate import run_commands
 from ..solvers import make_integrator
 from .task import CentrelineSampler
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from ..errors import SceneError
 from ..scene import Scene, apply_overrides, parse_scene
-from ..task_spec import ALLOWED_SECTIONS, Range, parse_ranges  # noqa: F401  (defined with the scene)
+from ..scene.task_spec import ALLOWED_SECTIONS, Range, parse_ranges  # noqa: F401  (defined with the scene)
 
 
 def _scene_with(base: Scene, values: dict) -> Scene:

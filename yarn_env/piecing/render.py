@@ -66,10 +66,10 @@ def hook_triangles(hook, coarse: bool = False) -> dict[str, np.ndarray]:
     """The hook's triangles per part, ``(n_faces, 3, 3)`` world [m].
 
     ``coarse`` rebuilds a parametric hook at the coarsest mesh tolerance of
-    :func:`~yarn_env.piecing.hook.build_hook` (0.1 of the wire radius), for 3D views
+    :func:`~yarn_env.bodies.hook.build_hook` (0.1 of the wire radius), for 3D views
     where each triangle costs drawing time; a mesh hook is always as loaded.
     """
-    from .hook import build_hook
+    from ..bodies.hook import build_hook
 
     if coarse and hook.is_parametric:
         hook = build_hook(hook.spec, tol=0.1)
@@ -151,7 +151,7 @@ class Renderer:
 
     Parameters
     ----------
-    hook : yarn_env.piecing.hook.Hook
+    hook : yarn_env.bodies.hook.Hook
     scene : yarn_env.scene.Scene
         For the yarn's diameter [m].
     size : (int, int)

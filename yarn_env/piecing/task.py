@@ -80,8 +80,8 @@ from scipy.spatial.distance import cdist
 from .contact import ContactChecker, EyeCrossing
 from .contact_parts import _polyline
 from .eye import _eye_crossing, _polyline_distance, point_polyline_distance
-from ..task_spec import RewardWeights
-from .hook import Hook
+from ..scene.task_spec import RewardWeights
+from ..bodies.hook import Hook
 
 __all__ = ["CentrelineSampler", "PiecingTask", "RewardWeights", "StepStatus", "TERM_NAMES",
            "nearest_surface_point"]

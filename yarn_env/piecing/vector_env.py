@@ -12,7 +12,7 @@
 and runs the three parts of their ``step`` (action, physics, task: see
 :meth:`YarnPiecingEnv.step`): the actions of all N are checked, then
 :func:`step_all` steps all N in one call (on ``threads`` threads side by side: the
-compiled step control releases the GIL, :mod:`~yarn_env.piecing.advance_pool`), each
+compiled step control releases the GIL, :mod:`~yarn_env.runtime.advance_pool`), each
 env's physics, task, reward, observation and info by that env's own code. So
 the same seeds give bit for bit the trajectories of N single envs stepped by
 :class:`gymnasium.vector.SyncVectorEnv` (``gymnasium.make_vec(...,
@@ -46,7 +46,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .advance_pool import AdvancePool, check_threads
+from ..runtime.advance_pool import AdvancePool, check_threads
 from .env import YarnPiecingEnv
 
 __all__ = ["OBJECT_INFO_KEYS", "YarnPiecingVectorEnv", "add_info", "step_all"]
@@ -166,7 +166,7 @@ class YarnPiecingVectorEnv(VectorEnv):
         Return copies of the observation batch (default True, as ``SyncVectorEnv``).
     threads : int or None
         Threads that step the N envs side by side (:func:`step_all`,
-        :mod:`~yarn_env.piecing.advance_pool`); None: ``min(N, cores)``, 1: one
+        :mod:`~yarn_env.runtime.advance_pool`); None: ``min(N, cores)``, 1: one
         after the other in the calling thread. The results do not depend on it.
 
     Attributes

@@ -137,7 +137,7 @@ def crossfit_go(model, vecnormalize, demos: dict, decider, env, folds: int = 5, 
     :func:`clone`'s keywords. ``model`` is left as it was."""
     import copy
 
-    from yarn_env.policy import PolicyAgent
+    from yarn_env.policies.policy import PolicyAgent
     from .episodes import run_episode
     from .runs import NormalizedPolicy
     n = len(demos["seeds"])

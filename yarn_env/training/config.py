@@ -211,7 +211,7 @@ class TrainConfig:
                 raise ValueError(f"--schedule {self.schedule!r} and --residual {self.residual!r}: a schedule "
                                  "policy decides the whole schedule; choose one")
             from yarn_env.errors import SceneError
-            from yarn_env.piecing.schedule_action import ScheduleAction
+            from yarn_env.policies.schedule_action import ScheduleAction
             try:
                 ScheduleAction(start=self.schedule)
             except SceneError as exc:

@@ -68,11 +68,11 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
     import gymnasium as gym
 
     import yarn_env  # noqa: F401  (registers the environment)
-    from yarn_env.piecing.residual_base import ResidualBase
+    from yarn_env.policies.residual_base import ResidualBase
 
     from .residual import DEFAULT_SCALE, ResidualWrapper
     from .runs import config_scene, read_config
-    from yarn_env.piecing.abort_gate import load_gate
+    from yarn_env.policies.abort_gate import load_gate
     cfg = read_config(agent_folder(agent)) if agent is not None else None
     translate = gate = None
     if cfg is not None:
@@ -95,9 +95,9 @@ def make_env(scene: str | None = None, *, agent=None, residual: str | None = Non
 
 def agent_folder(name):
     """The folder an agent name stands for: ``trained`` is the policy shipped with the
-    package (:func:`yarn_env.policy.shipped_dir`); other names are themselves."""
+    package (:func:`yarn_env.policies.policy.shipped_dir`); other names are themselves."""
     if str(name) == "trained":
-        from yarn_env.policy import shipped_dir
+        from yarn_env.policies.policy import shipped_dir
         return shipped_dir()
     return name
 
@@ -111,7 +111,7 @@ def load_agent(name: str, scene: str | None = None, env=None, batch: int = 1):
     the policy was trained in (observation shape, residual wrapper): build it
     with ``make_env(scene, agent=folder)``. Raises ``ValueError`` otherwise.
     """
-    from yarn_env.piecing.schedules import SCHEDULES, get_agent
+    from yarn_env.policies.schedules import SCHEDULES, get_agent
     if name in SCHEDULES:
         base = env.unwrapped if env is not None else None
         dt = base.control_dt if base is not None else 0.01
@@ -121,7 +121,7 @@ def load_agent(name: str, scene: str | None = None, env=None, batch: int = 1):
         from .planner import PlannerAgent
         return PlannerAgent(batch=batch)
     if name == "trained" or (Path(name) / "policy.npz").is_file():
-        from yarn_env.policy import load_policy
+        from yarn_env.policies.policy import load_policy
         agent = load_policy(name)  # a YarnEnvError where none is shipped
         if env is not None:
             check_env_matches(agent, env, agent_folder(name))
@@ -140,11 +140,11 @@ def load_agent(name: str, scene: str | None = None, env=None, batch: int = 1):
 
 def _deciding(agent, env):
     """A schedule policy (``config["schedule"]``) as a per-step agent
-    (:class:`yarn_env.policy.PolicyAgent`: its first action decides the schedule);
+    (:class:`yarn_env.policies.policy.PolicyAgent`: its first action decides the schedule);
     other agents as they are."""
     if not (getattr(agent, "config", None) or {}).get("schedule"):
         return agent
-    from yarn_env.policy import PolicyAgent
+    from yarn_env.policies.policy import PolicyAgent
     base = env.unwrapped if env is not None else None
     return PolicyAgent(agent, base.control_dt if base is not None else 0.01,
                        base.v_max if base is not None else 5.0)
@@ -153,7 +153,7 @@ def _deciding(agent, env):
 def check_env_matches(agent, env, folder) -> None:
     """``ValueError`` unless ``env`` has the observation shape and the residual
     wrapper that the trained ``agent`` of ``folder`` expects."""
-    from yarn_env.piecing.residual_base import ResidualBase
+    from yarn_env.policies.residual_base import ResidualBase
 
     from .residual import find_residual
     cfg = getattr(agent, "config", None) or {}

@@ -10,7 +10,7 @@ of its evaluations, ``best_model.zip``). Prints the success rate, the contact
 rate and the mean minimum clearance over seeded episodes.
 
 ``trained`` is the policy shipped with the package (``yarn_env/agents_data/trained``:
-``policy.npz`` and ``config.json``, :mod:`yarn_env.policy`, written by
+``policy.npz`` and ``config.json``, :mod:`yarn_env.policies.policy`, written by
 :mod:`agents.export`), run in NumPy; an installation without one gives a clear error.
 
 A folder with a ``config.json`` (written by :mod:`yarn_env.training.train`) is evaluated

@@ -42,7 +42,7 @@ class AgentSpec:
 
     def absolute(self) -> "AgentSpec":
         """The same spec with the scene file and a training folder made absolute paths."""
-        from yarn_env.piecing.schedules import SCHEDULES
+        from yarn_env.policies.schedules import SCHEDULES
 
         def fix(p):
             return str(Path(p).resolve()) if p is not None and Path(p).exists() else p

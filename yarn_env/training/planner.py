@@ -1,9 +1,9 @@
 """A schedule planner as an agent: per episode, the cross-entropy method of
-:mod:`yarn_env.planning` over three ``(v_y, v_z, duration)`` phases from Table 3.
+:mod:`yarn_env.policies.planning` over three ``(v_y, v_z, duration)`` phases from Table 3.
 
 For the scene an episode is about to play (after ``env.reset``), :meth:`PlannerAgent.plan`
-searches a schedule for that drawn scene (:func:`yarn_env.planning.cem`, scored by
-:class:`yarn_env.planning.Scorer`: hooked ``10 + 1000 * min_clearance [m]``, else
+searches a schedule for that drawn scene (:func:`yarn_env.policies.planning.cem`, scored by
+:class:`yarn_env.policies.planning.Scorer`: hooked ``10 + 1000 * min_clearance [m]``, else
 ``-100 * closest approach to the eye centre [m] - 2 * touched``), then ``predict`` plays
 it. ``yarn-env plan SCENE`` is the same search on a scene file.
 """
@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from yarn_env.planning import CEMSettings, Scorer, SearchSpace, cem
+from yarn_env.policies.planning import CEMSettings, Scorer, SearchSpace, cem
 
-from yarn_env.piecing.schedules import SCHEDULES, ScheduleAgent
+from yarn_env.policies.schedules import SCHEDULES, ScheduleAgent
 
 __all__ = ["PlannerAgent", "PlannerSettings"]
 
@@ -25,7 +25,7 @@ class PlannerAgent:
     """Plans a schedule per episode (:meth:`plan`), then plays it with ``predict``.
 
     ``batch`` > 1: each iteration's candidates play at once in a vector env of that many
-    envs (:class:`yarn_env.planning.Scorer`); the plan does not depend on it.
+    envs (:class:`yarn_env.policies.planning.Scorer`); the plan does not depend on it.
     """
 
     def __init__(self, settings: PlannerSettings = PlannerSettings(), batch: int = 1):

@@ -4,7 +4,7 @@ Johannink, Bahl, Nair, Luo, Kumar, Loskyll, Aparicio Ojea, Solowjow & Levine
 (2019), "Residual Reinforcement Learning for Robot Control", ICRA: the
 policy does not command the robot on its own; it learns a correction that is
 added to a hand-designed controller, here a named gripper schedule of
-:mod:`yarn_env.piecing.schedules` (Table 3 by default). At control step ``k`` of an
+:mod:`yarn_env.policies.schedules` (Table 3 by default). At control step ``k`` of an
 episode the environment receives ::
 
     env_action = clip(base(k) + scale * a, -1, 1)
@@ -14,7 +14,7 @@ action_at(k)``: the velocity of the phase in force divided by ``v_max``; zero
 after the last phase) and ``a`` in ``[-1, 1]^3`` the policy's action. With
 ``translate`` (``--residual-translate``) the schedule is first moved to the
 episode's drawn eye and yarn start, as the schedule policy's zero action
-(:mod:`yarn_env.piecing.residual_base`, decided from the reset observation). A zero
+(:mod:`yarn_env.policies.residual_base`, decided from the reset observation). A zero
 policy therefore plays the schedule exactly, and ``scale`` bounds how far the
 policy can move the gripper velocity away from it (``scale * v_max`` per
 component: 1.5 m/s at ``scale = 0.3``).
@@ -31,12 +31,12 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
-from yarn_env.piecing.abort_gate import AbortGate, GateWatch
-from yarn_env.piecing.residual_base import MAX_SCALE, ResidualBase, scale_ok
-from yarn_env.piecing.schedule_action import ScheduleAction
-from yarn_env.piecing.schedules import residual_action
+from yarn_env.policies.abort_gate import AbortGate, GateWatch
+from yarn_env.policies.residual_base import MAX_SCALE, ResidualBase, scale_ok
+from yarn_env.policies.schedule_action import ScheduleAction
+from yarn_env.policies.schedules import residual_action
 
-from yarn_env.piecing.schedules import SCHEDULES, ScheduleAgent, get_agent
+from yarn_env.policies.schedules import SCHEDULES, ScheduleAgent, get_agent
 
 __all__ = ["DEFAULT_SCALE", "MAX_SCALE", "ResidualWrapper", "check_residual", "check_translate",
            "find_residual", "scene_action"]
@@ -48,7 +48,7 @@ DEFAULT_SCALE = 0.3
 def check_residual(schedule: str | None, scale: float | None) -> None:
     """Validate a residual setting; raises ``ValueError`` naming the CLI flag.
 
-    ``schedule`` must be a name of :data:`yarn_env.piecing.schedules.SCHEDULES` (or None:
+    ``schedule`` must be a name of :data:`yarn_env.policies.schedules.SCHEDULES` (or None:
     no residual, and then ``scale`` must be None too); ``scale`` a finite
     number in ``(0, MAX_SCALE]``.
     """
@@ -89,15 +89,15 @@ class ResidualWrapper(gym.Wrapper):
         A piecing environment (``env.unwrapped`` has ``control_dt`` and
         ``v_max``), possibly wrapped.
     schedule : str
-        A name of :data:`yarn_env.piecing.schedules.SCHEDULES`, e.g. ``"table3"``.
+        A name of :data:`yarn_env.policies.schedules.SCHEDULES`, e.g. ``"table3"``.
     scale : float
         Residual scale in ``(0, MAX_SCALE]``.
     translate : ScheduleAction or None
         Move the schedule to the drawn scene at each reset
-        (:class:`~yarn_env.piecing.residual_base.ResidualBase`; ``ScheduleAction.for_env(env,
+        (:class:`~yarn_env.policies.residual_base.ResidualBase`; ``ScheduleAction.for_env(env,
         schedule)``); None: the schedule as written.
     gate : AbortGate or None
-        A go / no-go gate (:mod:`yarn_env.piecing.abort_gate`): at its decision step the
+        A go / no-go gate (:mod:`yarn_env.policies.abort_gate`): at its decision step the
         gripper stops for the rest of the episode unless the gate says go.
 
     The action and observation spaces are the environment's; ``step(a)``
@@ -137,7 +137,7 @@ class ResidualWrapper(gym.Wrapper):
 
     def start(self, observation) -> None:
         """A new episode whose first observation is ``observation`` ``(obs_dim,)``: step 0, and
-        the base schedule of that scene (:meth:`~yarn_env.piecing.residual_base.ResidualBase.agent`)."""
+        the base schedule of that scene (:meth:`~yarn_env.policies.residual_base.ResidualBase.agent`)."""
         self.steps = 0
         self.last_obs = observation
         self.watch = None if self.gate is None else self.gate.watch()

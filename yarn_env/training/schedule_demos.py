@@ -6,9 +6,9 @@ second action that the cross-entropy method finds.
 
 Episode ``i`` is reset with seed ``S + i`` in the environment a schedule policy sees
 (``observe_hook``). Its first decision is the zero action of
-:class:`~yarn_env.piecing.schedule_action.ScheduleAction` (Table 3 translated to the drawn
+:class:`~yarn_env.policies.schedule_action.ScheduleAction` (Table 3 translated to the drawn
 eye and yarn start), played to the end of phase 0, where the yarn is observed. The
-planner (:func:`yarn_env.planning.cem`, :class:`yarn_env.planning.Scorer` on the drawn
+planner (:func:`yarn_env.policies.planning.cem`, :class:`yarn_env.policies.planning.Scorer` on the drawn
 scene) then searches the second action's ``(v_y, v_z, steps)`` of phases 1 .. n - 1 in
 the action's own units, clipped to [-1, 1], so that every demonstrated schedule is one
 the policy can decide (``v_x`` stays the start's). The ``.npz`` file (``N`` episodes,
@@ -63,8 +63,8 @@ def second_action(decider, x: np.ndarray) -> np.ndarray:
 def demo_episode(env, decider, seed: int, settings, batch: int = 1) -> dict:
     """One demonstration (a row of the module docstring's arrays) in ``env`` (a
     ``YarnPiecingEnv`` with ``observe_hook``)."""
-    from yarn_env.planning import Scorer, cem
-    from yarn_env.piecing.schedules import ScheduleAgent
+    from yarn_env.policies.planning import Scorer, cem
+    from yarn_env.policies.schedules import ScheduleAgent
 
     base = env.unwrapped
     dt, vmax = base.control_dt, base.v_max
@@ -114,7 +114,7 @@ def collect(scene, episodes: int, seed: int, settings, batch: int = 1, progress:
     from tqdm import tqdm
 
     from yarn_env.piecing.env import YarnPiecingEnv
-    from yarn_env.piecing.schedule_action import ScheduleAction
+    from yarn_env.policies.schedule_action import ScheduleAction
 
     env = YarnPiecingEnv(scene, **{"observe_hook": True, **(env_kwargs or {})})
     decider = ScheduleAction.for_env(env, "table3", translate=True, decisions=2)
@@ -152,7 +152,7 @@ def load_demos(*paths) -> dict[str, np.ndarray]:
             if missing:
                 raise ValueError(f"{p}: not a schedule demonstration file (no {missing})")
             parts.append({k: data[k] for k in DEMO_KEYS + CANDIDATE_KEYS if k in data.files})
-    from yarn_env.piecing.schedule_action import ScheduleAction
+    from yarn_env.policies.schedule_action import ScheduleAction
 
     def recorded(d):   # the decision setup, whatever fields the writer's version had
         cfg = ScheduleAction.from_dict(json.loads(str(d["schedule"]))).to_dict()
@@ -167,7 +167,7 @@ def load_demos(*paths) -> dict[str, np.ndarray]:
 
 
 def main(argv=None) -> int:
-    from yarn_env.planning import CEMSettings
+    from yarn_env.policies.planning import CEMSettings
     d = CEMSettings()
     ap = argparse.ArgumentParser(prog="python -m agents.schedule_demos",
                                  description=__doc__.split("\n\n")[0])

@@ -1,6 +1,6 @@
 """Training a schedule policy: one decision per episode, as a stable-baselines3 ``VecEnv``.
 
-A schedule policy (:mod:`yarn_env.piecing.schedule_action`) sees the first observation
+A schedule policy (:mod:`yarn_env.policies.schedule_action`) sees the first observation
 of an episode and returns one action ``(3 n_phases,)`` that decides the whole gripper
 schedule. For the learner this is a contextual bandit: :class:`ScheduleVecEnv` makes
 every ``step`` one whole episode of each of its N piecing environments (the native
@@ -9,7 +9,7 @@ all envs still playing advanced in one call per control step), played to its end
 (hooked, touched, or the time limit: the same end as in evaluation), and returns
 
 * the next episode's first observation (every env is done and reset at every step);
-* the episode's score, the planner's rule (:attr:`yarn_env.planning.Outcome.score`)
+* the episode's score, the planner's rule (:attr:`yarn_env.policies.planning.Outcome.score`)
   with the scene's ``[env.reward]`` weights for its two constants::
 
       hooked:      w_success + 1000 * least clearance to the hook [m]
@@ -30,7 +30,7 @@ score. Every env keeps its own stage. Train it with ``gamma = 1`` so that the fi
 action is credited with the episode's score.
 
 The policy is evaluated the same way per control step by
-:class:`yarn_env.policy.PolicyAgent` (its first action decides, the schedule plays;
+:class:`yarn_env.policies.policy.PolicyAgent` (its first action decides, the schedule plays;
 with two decisions its second action revises the later phases).
 """
 from __future__ import annotations
@@ -41,8 +41,8 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 
-from yarn_env.piecing.schedule_action import ScheduleAction
-from yarn_env.piecing.schedules import ScheduleAgent
+from yarn_env.policies.schedule_action import ScheduleAction
+from yarn_env.policies.schedules import ScheduleAgent
 
 from .vec import EnvAccess
 

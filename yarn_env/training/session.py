@@ -47,7 +47,7 @@ def vec_env(scene, n_envs, seed, overrides=(), env_kwargs=None, residual=None, r
             decider=None, residual_translate=None):
     """The native vector env of ``n_envs`` (:func:`yarn_env.training.vec.piecing_vec_env`: all N
     physics advances in one call per control step; with a ``decider``
-    (:class:`~yarn_env.piecing.schedule_action.ScheduleAction`) one episode per step,
+    (:class:`~yarn_env.policies.schedule_action.ScheduleAction`) one episode per step,
     :func:`yarn_env.training.schedule_env.schedule_vec_env`) in ``VecMonitor`` (episode
     returns, lengths and success for the logger)."""
     from stable_baselines3.common.vec_env import VecMonitor
@@ -108,10 +108,10 @@ class Session:
     changed : dict
         Algorithm keywords given again on resume (they replace the loaded model's).
     residual : dict or None
-        The residual's record (:meth:`~yarn_env.piecing.residual_base.ResidualBase.to_config`).
+        The residual's record (:meth:`~yarn_env.policies.residual_base.ResidualBase.to_config`).
     translate : object or None
         The residual's schedule moved to each drawn eye (``--residual-translate``).
-    decider : :class:`~yarn_env.piecing.schedule_action.ScheduleAction` or None
+    decider : :class:`~yarn_env.policies.schedule_action.ScheduleAction` or None
     config : dict
         The ``config.json`` record, written as the run goes.
     vec : dict
@@ -154,7 +154,7 @@ class Session:
 def prepare(cfg: TrainConfig, mode) -> Session:
     """Steps 1 of the module docstring: a :class:`Session` with its record, nothing written.
     ``mode`` is the config's module of :mod:`yarn_env.training.modes`."""
-    from yarn_env.bundled import resolve_scene
+    from yarn_env.scene.bundled import resolve_scene
 
     from .checkpoints import earlier_evaluations, earlier_progress, resume_point
     from .hyperparams import jsonable, load_hyperparams

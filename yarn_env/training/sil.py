@@ -20,7 +20,7 @@ After every round the deterministic policy plays ``eval_episodes`` episodes
 (the same draws each round); their success rates are ``evaluations.npz``, the curve.
 
 The policy still touches the hook in many scenes it does not hook. :func:`fit_gate` fits
-a :class:`~yarn_env.piecing.abort_gate.AbortGate` to the deterministic policy's own
+a :class:`~yarn_env.policies.abort_gate.AbortGate` to the deterministic policy's own
 outcomes on ``gate_episodes`` fresh draws: features the observations at ``gate_steps``
 (before the yarn swings towards the hook, so that a stop there is a clean miss), a
 [64, 64] tanh classifier of "hooked" (binary cross-entropy, AdamW, the iterate of least
@@ -84,7 +84,7 @@ class SelfImitation:
         n = self.noise
         if isinstance(n, bool) or not isinstance(n, (int, float)) or not math.isfinite(n) or n <= 0:
             raise ValueError(f"--sil-noise {n!r}: expected a positive number (the action noise's std)")
-        from yarn_env.piecing.abort_gate import steps_ok
+        from yarn_env.policies.abort_gate import steps_ok
         if not steps_ok(self.gate_steps):
             raise ValueError(f"--gate-steps {list(self.gate_steps)}: expected increasing control steps >= 0")
         object.__setattr__(self, "gate_steps", tuple(self.gate_steps))
@@ -234,7 +234,7 @@ def fit_gate(model, vecnormalize, venv, episodes: int, steps: tuple, contact: fl
     that end before the decision step count as they ended)."""
     import torch as th
 
-    from yarn_env.piecing.abort_gate import AbortGate
+    from yarn_env.policies.abort_gate import AbortGate
     start = time.perf_counter()
     eps = play(model, venv, vecnormalize.normalize_obs, episodes, True, keep=steps)
     S = np.array([e["success"] for e in eps])

@@ -56,14 +56,14 @@ more steps; ``evaluations.npz`` and ``progress.csv`` carry on from that step.
 ``--observe-hook`` / ``--observe-time`` add the hook's eye pose and the
 episode time to the observation (the environment's ``observe_hook`` /
 ``observe_time``). ``--residual NAME`` trains a residual policy on a schedule
-of :mod:`yarn_env.piecing.schedules` (Johannink et al. 2019, :mod:`yarn_env.training.residual`):
+of :mod:`yarn_env.policies.schedules` (Johannink et al. 2019, :mod:`yarn_env.training.residual`):
 the environment receives ``clip(base(t) + S * a, -1, 1)``, ``S =
 --residual-scale`` (default 0.3). PPO then starts with a small action noise
 (``log_std_init = -1`` unless the file's ``policy_kwargs`` sets it), so the
 untrained agent plays nearly the schedule.
 ``--set`` changes the scene like ``yarn-env --set`` (recorded in config.json).
 ``--decisions 2`` makes a schedule policy act twice (at reset and at the end of phase 0,
-:mod:`yarn_env.piecing.schedule_action`; ``--miss-below X``: its second action's first
+:mod:`yarn_env.policies.schedule_action`; ``--miss-below X``: its second action's first
 entry below ``X`` chooses a clean miss). ``--demos FILE ...`` (written by
 :mod:`yarn_env.training.schedule_demos`) first fits the policy to the planner's demonstrations
 (:mod:`yarn_env.training.bc`, behaviour cloning); ``--steps 0`` then trains no further.
@@ -125,10 +125,10 @@ def train(scene: str | None, algo: str, steps: int | None, out: Path, n_envs: in
     the environment options and residual must be the same; ``steps`` more
     steps are trained; ``out`` may be that folder);
     ``observe_hook`` / ``observe_time`` the environment's observation options;
-    ``residual`` a schedule name of :mod:`yarn_env.piecing.schedules` to train a
+    ``residual`` a schedule name of :mod:`yarn_env.policies.schedules` to train a
     residual policy on (:class:`yarn_env.training.residual.ResidualWrapper`, scale
     ``residual_scale``, default 0.3; with ``residual_translate`` the schedule moved to each
-    drawn eye and yarn start, :mod:`yarn_env.piecing.residual_base`). ``checkpoint_freq`` steps between
+    drawn eye and yarn start, :mod:`yarn_env.policies.residual_base`). ``checkpoint_freq`` steps between
     checkpoints (0: none); ``verbose`` stable-baselines3's (0: a tqdm bar;
     1: its log table on stdout); ``baselines`` ``{name: success rate}``
     lines on ``curve.png``. ``schedule`` a start schedule name: train a schedule
@@ -193,7 +193,7 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the options of ``yarn-env train`` / ``python -m agents.train`` to ``ap`` (one
     definition for both commands); returns ``ap``. Imports neither torch nor
     stable-baselines3."""
-    from yarn_env.piecing.schedules import SCHEDULES
+    from yarn_env.policies.schedules import SCHEDULES
     ap.add_argument("--scene", default="piecing_random",
                     help="scene file or bundled scene name (default piecing_random)")
     ap.add_argument("--algo", choices=ALGOS, default="ppo", help="stable-baselines3 algorithm (default ppo)")
@@ -362,7 +362,7 @@ def run_args(ap: argparse.ArgumentParser, args: argparse.Namespace, name: str = 
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
     if demo_file is not None and not demo_file.is_file():
-        from yarn_env.planning import CEMSettings
+        from yarn_env.policies.planning import CEMSettings
         from yarn_env.safe_write import atomic_path
 
         from .schedule_demos import collect

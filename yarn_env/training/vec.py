@@ -165,7 +165,7 @@ def piecing_vec_env(scene=None, n_envs: int = 1, seed: int | None = None, *, res
     ``TimeLimit``) in :class:`PiecingVecEnv`, seeded ``seed + i`` at the first
     reset, in :class:`ResidualVecEnv` with a ``residual`` schedule (scale default 0.3; moved to
     each drawn scene by ``residual_translate``, a
-    :class:`~yarn_env.piecing.schedule_action.ScheduleAction`)."""
+    :class:`~yarn_env.policies.schedule_action.ScheduleAction`)."""
     import gymnasium as gym
 
     import yarn_env  # noqa: F401  (registers the environment)

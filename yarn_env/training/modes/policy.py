@@ -1,7 +1,7 @@
 """Mode ``policy``: a policy acting on the environment, trained by reinforcement learning.
 
 With ``--residual NAME`` the policy is a residual on that schedule
-(:class:`~yarn_env.piecing.residual_base.ResidualBase`: the environment receives
+(:class:`~yarn_env.policies.residual_base.ResidualBase`: the environment receives
 ``clip(base(t) + S * a, -1, 1)``); ``--residual-translate`` first moves the schedule to
 each drawn eye and yarn start (:func:`yarn_env.training.residual.scene_action`).
 """
@@ -13,7 +13,7 @@ __all__ = ["configure", "prepare", "pretrain"]
 def prepare(session) -> None:
     """The residual's record and translated schedule (``session.residual``,
     ``session.translate``); nothing without ``--residual``."""
-    from yarn_env.piecing.residual_base import ResidualBase
+    from yarn_env.policies.residual_base import ResidualBase
 
     from ..residual import scene_action
     cfg = session.cfg

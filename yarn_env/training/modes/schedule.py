@@ -1,7 +1,7 @@
 """Mode ``schedule``: a schedule policy, optionally behaviour-cloned from demonstrations first.
 
 The policy's first action decides the episode's schedule about the start ``--schedule``
-(:class:`~yarn_env.piecing.schedule_action.ScheduleAction`; with ``--decisions 2`` a second
+(:class:`~yarn_env.policies.schedule_action.ScheduleAction`; with ``--decisions 2`` a second
 action at the end of phase 0, ``--miss-below X`` a clean miss), translated to the drawn eye
 and yarn start where it observes them (``--observe-hook``). Its environment plays one whole
 episode per step (:mod:`yarn_env.training.schedule_env`), so steps count episodes.
@@ -15,7 +15,7 @@ __all__ = ["configure", "prepare", "pretrain"]
 
 def prepare(session) -> None:
     """The schedule about the start (``session.decider``; the record's ``schedule``)."""
-    from yarn_env.piecing.schedule_action import ScheduleAction
+    from yarn_env.policies.schedule_action import ScheduleAction
     session.decider = ScheduleAction(start=session.cfg.schedule)  # checked by TrainConfig
 
 

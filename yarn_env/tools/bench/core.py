@@ -1,4 +1,4 @@
-"""The benchmarks' shared pieces: cases and scene variants, timed runs, the error metric, work-precision helpers, output and references (:mod:`yarn_env.bench`)."""
+"""The benchmarks' shared pieces: cases and scene variants, timed runs, the error metric, work-precision helpers, output and references (:mod:`yarn_env.tools.bench`)."""
 from __future__ import annotations
 
 import copy
@@ -14,14 +14,14 @@ from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
-from ..bundled import scenes_dir
-from ..physics.elements import ELEMENTS
-from ..errors import SimulationError
-from ..solvers import make_integrator
-from ..physics.model import build_model
-from ..safe_write import FileId, atomic_path, file_id
-from ..scene import DEFAULT_ELEMENT, Scene, load_scene, parse_scene, with_changes
-from ..simulate import drive_to
+from ...scene.bundled import scenes_dir
+from ...physics.elements import ELEMENTS
+from ...errors import SimulationError
+from ...solvers import make_integrator
+from ...physics.model import build_model
+from ...safe_write import FileId, atomic_path, file_id
+from ...scene import DEFAULT_ELEMENT, Scene, load_scene, parse_scene, with_changes
+from ...runtime.simulate import drive_to
 
 
 
@@ -135,7 +135,7 @@ class BenchRun:
 
 
 def run_once(scene: Scene, cap_s: float | None = None) -> BenchRun:
-    """Run ``scene`` as :func:`~yarn_env.simulate.simulate` does, keeping the
+    """Run ``scene`` as :func:`~yarn_env.runtime.simulate.simulate` does, keeping the
     coordinates at its report times; stop (``status = "capped"``) once the
     wall time passes ``cap_s`` (checked after each accepted step)."""
     model = build_model(scene)

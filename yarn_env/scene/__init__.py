@@ -9,6 +9,11 @@ allowed. Units are SI throughout (m, kg, s, Pa).
 Example::
 
     scene = load_scene("scenes/paper_drop.toml", overrides=["model.elements=16"])
+
+The package holds the scene's other specs and sources too: :mod:`yarn_env.scene.task_spec`
+(``[env]``, ``[task]``, ``[random]``), :mod:`yarn_env.scene.presets` (the solver presets) and
+:mod:`yarn_env.scene.bundled` (the scenes that ship). Their old paths (``yarn_env.task_spec``,
+``yarn_env.presets``, ``yarn_env.bundled``) are aliases of these modules.
 """
 from __future__ import annotations
 
@@ -20,17 +25,17 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from .bodies.hook_spec import HookSpec, hook_spec_of
-from .bodies.spec import parse_bodies
+from ..bodies.hook_spec import HookSpec, hook_spec_of
+from ..bodies.spec import parse_bodies
 from .bundled import resolve_scene
-from .errors import SceneError, unknown_key_error
-from .physics.effects import EFFECTS
-from .physics.elements import ELEMENTS
+from ..errors import SceneError, unknown_key_error
+from ..physics.effects import EFFECTS
+from ..physics.elements import ELEMENTS
 # importing the terms registers the built-in effects; their specs and choices stay public here
-from .physics.terms import (BENDING_RATES, DRAG_MODELS, VISCOSITY_MODELS,  # noqa: F401
+from ..physics.terms import (BENDING_RATES, DRAG_MODELS, VISCOSITY_MODELS,  # noqa: F401
                             DragSpec, GravitySpec, ViscositySpec)
 from .task_spec import EnvSettings, TaskSettings, parse_ranges
-from .scene_fields import _check_keys, _float, _finite_float, _int, _bool, _choice, _vec3, _unit
+from ..scene_fields import _check_keys, _float, _finite_float, _int, _bool, _choice, _vec3, _unit
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
 FORMULATIONS = ("nodal", "tied", "lobatto", "ecm", "continuum")
@@ -171,7 +176,7 @@ class YarnSpec:
         return spec
 
     def material(self):
-        from .physics.material import TransverselyIsotropic
+        from ..physics.material import TransverselyIsotropic
         return TransverselyIsotropic.from_paper(self.E_L, self.E_T, self.nu_LT, self.nu_TT,
                                                 self.G_LT, self.G_TT)
 
@@ -503,11 +508,11 @@ class Scene:
     bodies: tuple = ()
     #: the guide hook of ``[hook]`` (:class:`~yarn_env.bodies.hook_spec.HookSpec`), None without
     hook: HookSpec | None = None
-    #: ``[env]`` (:class:`~yarn_env.task_spec.EnvSettings`)
+    #: ``[env]`` (:class:`~yarn_env.scene.task_spec.EnvSettings`)
     env: EnvSettings = field(default_factory=EnvSettings)
-    #: ``[task]`` (:class:`~yarn_env.task_spec.TaskSettings`)
+    #: ``[task]`` (:class:`~yarn_env.scene.task_spec.TaskSettings`)
     task: TaskSettings = field(default_factory=TaskSettings)
-    #: the ranges of ``[random]`` (:class:`~yarn_env.task_spec.Range`), empty without
+    #: the ranges of ``[random]`` (:class:`~yarn_env.scene.task_spec.Range`), empty without
     random: tuple = ()
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
@@ -659,7 +664,7 @@ def load_scene(path, overrides=()) -> Scene:
     """Load and validate a TOML scene file, applying ``--set`` style overrides.
 
     ``path`` is a file or the name of a bundled scene (``"paper_drop"``; an
-    existing file wins: :func:`yarn_env.bundled.resolve_scene`)."""
+    existing file wins: :func:`yarn_env.scene.bundled.resolve_scene`)."""
     path = resolve_scene(path)
     try:
         with path.open("rb") as fh:

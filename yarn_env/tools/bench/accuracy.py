@@ -1,4 +1,4 @@
-"""``yarn-env bench accuracy``: the work-precision sweep and its plot (:mod:`yarn_env.bench`)."""
+"""``yarn-env bench accuracy``: the work-precision sweep and its plot (:mod:`yarn_env.tools.bench`)."""
 from __future__ import annotations
 
 import json
@@ -11,10 +11,10 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import SimulationError, UsageError, YarnEnvError
-from ..interrupt import Interrupted
-from ..safe_write import atomic_path, publish, temp_path
-from ..scene import Scene
+from ...errors import SimulationError, UsageError, YarnEnvError
+from ...interrupt import Interrupted
+from ...safe_write import atomic_path, publish, temp_path
+from ...scene import Scene
 
 from .core import (ACCURACY_COLUMNS, BenchRun, CASES, Case, NU03, REF_RHO, Report, Settings,
                    _effects_text, _progress, describe, extrapolate_wall, format_table, ga,
@@ -152,7 +152,7 @@ def _run_on_ray(jobs: Sequence[_Job], where: Sequence[int], results: list, st: S
                 deadline: float, costs: dict, bar, workers: int, address: str | None) -> None:
     """Run ``jobs`` in the chains of :func:`_chains` over Ray workers, each result stored
     in ``results[where[k]]`` as its chain finishes (so an interrupt keeps the chains done)."""
-    from ..parallel import parallel_map
+    from ...parallel import parallel_map
     chains = _chains(jobs)
     bar.set_postfix_str(f"{len(chains)} chains on {workers} workers", refresh=True)
 
@@ -442,7 +442,7 @@ def _partial_rows(plans: dict, results: Sequence, st: Settings) -> list[dict]:
 def _accuracy_interrupted(results: Sequence, out: Path, st: Settings, plans: dict, rep,
                           seen: dict, spent_s: float) -> Interrupted:
     """Write what an interrupted sweep finished: the rows of its runs (``accuracy.csv``,
-    :data:`~yarn_env.bench.core.PARTIAL_COLUMN` on each), the text so far with a table of
+    :data:`~yarn_env.tools.bench.core.PARTIAL_COLUMN` on each), the text so far with a table of
     them (``accuracy.txt``) and the runs for ``--resume`` (:data:`RESUME_FILE`). Returns the
     :class:`~yarn_env.interrupt.Interrupted` (``saved``) whose line names the files."""
     jobs = [job for case in CASES for job in plans[case.key]]

@@ -1,10 +1,10 @@
-"""``yarn-env bench effects``: what each physics option changes and costs (:mod:`yarn_env.bench`)."""
+"""``yarn-env bench effects``: what each physics option changes and costs (:mod:`yarn_env.tools.bench`)."""
 from __future__ import annotations
 
 import math
 from pathlib import Path
 
-from ..interrupt import Interrupted
+from ...interrupt import Interrupted
 from .core import (CASE, EFFECTS_COLUMNS, NU03, Report, _effects_text, _progress,
                    format_table, load_reference, node_difference, output_ids, reference_path, timed,
                    trajectory_error, variant, warm_up, write_csv)
@@ -133,7 +133,7 @@ def _effects_table(rows: list[dict]) -> str:
 
 def _effects_interrupted(scenes, runs: dict, out: Path, rep, seen: dict) -> Interrupted:
     """Write the rows of the variants an interrupted ``bench effects`` ran (``effects.csv``
-    with :data:`~yarn_env.bench.core.PARTIAL_COLUMN`, ``effects.txt``); returns the
+    with :data:`~yarn_env.tools.bench.core.PARTIAL_COLUMN`, ``effects.txt``); returns the
     :class:`~yarn_env.interrupt.Interrupted` whose line names them."""
     if not runs:
         return Interrupted(f"interrupted before the first of {len(scenes)} variants finished")

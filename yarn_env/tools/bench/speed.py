@@ -1,4 +1,4 @@
-"""``yarn-env bench speed``: the core's and the environment's speed (:mod:`yarn_env.bench`)."""
+"""``yarn-env bench speed``: the core's and the environment's speed (:mod:`yarn_env.tools.bench`)."""
 from __future__ import annotations
 
 import math
@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..interrupt import Interrupted
-from ..scene import Scene
+from ...interrupt import Interrupted
+from ...scene import Scene
 
 from .core import (CASE, REF_RHO, Report, SPEED_COLUMNS, _effects_text, _progress,
                    format_table, ga, load_reference, output_ids, reference_path, run_once, settings,
@@ -27,7 +27,7 @@ WARMUP_SNIPPET = (
     "import time, sys\n"
     "t = time.perf_counter()\n"
     "from yarn_env.scene import load_scene\n"
-    "from yarn_env.simulate import simulate\n"
+    "from yarn_env.runtime.simulate import simulate\n"
     "t_import = time.perf_counter() - t\n"
     "s = load_scene(sys.argv[1], ['run.t_end=0.003', 'run.report_times=[0.003]'])\n"
     "t1 = time.perf_counter(); simulate(s, record=False)\n"
@@ -68,7 +68,7 @@ def env_speed(n_steps: int, policy: str = "schedule", preset: str = "balanced", 
     ``n_envs > 0``: a stable-baselines3 ``SubprocVecEnv`` of that many envs."""
     import gymnasium as gym
     import yarn_env  # noqa: F401  (registers the environment)
-    from ..presets import PRESETS
+    from ...scene.presets import PRESETS
     overrides = [f"{sec}.{k}={v!r}" for sec, kv in PRESETS[preset].items() for k, v in kv.items()
                  if not (sec == "model" and k == "elements")]
     overrides += [f"model.elements={elements}", f"env.control_dt={control_dt!r}"]
@@ -124,7 +124,7 @@ def env_speed(n_steps: int, policy: str = "schedule", preset: str = "balanced", 
 
 
 def bench_speed(quick: bool, out: Path) -> list[dict]:
-    """The speed tables (:mod:`yarn_env.bench`). A ``KeyboardInterrupt`` (Ctrl-C; SIGTERM
+    """The speed tables (:mod:`yarn_env.tools.bench`). A ``KeyboardInterrupt`` (Ctrl-C; SIGTERM
     under ``yarn-env``) writes the rows measured by then to ``speed.csv`` and ``speed.txt``,
     marked partial, and raises :class:`~yarn_env.interrupt.Interrupted` (``saved``) naming them."""
     seen = output_ids([out / "speed.csv", out / "speed.txt"])  # a rerun replaces these, nothing newer
@@ -137,7 +137,7 @@ def bench_speed(quick: bool, out: Path) -> list[dict]:
     rep(f"yarn-env bench speed ({st.tag}): {case.title}, 8 elements, generalized-alpha dt 1e-3, "
         f"rho_inf {base.solver.rho_inf:g}, {base.run.t_end:g} s; wall = median of {reps} after "
         "warm-up")
-    from ..presets import PRESETS
+    from ...scene.presets import PRESETS
     beam = ['model.element="beam"']
     runs_spec = [("gravity only (baseline)", variant(base, drop=("viscosity", "drag"))),
                  (f"scene effects ({_effects_text(base)})", base),
@@ -280,7 +280,7 @@ def _tail_rows(warm_rows, env_rows) -> list[dict]:
 
 def _speed_interrupted(rows: list[dict], n_jobs: int, out: Path, rep, seen: dict) -> Interrupted:
     """Write the rows an interrupted ``bench speed`` measured, of the ``n_jobs`` rows of a
-    whole one (``speed.csv`` with :data:`~yarn_env.bench.core.PARTIAL_COLUMN`,
+    whole one (``speed.csv`` with :data:`~yarn_env.tools.bench.core.PARTIAL_COLUMN`,
     ``speed.txt``); returns the :class:`~yarn_env.interrupt.Interrupted` whose line names them."""
     if not rows:
         return Interrupted(f"interrupted before the first of {n_jobs} measurements finished")
