@@ -7,9 +7,9 @@ each worker builds the environment and the agent once (from an
 the per-episode records are the same as a serial run's, bit for bit
 (``tests/runtime/test_parallel.py``).
 
-On a cluster, this checkout (``agents`` is not in the wheel), the scene file
-and a training folder must be readable at the same path on every node (the
-paths are made absolute here).
+On a cluster, every node needs yarn_env installed (the workers import this module), and the
+scene file and a training folder readable at the same path on every node (the paths are made
+absolute here).
 """
 from __future__ import annotations
 
