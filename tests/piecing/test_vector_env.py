@@ -74,6 +74,7 @@ def test_make_vec_gives_the_native_vector_env_with_batched_spaces():
     ("piecing_random", AutoresetMode.NEXT_STEP, {}, 2, 1),
     ("piecing_random", AutoresetMode.SAME_STEP, {}, 2, 0),
     ("paper_piecing", AutoresetMode.NEXT_STEP, {"max_episode_steps": 2}, 4, 1),  # TimeLimit before the env's own
+    ("piecing_contact", AutoresetMode.NEXT_STEP, {}, 4, 1),   # the contact response on
 ])
 def test_same_seeds_give_bit_for_bit_the_sync_vector_env(scene, mode, extra, action_seed, touches):
     native, sync = _pair(3, mode, scene=scene, **SHORT, **extra)
