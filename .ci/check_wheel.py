@@ -94,7 +94,8 @@ def check_contents(wheel: Path) -> None:
     want = {p.relative_to(ROOT).as_posix() for p in (ROOT / "yarn_env").rglob("*.py")
             if "__pycache__" not in p.parts}
     want |= {"yarn_env/scenes/" + p.name for p in (ROOT / "scenes").iterdir() if p.is_file()}
-    want |= {p.relative_to(ROOT).as_posix() for p in (ROOT / "yarn_env" / "agents_data").rglob("*")
+    want |= {p.relative_to(ROOT).as_posix()
+             for p in (ROOT / "yarn_env" / "policies" / "trained").rglob("*")
              if p.is_file()}  # the shipped trained agent, where there is one
     want |= {p.relative_to(ROOT).as_posix() for p in (ROOT / "yarn_env" / "training" / "hyperparams").glob("*.yml")}
     missing = sorted(want - names)
@@ -210,7 +211,7 @@ def main() -> int:
         if len(err) != 1 or not all(name in err[0] for name in repo_scenes):
             sys.exit(f"check_wheel: an unknown scene name printed {err}, expected one line listing {repo_scenes}")
         print(f"  yarn-env simulate paper_drop --json: {res['steps']} steps; an unknown name: {err[0]}")
-        shipped = (ROOT / "yarn_env" / "agents_data" / "trained" / "policy.npz").is_file()
+        shipped = (ROOT / "yarn_env" / "policies" / "trained" / "policy.npz").is_file()
         proc = run([py, "-c", REPLAY_WITHOUT_AGENTS, "trained"], cwd=away, env=env,
                    expect=None if shipped else 2)
         if shipped and proc.returncode not in (0, 1):

@@ -5,7 +5,7 @@
 Reads ``RUN_DIR`` (``model.zip`` or ``best_model.zip``, ``vecnormalize.pkl``,
 ``config.json``: :func:`agents.runs.load_trained`) and writes ``DIR/policy.npz`` (the
 layout in :mod:`yarn_env.policies.policy`) and ``DIR/config.json``. ``--out
-yarn_env/agents_data/trained`` makes it the agent that ``--agent trained`` names.
+yarn_env/policies/trained`` makes it the agent that ``--agent trained`` names.
 """
 from __future__ import annotations
 
@@ -107,7 +107,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m agents.export", description=__doc__.split("\n\n")[0])
     ap.add_argument("run", help="a folder written by agents.train (model.zip, vecnormalize.pkl, config.json)")
     ap.add_argument("--out", required=True, help="folder for policy.npz and config.json "
-                    "(yarn_env/agents_data/trained: the shipped agent)")
+                    "(yarn_env/policies/trained: the shipped agent)")
     ap.add_argument("--force", action="store_true", help="overwrite an existing policy.npz")
     args = ap.parse_args(argv)
     try:

@@ -122,12 +122,13 @@ def test_pyproject_lists_every_package_and_maps_the_scenes():
     # the shipped trained agent's files (yarn_env.policies.policy.shipped_dir), where there are any
     from yarn_env.policies.abort_gate import GATE_FILE
     from yarn_env.policies.policy import CONFIG_FILE, POLICY_FILE, shipped_dir
-    shipped = [f"agents_data/trained/{name}" for name in (POLICY_FILE, CONFIG_FILE, GATE_FILE)]
-    assert cfg["package-data"]["yarn_env"] == shipped
-    assert shipped_dir() == ROOT / "yarn_env" / "agents_data" / "trained"
-    for path in (ROOT / "yarn_env" / "agents_data").rglob("*"):
+    shipped = [f"trained/{name}" for name in (POLICY_FILE, CONFIG_FILE, GATE_FILE)]
+    assert cfg["package-data"]["yarn_env.policies"] == shipped
+    assert shipped_dir() == ROOT / "yarn_env" / "policies" / "trained"
+    for path in (ROOT / "yarn_env" / "policies" / "trained").rglob("*"):
         if path.is_file():
-            assert path.relative_to(ROOT / "yarn_env").as_posix() in shipped, f"{path} would not ship"
+            assert path.relative_to(ROOT / "yarn_env" / "policies").as_posix() in shipped, \
+                f"{path} would not ship"
 
 
 def _imports(path: Path) -> set[str]:

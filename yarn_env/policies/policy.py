@@ -55,8 +55,8 @@ ACTIVATIONS = {
 
 
 def shipped_dir() -> Path:
-    """The folder of the agent shipped with the package (``yarn_env/agents_data/trained``)."""
-    return Path(__file__).resolve().parents[1] / "agents_data" / "trained"
+    """The folder of the agent shipped with the package (``yarn_env/policies/trained``)."""
+    return Path(__file__).resolve().parent / "trained"
 
 
 class NumpyPolicy:

@@ -9,7 +9,7 @@ trained with it, ``vecnormalize.pkl``), or its ``DIR/best`` (the best model
 of its evaluations, ``best_model.zip``). Prints the success rate, the contact
 rate and the mean minimum clearance over seeded episodes.
 
-``trained`` is the policy shipped with the package (``yarn_env/agents_data/trained``:
+``trained`` is the policy shipped with the package (``yarn_env/policies/trained``:
 ``policy.npz`` and ``config.json``, :mod:`yarn_env.policies.policy`, written by
 :mod:`agents.export`), run in NumPy; an installation without one gives a clear error.
 
