@@ -20,6 +20,7 @@ import scipy.sparse as sp
 
 from ..linalg.banded import BandMatrix
 from .elements import ElementKind, element_of
+from .kernels import prescribed_motion
 from .effects import EFFECTS
 from .terms import ForceTerm
 
@@ -305,7 +306,6 @@ class Model:
             raise ValueError(f"arc lengths {s!r}: expected values in [0, {length:g}] m")
         e = np.minimum(np.floor(s / self.l + 1e-9).astype(np.int64), self.n_el - 1)
         x = np.clip(s - e * self.l, 0.0, self.l)
-        x[np.abs(x) < 1e-12 * self.l] = 0.0
         S = self.element.centre_shape(x, self.l)            # (K, n_shape)
         b = self.node_dof // 3
         W = np.zeros((s.size, self.n_centre // 3))
@@ -374,7 +374,6 @@ class Model:
         The step must not straddle the end of a ramp. Returns the drive's
         acceleration (3,) [m/s^2] during the step (zeros outside ramps).
         """
-        from .kernels import prescribed_motion
         ramping = prescribed_motion(state.q, state.v, self.prescribed, self.drive,
                                     np.asarray(state.drive_acc, dtype=float),
                                     np.asarray(state.drive_target, dtype=float), state.t, h,

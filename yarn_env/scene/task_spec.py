@@ -16,6 +16,7 @@ import numpy as np
 
 from ..envs_registration import DEFAULT_CONTROL_DT, DEFAULT_MAX_EPISODE_TIME
 from ..errors import SceneError, unknown_key_error
+from ..scene_fields import _check_keys
 
 __all__ = ["ALLOWED_SECTIONS", "EnvSettings", "Range", "RewardWeights", "SETTLE_TIME",
            "SUCCESS_RULES", "TaskSettings", "parse_ranges"]
@@ -113,9 +114,7 @@ class TaskSettings:
         table = {} if table is None else table
         if not isinstance(table, Mapping):
             raise SceneError("task", table, 'a table, e.g. [task] success = "rested"')
-        for key in table:
-            if key not in cls.KEYS:
-                raise unknown_key_error("task", key, cls.KEYS)
+        _check_keys("task", table, cls.KEYS)
         default = "rested" if contact else "threaded"
         rule = table.get("success", default)
         if rule not in SUCCESS_RULES:
@@ -167,9 +166,7 @@ class EnvSettings:
         table = {} if table is None else table
         if not isinstance(table, Mapping):
             raise SceneError("env", table, "a table, e.g. [env] control_dt = 0.01")
-        for key in table:
-            if key not in cls.KEYS:
-                raise unknown_key_error("env", key, cls.KEYS)
+        _check_keys("env", table, cls.KEYS)
         kw: dict[str, Any] = {}
         for key, lo_open in (("control_dt", True), ("max_episode_time", True),
                              ("success_min_time", False)):
