@@ -1,5 +1,6 @@
-"""Rigid bodies whose surface moves (``angular_velocity`` of a cylinder): friction acts on the
-slip relative to the surface. A spinning bobbin takes up a yarn hung over it at the speed of
+"""Rigid bodies that move (``velocity``) or whose surface moves (``angular_velocity`` of a
+cylinder): friction acts on the slip relative to the surface. A belt carries a yarn by
+Coulomb's law, a fast wire catches it (the travel check is relative to the body); a spinning bobbin takes up a yarn hung over it at the speed of
 its surface, ``omega (R + r)``, and the capstan law holds in the bobbin's frame (the slip's
 sign decides the friction's direction, its size nothing); a yarn pinched in a nip narrower
 than itself ends in a typed error, never an exception out of compiled code."""
@@ -13,7 +14,7 @@ import pytest
 from scipy.integrate import quad
 
 from tests.physics import test_contact_physics as capstan
-from yarn_env.errors import SimulationError
+from yarn_env.errors import SceneError, SimulationError
 from yarn_env.physics.model import build_model
 from yarn_env.scene import parse_scene
 from yarn_env.runtime.simulate import simulate
@@ -134,3 +135,86 @@ def test_a_pinch_narrower_than_the_yarn_is_a_typed_error():
         assert "t = " in str(exc)
     else:   # a clean run is fine too: then it is finite and the yarn moved along the nip
         assert np.all(np.isfinite(tr.snapshots))
+
+
+# -- translating bodies (``velocity``) --------------------------------------------------
+G = 9.81
+
+
+def belt_scene(velocity, shape="box", mu=0.5, t_end=0.1, n_el=8, dt=1e-3):
+    """A straight yarn lying along y on a belt (a box's top face, or a plane, at z = 0 at
+    t = 0) that moves at ``velocity`` [m/s]; gravity along -z. The yarn starts with the
+    belt's normal velocity, so that the belt does not strike it: only friction sets it
+    moving along the belt."""
+    body = ({"shape": "box", "center": [0.0, 0.0, -0.05], "size": [1.0, 1.0, 0.1]}
+            if shape == "box" else {"shape": "plane", "point": [0.0, 0.0, 0.0],
+                                    "normal": [0.0, 0.0, 1.0]})
+    body.update(name="belt", velocity=list(velocity))
+    times = [round(0.01 * k, 10) for k in range(int(round(t_end / 0.01)) + 1)]
+    return parse_scene({
+        "yarn": {"length": 0.1, "diameter": 0.00066, "linear_density": 3.242e-4,
+                 "E_L": 2.43e8, "start": [0.0, -0.05, 0.00033], "direction": [0.0, 1.0, 0.0]},
+        "model": {"element": "cable", "elements": n_el},
+        "effects": {"gravity": {"g": [0.0, 0.0, -G]}, "contact": {"friction": mu}},
+        "bodies": [body],
+        "initial": {"velocity": [0.0, 0.0, velocity[2]]},
+        "ends": {"start": "free", "end": "free"},
+        "solver": {"dt": dt},
+        "run": {"t_end": t_end, "report_times": times}})
+
+
+@pytest.mark.parametrize("shape, velocity", [("box", (0.1, 0.05, 0.02)), ("plane", (0.1, 0.0, -0.02)),
+                                             ("box", (0.1, 0.0, 0.2))])
+def test_a_translating_belt_carries_the_yarn_by_coulomb_friction(shape, velocity):
+    """The yarn at rest on a belt that moves at ``u``: it slips with acceleration ``mu g``
+    along the belt's tangential velocity ``u_t`` until it moves with it at ``t* = |u_t| /
+    (mu g)``, so after ``T`` it has moved ``u_t (T - t* / 2)``, and it rides the belt's
+    normal motion ``u_n T`` throughout. Measured at 8 elements and dt 1e-3 s: -7.7e-5
+    relative along the belt, 1.7e-8 m normal to it (the contact spring's compression under
+    the yarn's weight); -1.8e-5 at 16 elements and dt 5e-4 s."""
+    mu, T = 0.5, 0.1
+    tr = simulate(belt_scene(velocity, shape, mu, T))
+    P = tr.snapshots
+    moved = P[-1].mean(axis=0) - P[0].mean(axis=0)
+    u = np.asarray(velocity)
+    u_t = np.array([u[0], u[1], 0.0])
+    t_star = np.linalg.norm(u_t) / (mu * G)
+    expected = u_t * (T - t_star / 2)
+    np.testing.assert_allclose(moved[:2], expected[:2], rtol=1e-3, atol=1e-7)
+    assert moved[2] == pytest.approx(u[2] * T, abs=1e-6)
+    # it ends moving with the belt
+    np.testing.assert_allclose((P[-1].mean(axis=0) - P[-2].mean(axis=0)) / 0.01, u, atol=1e-5)
+
+
+def test_a_still_belt_holds_the_yarn():
+    """The check can fail: on a belt at rest the yarn does not move (less than 0.1 um)."""
+    P = simulate(belt_scene((0.0, 0.0, 0.0))).snapshots
+    assert np.abs(P[-1] - P[0]).max() < 1e-7
+
+
+def test_a_fast_wire_does_not_pass_through_the_yarn():
+    """A 1 mm wire swept at 3 m/s into a free yarn (3 mm a step of 1 ms, seven times the
+    travel limit): the step control measures the travel relative to the moving body and
+    cuts the steps, so the wire catches the yarn's middle and carries it (without the
+    body's motion in the travel check the wire passes through it)."""
+    scene = parse_scene({
+        "yarn": {"length": 0.1, "diameter": 0.00066, "linear_density": 3.242e-4,
+                 "E_L": 2.43e8, "start": [0.0, -0.05, 0.0], "direction": [0.0, 1.0, 0.0]},
+        "model": {"element": "cable", "elements": 8},
+        "effects": {"contact": {"friction": 0.3}},
+        "bodies": [{"name": "wire", "shape": "capsule", "radius": 0.0005, "length": 0.02,
+                    "center": [-0.005, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
+                    "velocity": [3.0, 0.0, 0.0]}],
+        "ends": {"start": "free", "end": "free"},
+        "solver": {"dt": 1e-3},
+        "run": {"t_end": 0.01, "report_times": [0.0, 0.01]}})
+    middle = simulate(scene).snapshots[-1][4]          # node 4 of 8: the yarn's middle
+    wire_x = -0.005 + 3.0 * 0.01
+    assert middle[0] > wire_x + 0.0005                  # in front of the wire, carried
+
+
+def test_a_body_velocity_is_checked_when_the_scene_is_loaded():
+    data = dict(belt_scene((0.1, 0.0, 0.0)).raw)
+    data["bodies"] = [dict(data["bodies"][0], velocity=[0.1, 1e3, 0.0])]
+    with pytest.raises(SceneError, match=r"bodies\.belt\.velocity"):
+        parse_scene(data)

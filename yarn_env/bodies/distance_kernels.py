@@ -21,7 +21,11 @@ columns    capsule     cylinder            plane        box             triangle
 21         the size a point may travel in one step near it (:data:`C_TRAVEL`)
 22         friction coefficient [-]
 23         spin about the axis [rad/s] (capsule, cylinder; 0 otherwise)
+24:27      the body's velocity [m/s] (every shape; the positions above are at time 0)
 =========  ==========  ==================  ===========  ==============  =============
+
+A body that moves (``velocity``) is placed at time ``t`` by :func:`_place_bodies`, which
+writes its rows' positions (and its bounding sphere) from the rows at time 0.
 
 :func:`signed_distance` returns ``(phi, n, kappa, side)``: the signed distance ``phi``
 (negative inside the solid; a triangle is a shell: its distance is never negative), the
@@ -36,15 +40,16 @@ import math
 
 from numba import njit
 
-from ..jit import INNER
+from ..jit import INNER, OUTER
 
 CAPSULE, CYLINDER, PLANE, BOX, TRIANGLE = 0, 1, 2, 3, 4
-N_COL = 24
+N_COL = 27
 C_BOUND = 17
 C_BOUND_R = 20
 C_TRAVEL = 21
 C_MU = 22
 C_SPIN = 23
+C_VEL = 24
 _TINY = 1e-300
 
 
@@ -199,14 +204,49 @@ def signed_distance(P, i, x, y, z):
 
 @njit(**INNER)
 def surface_velocity(P, i, x, y, z):
-    """Velocity [m/s] of primitive ``i``'s surface at ``(x, y, z)``: ``w a x (x - c)`` for a
-    spinning capsule or cylinder, zero otherwise."""
+    """Velocity [m/s] of primitive ``i``'s surface at ``(x, y, z)``: the body's velocity
+    ``u``, plus ``w a x (x - c)`` for a spinning capsule or cylinder."""
+    ux, uy, uz = P[i, C_VEL], P[i, C_VEL + 1], P[i, C_VEL + 2]
     w = P[i, C_SPIN]
     if w == 0.0:
-        return 0.0, 0.0, 0.0
+        return ux, uy, uz
     if int(P[i, 0]) == CAPSULE:
         ax, ay, az = P[i, 8], P[i, 9], P[i, 10]
     else:
         ax, ay, az = P[i, 5], P[i, 6], P[i, 7]
     dx, dy, dz = x - P[i, 2], y - P[i, 3], z - P[i, 4]
-    return w * (ay * dz - az * dy), w * (az * dx - ax * dz), w * (ax * dy - ay * dx)
+    return (ux + w * (ay * dz - az * dy), uy + w * (az * dx - ax * dz),
+            uz + w * (ax * dy - ay * dx))
+
+
+@njit(**INNER)
+def _place_bodies(P0, B0, t, P, B):
+    """Write into ``P (m, N_COL)`` and ``B (n_bodies, 6)`` the rows and bounding spheres of
+    ``P0, B0`` (at time 0) with every moving body translated to time ``t`` [s]: its
+    positions (a triangle's three vertices) moved by ``u t``; directions, sizes and the
+    rows of bodies at rest are those of ``P0``."""
+    for i in range(P0.shape[0]):
+        ux, uy, uz = P0[i, C_VEL], P0[i, C_VEL + 1], P0[i, C_VEL + 2]
+        if ux == 0.0 and uy == 0.0 and uz == 0.0:
+            continue
+        dx, dy, dz = ux * t, uy * t, uz * t
+        cols = 3 if int(P0[i, 0]) == TRIANGLE else 1
+        for k in range(cols):
+            c = 2 + 3 * k
+            P[i, c] = P0[i, c] + dx
+            P[i, c + 1] = P0[i, c + 1] + dy
+            P[i, c + 2] = P0[i, c + 2] + dz
+        P[i, C_BOUND] = P0[i, C_BOUND] + dx
+        P[i, C_BOUND + 1] = P0[i, C_BOUND + 1] + dy
+        P[i, C_BOUND + 2] = P0[i, C_BOUND + 2] + dz
+    for b in range(B0.shape[0]):
+        first, stop = int(B0[b, 4]), int(B0[b, 5])
+        if stop > first:
+            for k in range(3):
+                B[b, k] = B0[b, k] + P0[first, C_VEL + k] * t
+
+
+@njit(**OUTER)
+def place_bodies(P0, B0, t, P, B):
+    """:func:`_place_bodies` for Python callers and compiled ones alike."""
+    _place_bodies(P0, B0, t, P, B)

@@ -22,7 +22,7 @@ class Geometry:
 
     Attributes
     ----------
-    P : (m, N_COL) float, the rows (read-only)
+    P : (m, N_COL) float, the rows (read-only), moving bodies placed at time 0
     names : tuple of str, the bodies' names by body index
     B : (n_bodies, 6) float, per body a sphere holding all its primitives' spheres (centre
         (3), radius [m]; inf for a plane) and its rows ``P[B[b, 4]:B[b, 5]]``
@@ -39,6 +39,11 @@ class Geometry:
     @property
     def n_bodies(self) -> int:
         return len(self.names)
+
+    @property
+    def moving(self) -> bool:
+        """Whether a body translates (``velocity``; :func:`~yarn_env.bodies.distance_kernels.place_bodies`)."""
+        return bool(np.any(self.P[:, dk.C_VEL:dk.C_VEL + 3] != 0.0))
 
     def min_feature(self) -> float:
         """The smallest size a yarn point may travel in one step near a body [m]
@@ -88,7 +93,13 @@ def _capsule(a, b, radius, body, mu, spin=0.0) -> np.ndarray:
 
 
 def _body_rows(spec: BodySpec, body: int, mu: float) -> list[np.ndarray]:
-    mu = spec.friction if spec.friction is not None else mu
+    rows = _shape_rows(spec, body, spec.friction if spec.friction is not None else mu)
+    for r in rows:
+        r[dk.C_VEL:dk.C_VEL + 3] = spec.velocity
+    return rows
+
+
+def _shape_rows(spec: BodySpec, body: int, mu: float) -> list[np.ndarray]:
     if spec.shape == "capsule":
         c, a = np.asarray(spec.center), np.asarray(spec.axis)
         h = 0.5 * spec.length

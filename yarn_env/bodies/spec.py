@@ -1,9 +1,10 @@
 """The scene's rigid bodies, ``[[bodies]]``: one frozen, validated spec per table.
 
-Every body is fixed in space; a cylinder or a capsule may spin about its own axis
-(``angular_velocity``, rad/s, right-hand rule about ``axis``), which leaves its geometry
-where it is and moves only its surface: friction acts on the yarn's slip relative to that
-surface. Shapes and their keys (lengths in m)::
+A body may translate at a constant ``velocity`` (m/s, every shape: its position at time
+``t`` is the written one plus ``velocity t``), and a cylinder or a capsule may spin about
+its own axis (``angular_velocity``, rad/s, right-hand rule about ``axis``), which leaves
+its geometry where it is and moves only its surface: friction acts on the yarn's slip
+relative to the body's surface velocity. Shapes and their keys (lengths in m)::
 
     [[bodies]]
     name = "bobbin"
@@ -14,6 +15,7 @@ surface. Shapes and their keys (lengths in m)::
     axis = [0.0, 1.0, 0.0]
     friction = 0.3            # optional: effects.contact.friction otherwise
     angular_velocity = 0.0    # optional [rad/s], cylinder and capsule only
+    velocity = [0.0, 0.0, 0.0]   # optional [m/s], every shape
 
     shape = "capsule"         # radius, length (of the straight part), center, axis
     shape = "box"             # center, size = [a, b, c] (edge lengths along x_axis,
@@ -49,6 +51,8 @@ POSITION_BOUND = 100.0
 SIZE_BOUND = 100.0
 #: largest friction coefficient accepted
 FRICTION_MAX = 5.0
+#: largest speed of a translating body [m/s] (the bound of a gripper schedule's velocities)
+SPEED_BOUND = 100.0
 #: names the guide hook's two parts take among the bodies
 HOOK_BODIES = ("hook.eye", "hook.arm")
 
@@ -70,6 +74,7 @@ class BodySpec:
     point : (3,) [m], normal : (3,) unit (plane)
     file : Path (mesh)
     angular_velocity : float [rad/s] about ``axis`` (cylinder, capsule)
+    velocity : (3,) [m/s], the body's constant translation (every shape)
     """
 
     name: str
@@ -85,6 +90,7 @@ class BodySpec:
     normal: tuple | None = None
     file: Path | None = None
     angular_velocity: float = 0.0
+    velocity: tuple = (0.0, 0.0, 0.0)
 
     @classmethod
     def parse(cls, t: Mapping[str, Any], index: int, base_dir: Path | None = None) -> "BodySpec":
@@ -96,10 +102,12 @@ class BodySpec:
             raise SceneError(f"{s}.name", name if "name" in t else "<missing>", "a non-empty string")
         shape = _choice(s, t, "shape", SHAPES)
         s = f"bodies.{name}"
-        _check_keys(s, t, ("name", "shape", "friction") + SHAPE_KEYS[shape])
+        _check_keys(s, t, ("name", "shape", "friction", "velocity") + SHAPE_KEYS[shape])
         kw: dict[str, Any] = {"name": name, "shape": shape}
         if "friction" in t:
             kw["friction"] = _float(s, t, "friction", lo=0.0, hi=FRICTION_MAX)
+        kw["velocity"] = _vec3(s, t, "velocity", default=(0.0, 0.0, 0.0), unit="m/s",
+                               bound=SPEED_BOUND)
         if shape in ("cylinder", "capsule"):
             kw["radius"] = _float(s, t, "radius", lo=0.0, hi=SIZE_BOUND, lo_open=True, unit="m")
             kw["length"] = _float(s, t, "length", lo=0.0, hi=SIZE_BOUND,

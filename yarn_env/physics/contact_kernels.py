@@ -55,7 +55,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..bodies.distance_kernels import (C_BOUND, C_BOUND_R, C_MU, C_TRAVEL, CAPSULE,
+from ..bodies.distance_kernels import (C_BOUND, C_BOUND_R, C_MU, C_TRAVEL, C_VEL, CAPSULE,
                                        signed_distance, surface_velocity)
 from ..jit import OUTER, INNER
 from .kernels import scatter_band
@@ -339,29 +339,41 @@ def contact_matrix(q, v, n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf, cq
 
 
 @njit(**OUTER)
-def contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, B, prm, cand, bounds):
+def contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, B, prm, cand, bounds, h):
     """False where a step from ``q0`` to ``q1`` moves a sample point, near a body, by more
     than ``prm[TRAVEL_]`` of ``(feature + r)`` along the body's normal (at either end of
-    the step): such a step could carry the point through a thin body (tunnelling), and
-    is to be cut. A feature is a wire's or cylinder's radius, a box's smallest half edge
+    the step), relative to the body (``P`` placed at the step's end, a body of velocity
+    ``u`` was ``u h`` behind at its start, ``h`` [s] the step): such a step could carry
+    the point through a thin body (tunnelling), and is to be cut. A feature is a wire's or
+    cylinder's radius, a box's smallest half edge
     (:data:`~yarn_env.bodies.distance_kernels.C_TRAVEL`)."""
     r = prm[R_]
     frac = prm[TRAVEL_]
+    body_reach = 0.0
+    if h != 0.0:
+        for j in range(P.shape[0]):
+            body_reach = max(body_reach, abs(h) * math.sqrt(
+                P[j, C_VEL] ** 2 + P[j, C_VEL + 1] ** 2 + P[j, C_VEL + 2] ** 2))
     for e in range(n_el):
         base = s * e
         m0, r0 = _element_sphere(q0, base, hb, l3)
         m1, r1 = _element_sphere(q1, base, hb, l3)
         d = math.sqrt((m1[0] - m0[0]) ** 2 + (m1[1] - m0[1]) ** 2 + (m1[2] - m0[2]) ** 2)
-        n_cand = _candidates(P, B, m0, max(r0, r1) + d, r, cand)
+        n_cand = _candidates(P, B, m0, max(r0, r1) + d + body_reach, r, cand)
         if n_cand == 0:
             continue
         for p in range(_n_points(e, n_el, S)):
-            x0, y0, z0 = _point(q0, base, S, p)
+            xa, ya, za = _point(q0, base, S, p)
             x1, y1, z1 = _point(q1, base, S, p)
-            dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
-            reach = math.sqrt(dx * dx + dy * dy + dz * dz)
             for c in range(n_cand):
                 j = cand[c]
+                # the start point where it was relative to the body, in the body's place
+                # at the step's end
+                x0 = xa + P[j, C_VEL] * h
+                y0 = ya + P[j, C_VEL + 1] * h
+                z0 = za + P[j, C_VEL + 2] * h
+                dx, dy, dz = x1 - x0, y1 - y0, z1 - z0
+                reach = math.sqrt(dx * dx + dy * dy + dz * dz)
                 limit = frac * (P[j, C_TRAVEL] + r)
                 if reach <= limit:
                     continue

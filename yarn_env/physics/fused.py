@@ -62,6 +62,9 @@ class Slot:
         tolerance [m] the term needs at the iterate ``q, v`` (at most ``tol``; contact: a
         tighter one while a point is in contact, whose penetration is far below the
         solver's tolerance), :func:`fused_tolerance`
+    clock : compiled ``clock(t0, t1, n_el, part)`` or None: sets the part's time-dependent
+        data to the time ``t1`` [s], the end of a step from ``t0`` (contact: places the
+        moving bodies), :func:`fused_clock`
     """
 
     name: str
@@ -71,6 +74,7 @@ class Slot:
     iterate: Callable | None = None
     step_ok: Callable | None = None
     tolerance: Callable | None = None
+    clock: Callable | None = None
 
 
 #: the registered slots by name, in registration order
@@ -79,13 +83,13 @@ _BY_DATA: dict[type, Slot] = {}
 
 
 def register_slot(name: str, data: type, force, matrix=None, iterate=None, step_ok=None,
-                  tolerance=None) -> str:
+                  tolerance=None, clock=None) -> str:
     """Register a term's compiled part (see :class:`Slot`); returns ``name``, the value of
     the term class's ``fused_slot``."""
     if name in SLOTS and SLOTS[name].data is not data:
         raise ValueError(f"compiled slot {name!r} is registered already "
                          f"(for {SLOTS[name].data.__qualname__})")
-    slot = Slot(name, data, force, matrix, iterate, step_ok, tolerance)
+    slot = Slot(name, data, force, matrix, iterate, step_ok, tolerance, clock)
     SLOTS[name] = slot
     _BY_DATA[data] = slot
     return name
@@ -178,6 +182,19 @@ def _parts_step_ok_impl(q0, q1, n_el, parts):
     return _all_of([_slot_of(t).step_ok for t in parts.types])
 
 
+def _parts_clock(t0, t1, n_el, parts):
+    """Call the ``clock`` kernel of every part of ``parts`` that has one (compiled code
+    only)."""
+    raise NotImplementedError
+
+
+@overload(_parts_clock, inline="always")
+def _parts_clock_impl(t0, t1, n_el, parts):
+    if not isinstance(parts, types.BaseTuple):
+        return None
+    return _unrolled("t0, t1, n_el, parts", "parts", [_slot_of(t).clock for t in parts.types])
+
+
 def _parts_tolerance(q, v, n_el, parts, tol):
     """The smallest Newton tolerance the parts ask for at ``q, v`` (compiled code only)."""
     raise NotImplementedError
@@ -241,6 +258,14 @@ def fused_step_ok(q0, q1, data):
     kernels; True for a model without one)."""
     n_el, parts = data
     return _parts_step_ok(q0, q1, n_el, parts)
+
+
+@njit(**OUTER)
+def fused_clock(t0, t1, data):
+    """Set every part's time-dependent data to ``t1`` [s], the end of a step from ``t0``
+    (the parts' ``clock`` kernels; nothing for a model without one)."""
+    n_el, parts = data
+    _parts_clock(t0, t1, n_el, parts)
 
 
 @njit(**OUTER)
@@ -327,6 +352,8 @@ class FusedTerms:
                 i, j = slots.index(first), slots.index(second)
                 self._joint[i] = (j, combine(self._terms[i], self._terms[j]))
         self._absorbed = {j for j, _ in self._joint.values()}
+        #: whether a term's data depends on time (its ``time_dependent``): :meth:`clock`
+        self.time_dependent = any(getattr(term, "time_dependent", False) for term in self._terms)
         ne = 2 * node_dof
         self._ke_all = np.zeros((self.n_el, ne, ne))
         self._ke = np.zeros((ne, ne))
@@ -354,6 +381,12 @@ class FusedTerms:
             elif i not in self._absorbed:
                 out.append(term.fused_data())
         return (self.n_el, tuple(out))
+
+    def clock(self, t: float, parts: dict | None = None) -> None:
+        """Set the time-dependent data to time ``t`` [s] (:func:`fused_clock`; nothing when
+        no term depends on time)."""
+        if self.time_dependent:
+            fused_clock(float(t), float(t), self.data(parts))
 
     def force(self, q, v, out, parts: dict | None = None) -> None:
         terms_force(q, v, self.data(parts), out)

@@ -226,6 +226,7 @@ class Model:
         out = np.zeros(self.n_dof) if out is None else out
         parts = self.aux_parts(aux, q_n, h)
         if load_factor == 1.0 and self.fused is not None:
+            self.fused.clock(t, parts)
             self.fused.force(q, v, out, parts)
             return out
         out[:] = 0.0
@@ -257,6 +258,7 @@ class Model:
         """Fill ``band = cm M_ff + cq K_ff + cv C_ff`` (``K = -dQ/dq``, ``C = -dQ/dv``)."""
         parts = self.aux_parts(aux, q_n, h)
         if self.fused is not None:
+            self.fused.clock(t, parts)
             self.fused.newton_matrix(band, self.mass, q, v, cm, cq, cv, parts)
             return
         band.copy_scaled_from(self.mass, cm)

@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from ..physics.fused import fused_iterate, fused_step_ok
+from ..physics.fused import fused_clock, fused_iterate, fused_step_ok
 from ..physics.kernels import OUTER, copy_into, prescribed_motion, state_extremes
 from .ga_kernel import ga_newton, ga_prepare
 
@@ -151,6 +151,8 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
         bp = b * (1 - af) / (1 - am)
         cq, cv, h_mark = h * h * bp, h * g * (1 - af) / (1 - am), h
     refresh = clk[K_BAND_H] != h_mark or cnt[N_AGE] >= int(cfg[C_REUSE])
+    # the terms' time-dependent data (moving bodies) at the step's end
+    fused_clock(t, t + h, data)
     # mixed integration point Newton: the Newton matrices' geometric parts start from the
     # stresses of the last accepted state, not of the prediction
     fused_iterate(q, v, x, free_index, cq, cv, data, np.int64(1))

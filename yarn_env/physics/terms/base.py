@@ -18,11 +18,15 @@ class ForceTerm:
         True for external loads that static load stepping scales.
     uses_velocity : bool
         True when the force depends on ``v`` (it then vanishes in statics).
+    time_dependent : bool
+        True when the term's compiled data depends on ``t`` (its slot's ``clock`` kernel
+        sets it, :func:`yarn_env.physics.fused.fused_clock`).
     """
 
     name = "term"
     is_load = False
     uses_velocity = False
+    time_dependent = False
     #: the term's compiled part, the name :func:`yarn_env.physics.fused.register_slot`
     #: returns, or None for a term that only has the Python methods below
     fused_slot = None

@@ -44,6 +44,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from ...bodies.distance_kernels import _place_bodies, place_bodies
 from ...scene_fields import _check_keys, _float, _int
 from .. import contact_kernels as ck
 from ..effects import register_effect
@@ -78,6 +79,10 @@ class ContactData(NamedTuple):
     cand: np.ndarray
     bounds: np.ndarray
     buf: np.ndarray
+    P0: np.ndarray
+    B0: np.ndarray
+    moving: bool
+    clock: np.ndarray
 
 
 @njit(**INLINE)
@@ -101,7 +106,15 @@ def _tolerance(q, v, n_el, d, tol):
 @njit(**INLINE)
 def _step_ok(q0, q1, n_el, d):
     return ck.contact_step_ok(q0, q1, n_el, d.s, d.S, d.hb, d.l3, d.P, d.B, d.prm, d.cand,
-                              d.bounds)
+                              d.bounds, d.clock[0])
+
+
+@njit(**INLINE)
+def _clock(t0, t1, n_el, d):
+    """The moving bodies placed at ``t1``; ``clock[0]`` the step ``t1 - t0`` [s]."""
+    if d.moving:
+        _place_bodies(d.P0, d.B0, t1, d.P, d.B)
+        d.clock[0] = t1 - t0
 
 
 @dataclass(frozen=True)
@@ -162,7 +175,7 @@ class ContactTerm(ForceTerm):
     #: the budget's entry of its potential (:func:`~yarn_env.physics.budget.energy_parts`)
     energy_kind = "contact"
     fused_slot = register_slot("contact", ContactData, _force, _matrix, step_ok=_step_ok,
-                               tolerance=_tolerance)
+                               tolerance=_tolerance, clock=_clock)
 
     def __init__(self, n_el: int, l: float, yarn_radius: float, geometry, spec: ContactSpec,
                  *, element, linear_density: float):
@@ -180,43 +193,62 @@ class ContactTerm(ForceTerm):
         self.prm = np.array([yarn_radius, spec.stiffness, spec.smoothing, spec.slip_velocity,
                              spec.travel, spec.damping, linear_density, spec.newton_rtol])
         m = geometry.P.shape[0]
+        # the rows the kernels read, with the moving bodies placed at the time of
+        # the last clock (t = 0 until then); ``clock[0]``: the step the kernels' travel
+        # check takes the bodies' motion over
+        self.time_dependent = geometry.moving
+        self.P, self.B = geometry.P.copy(), geometry.B.copy()
+        self.clock = np.zeros(1)
         self.cand = np.zeros(max(m, 1), dtype=np.int64)
         self.bounds = np.zeros(max(m, 1) + 1, dtype=np.int64)
         # a row for every (sample point, body) pair
         self.buf = np.zeros(((n_el * n_s + 1) * max(geometry.n_bodies, 1), ck.N_ROW))
 
-    def _args(self):
-        """The kernels' arguments after the state: ``n_el``, then :meth:`fused_data`'s fields."""
-        return (self.n_el,) + tuple(self.fused_data())
-
     def fused_data(self):
         return ContactData(self.node_dof, self.S, self.w, self.hb, self.l / 3.0,
-                           self.geometry.P, self.geometry.B, self.prm, self.cand, self.bounds,
-                           self.buf)
+                           self.P, self.B, self.prm, self.cand, self.bounds,
+                           self.buf, self.geometry.P, self.geometry.B, self.time_dependent,
+                           self.clock)
+
+    def _args(self):
+        """The kernels' arguments after the state: ``n_el``, then :meth:`fused_data`'s
+        fields up to ``buf``."""
+        return (self.n_el,) + tuple(self.fused_data())[:11]
+
+    def at(self, t: float) -> None:
+        """Place the moving bodies at time ``t`` [s] (for the Python evaluations below)."""
+        if self.time_dependent:
+            place_bodies(self.geometry.P, self.geometry.B, float(t), self.P, self.B)
+            self.clock[0] = 0.0
 
     def add_force(self, q, v, t, out):
+        self.at(t)
         ck.contact_force(q, v, *self._args(), out)
 
     def add_jacobian(self, q, v, t, cq, cv, band):
+        self.at(t)
         ne = 2 * self.node_dof
         ck.contact_matrix(q, v, *self._args(), float(cq), float(cv), band.free_index, band.ab,
                           band.off, np.zeros((ne, ne)))
 
     def potential_energy(self, q):
-        """The normal law's potential [J] (static bodies: the normal force is conservative)."""
+        """The normal law's potential [J] (static bodies: the normal force is conservative;
+        moving ones as placed at the last evaluation's time)."""
         return float(ck.contact_force(q, np.zeros_like(q), *self._args(),
                                       np.zeros_like(q))[0])
 
     def dissipation(self, q, v, t):
         """Friction's and the normal damping's power drawn from the yarn [W] (on a spinning
         body it includes the body's work on the yarn, with the opposite sign)."""
+        self.at(t)
         return float(ck.contact_force(q, v, *self._args(), np.zeros_like(q))[1])
 
     def step_ok(self, q0, q1) -> bool:
         """Whether a step from ``q0`` to ``q1`` keeps every point near a body within its
         travel limit (:func:`~yarn_env.physics.contact_kernels.contact_step_ok`)."""
         n_el, s, S, w, hb, l3, P, B, prm, cand, bounds, buf = self._args()
-        return bool(ck.contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, B, prm, cand, bounds))
+        return bool(ck.contact_step_ok(q0, q1, n_el, s, S, hb, l3, P, B, prm, cand, bounds,
+                                       self.clock[0]))
 
     def points(self, q, v) -> np.ndarray:
         """The sample points in contact ``(k, 9)``: body index, point (3) [m], normal force
