@@ -218,3 +218,83 @@ def test_a_body_velocity_is_checked_when_the_scene_is_loaded():
     data["bodies"] = [dict(data["bodies"][0], velocity=[0.1, 1e3, 0.0])]
     with pytest.raises(SceneError, match=r"bodies\.belt\.velocity"):
         parse_scene(data)
+
+
+# -- an end held by a body (``[ends] start = { body = "NAME", clamp = true }``) -----------
+def held_scene(omega, velocity=(0.0, 0.0, 0.0), contact=True, n_el=16, dt=1e-3, t_end=0.5):
+    """The capstan test's yarn, 0.15 m, hanging along -y (gravity) from the surface of a
+    bobbin of radius 30 mm (axis +z) that holds its start end (clamped, tangent -y) and
+    spins at ``omega`` [rad/s] and translates at ``velocity`` [m/s]."""
+    r = capstan.r
+    eff = {"gravity": {"g": [0.0, -capstan.G, 0.0]}, "viscosity": {"eta": 1e7, "model": "axial"}}
+    if contact:
+        eff["contact"] = {"friction": 0.5, "points": 32}
+    times = [round(0.1 * k, 10) for k in range(int(round(t_end / 0.1)) + 1)]
+    return parse_scene({
+        "yarn": {"length": capstan.L_HANG, "diameter": 2 * r, "linear_density": capstan.RHO,
+                 "E_L": capstan.E_L, "start": [R_BOBBIN + r, 0.0, 0.0],
+                 "direction": [0.0, -1.0, 0.0]},
+        "model": {"element": "cable", "elements": n_el},
+        "effects": eff,
+        "bodies": [{"name": "bobbin", "shape": "cylinder", "radius": R_BOBBIN, "length": 0.05,
+                    "center": [0.0, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
+                    "angular_velocity": omega, "velocity": list(velocity)}],
+        "ends": {"start": {"body": "bobbin", "clamp": True}, "end": "free"},
+        "solver": {"dt": dt, "newton_tol": 1e-7},
+        "run": {"t_end": t_end, "report_times": times}})
+
+
+def _carried_start(omega, velocity, t):
+    """Where the bobbin has carried the held end by ``t``: ``u t + R(omega t) x_0``."""
+    x0 = R_BOBBIN + capstan.r
+    return np.array([x0 * math.cos(omega * t), x0 * math.sin(omega * t), 0.0]) + np.asarray(velocity) * t
+
+
+@pytest.mark.parametrize("omega", [2.0, 4.0])
+def test_a_bobbin_holding_the_end_winds_the_yarn_at_its_surface_speed(omega):
+    """The bobbin turns the held end about its axis and winds the hanging yarn onto its
+    surface: the free end rises at ``omega (R + r)`` within 1 % (measured -0.065 % at 2
+    rad/s and -0.010 % at 4, 16 elements, dt 1e-3 s; -0.010 % at 2 rad/s with 32 elements
+    and dt 5e-4 s), and the held end is where the bobbin carried it."""
+    P = simulate(held_scene(omega)).snapshots
+    rise = (P[-1][-1, 1] - P[-3][-1, 1]) / 0.2
+    assert rise == pytest.approx(omega * (R_BOBBIN + capstan.r), rel=0.01)
+    np.testing.assert_allclose(P[-1][0], _carried_start(omega, (0, 0, 0), 0.5), atol=1e-12)
+
+
+def test_a_translating_body_carries_the_end_it_holds():
+    """A bobbin that rises at 5 cm/s and does not spin lifts the hanging yarn: its free end
+    rises at the same speed (measured -2.9e-5 relative), its held end is carried exactly."""
+    u = (0.0, 0.05, 0.0)
+    P = simulate(held_scene(0.0, u, contact=False)).snapshots
+    rise = (P[-1][-1, 1] - P[-3][-1, 1]) / 0.2
+    assert rise == pytest.approx(0.05, rel=1e-3)
+    np.testing.assert_allclose(P[-1][0], _carried_start(0.0, u, 0.5), atol=1e-12)
+
+
+@pytest.mark.parametrize("omega, velocity", [(2.0, (0.0, 0.0, 0.0)), (3.0, (0.0, 0.05, 0.0))])
+def test_the_budget_closes_with_an_end_held_by_a_moving_body(omega, velocity):
+    """kinetic + strain + gravity + dissipated - work stays constant from t = 0.1 s on, to
+    1e-4 of the work the body does on the yarn over that time (2.9 / 6.1 mJ; measured
+    1.3e-7 and 4.3e-5): the work is the held coordinates' reaction on their velocity, with
+    the body's centripetal acceleration in the reaction. (Before 0.1 s the start's viscous
+    transient, microseconds long, is not resolved by the steps: a constant offset that
+    shrinks with dt, as after the gripper's velocity jumps.)"""
+    E = simulate(held_scene(omega, velocity, contact=False)).energies
+    total = np.array([e["kinetic"] + e["strain"] + e["gravity"] + e["dissipated"] - e["work"]
+                      for e in E])
+    work = E[-1]["work"] - E[1]["work"]
+    assert work > 1e-3
+    assert np.abs(total[1:] - total[1]).max() < 1e-4 * work
+
+
+@pytest.mark.parametrize("ends, field", [
+    ({"start": {"body": "spool"}, "end": "free"}, r"ends\.start\.body"),
+    ({"start": {"body": "bobbin", "grip": True}, "end": "free"}, r"ends\.start\.grip"),
+    ({"start": {"body": "bobbin", "clamp": "yes"}, "end": "free"}, r"ends\.start\.clamp"),
+    ({"start": 3, "end": "free"}, r"ends\.start"),
+])
+def test_a_wrong_held_end_is_an_error_naming_the_field(ends, field):
+    data = dict(held_scene(2.0).raw, ends=ends)
+    with pytest.raises(SceneError, match=field):
+        parse_scene(data)

@@ -96,6 +96,9 @@ def gripper_reaction(model, state, Q=None) -> np.ndarray:
     a_p = np.zeros(p.size)
     if state.ramping and model.drive.size:
         a_p[np.searchsorted(p, model.drive)] = state.drive_acc
+    if model.carry[0].size:     # the ends held by bodies: their bodies' accelerations
+        carried = (model.carry[0][:, None] + np.arange(3)).ravel()
+        a_p[np.searchsorted(p, carried)] = model.carried(state.t, state.q.copy(), state.v.copy())
     cache = model.__dict__.setdefault("_budget_cache", {})
     if "M_pp" not in cache:
         cache["M_pp"] = model.M.tocsr()[p][:, p]

@@ -35,6 +35,8 @@ constant argument has a literal type of its own (``Literal[int](1)``,
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -219,18 +221,70 @@ def copy_into(dst, src):
         dst[i] = src[i]
 
 
+@njit(**INNER)
+def _carried_motion(carry, t, q, v, acc):
+    """The coordinates of the ends held by bodies at time ``t`` [s] into ``q, v (n_dof,)``
+    and their accelerations into ``acc (3 k,)``.
+
+    ``carry = (idx (k,) int, kind (k,) int, ref (k, 3), body (k, 10))``: ``k`` triplets of
+    coordinates ``q[idx : idx + 3]``, each a point (``kind`` 1: a node's position) or a
+    vector (0: a gradient, the rod's director) that the body carries, their values
+    ``ref`` at ``t = 0``, and the body's motion ``(c (3) [m], unit axis a (3), omega
+    [rad/s], u (3) [m/s])``: a point ``x(t) = c + u t + R(omega t) (x_0 - c)``, a vector
+    ``R(omega t) g_0``, ``R`` the rotation about ``a`` (Rodrigues)."""
+    idx, kind, ref, body = carry
+    for r in range(idx.shape[0]):
+        ax, ay, az, w = body[r, 3], body[r, 4], body[r, 5], body[r, 6]
+        dx, dy, dz = ref[r, 0], ref[r, 1], ref[r, 2]
+        if kind[r] == 1:
+            dx -= body[r, 0]
+            dy -= body[r, 1]
+            dz -= body[r, 2]
+        c, s_ = math.cos(w * t), math.sin(w * t)
+        ad = ax * dx + ay * dy + az * dz
+        cx, cy, cz = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
+        rx = dx * c + cx * s_ + ax * ad * (1.0 - c)
+        ry = dy * c + cy * s_ + ay * ad * (1.0 - c)
+        rz = dz * c + cz * s_ + az * ad * (1.0 - c)
+        vx, vy, vz = w * (ay * rz - az * ry), w * (az * rx - ax * rz), w * (ax * ry - ay * rx)
+        acc[3 * r] = w * (ay * vz - az * vy)
+        acc[3 * r + 1] = w * (az * vx - ax * vz)
+        acc[3 * r + 2] = w * (ax * vy - ay * vx)
+        j = idx[r]
+        if kind[r] == 1:
+            q[j] = body[r, 0] + body[r, 7] * t + rx
+            q[j + 1] = body[r, 1] + body[r, 8] * t + ry
+            q[j + 2] = body[r, 2] + body[r, 9] * t + rz
+            vx += body[r, 7]
+            vy += body[r, 8]
+            vz += body[r, 9]
+        else:
+            q[j], q[j + 1], q[j + 2] = rx, ry, rz
+        v[j], v[j + 1], v[j + 2] = vx, vy, vz
+
+
 @njit(**OUTER)
-def prescribed_motion(q0, v0, prescribed, drive, drive_acc, drive_target, t, h, until, q, v):
+def carried_motion(carry, t, q, v, acc):
+    """:func:`_carried_motion` for Python callers."""
+    _carried_motion(carry, t, q, v, acc)
+
+
+@njit(**OUTER)
+def prescribed_motion(q0, v0, prescribed, drive, drive_acc, drive_target, t, h, until, q, v,
+                      carry, carry_acc):
     """The gripper-ramp rule, the one definition for every integrator: the prescribed
     coordinates ``q[prescribed], v[prescribed]`` a time ``h`` [s] after ``t`` [s] from
     ``q0, v0 (n_dof,)``. They move at their velocity; while a ramp runs (``until`` [s], its
     end, after ``t``) the drive's coordinates ``drive (3,)`` also accelerate at ``drive_acc
     (3,)`` [m/s^2], and a step that reaches the ramp's end lands on ``drive_target (3,)``
-    [m/s] exactly. A step must not straddle the end of a ramp. Returns whether a ramp runs
-    (the drive's acceleration then enters the equations through the mass coupling)."""
+    [m/s] exactly. A step must not straddle the end of a ramp. The coordinates of the ends
+    held by bodies follow their bodies instead (:func:`_carried_motion` at ``t + h``, their
+    accelerations into ``carry_acc``). Returns whether a ramp runs (the drive's
+    acceleration then enters the equations through the mass coupling)."""
     for j in prescribed:
         q[j] = q0[j] + h * v0[j]
         v[j] = v0[j]
+    _carried_motion(carry, t + h, q, v, carry_acc)
     ramping = until > t and drive.shape[0] > 0
     if ramping:
         for i in range(drive.shape[0]):

@@ -20,7 +20,7 @@ import scipy.sparse as sp
 
 from ..linalg.banded import BandMatrix
 from .elements import ElementKind, element_of
-from .kernels import prescribed_motion
+from .kernels import carried_motion, prescribed_motion
 from .effects import EFFECTS
 from .terms import ForceTerm
 
@@ -98,6 +98,8 @@ def end_dofs(node: int, kind: str, clamp: bool, node_dof: int, n_nodes: int | No
         return pos, []
     if kind == "clamped":
         return pos + grad, []
+    if kind == "body":      # held by a body: its position, and with a clamp its gradients
+        return pos + (grad if clamp else []), []
     if kind == "gripper":
         return (grad if clamp else []), pos
     raise ValueError(kind)
@@ -124,6 +126,9 @@ class Model:
         The same terms as one compiled call (None if a term has no compiled slot).
     aux_terms : tuple of ``(term, slice of State.aux)``, the terms with internal variables
     aux_index : tuple of int, the index in ``terms`` of each of ``aux_terms``
+    carry : the coordinates of the ends held by bodies and their bodies' motion
+        (:func:`~yarn_env.physics.kernels.carried_motion`; no rows without such an end)
+    M_fc : (n_free, 3 k) the mass coupling of the free coordinates with the carried ones
     mass : BandMatrix of ``M_ff``, factorized
     M : (n_dof, n_dof) sparse full mass matrix
     """
@@ -149,6 +154,8 @@ class Model:
     fused: object = None
     aux_index: tuple = ()
     q_init: np.ndarray | None = None
+    carry: tuple = None
+    M_fc: np.ndarray | None = None
 
     @property
     def node_dof(self) -> int:
@@ -339,7 +346,16 @@ class Model:
         if not init.at_rest:
             from .budget import rigid_velocity
             v = rigid_velocity(self, q, init.velocity, init.angular_velocity)
+        self.carried(0.0, q, v)
         return State(0.0, q, v, None, aux)
+
+    def carried(self, t: float, q, v) -> np.ndarray:
+        """Set the coordinates of the ends held by bodies in ``q, v`` to time ``t`` [s];
+        returns their accelerations ``(3 k,)`` [m/s^2]
+        (:func:`~yarn_env.physics.kernels.carried_motion`)."""
+        acc = np.zeros(3 * self.carry[0].size)
+        carried_motion(self.carry, float(t), q, v, acc)
+        return acc
 
     def set_drive_velocity(self, state: State, velocity, ramp: float = 0.0) -> None:
         """Command the gripper velocity (3,) [m/s] from the current time on.
@@ -379,7 +395,8 @@ class Model:
         ramping = prescribed_motion(state.q, state.v, self.prescribed, self.drive,
                                     np.asarray(state.drive_acc, dtype=float),
                                     np.asarray(state.drive_target, dtype=float), state.t, h,
-                                    state.drive_until, q, v)
+                                    state.drive_until, q, v, self.carry,
+                                    np.zeros(3 * self.carry[0].size))
         return np.array(state.drive_acc, dtype=float) if ramping else np.zeros(3)
 
 
@@ -422,8 +439,10 @@ def build_model(scene: Scene) -> Model:
     q_init = None if scene.yarn.path is None else lay_along_path(element, scene, n_el)
 
     held, driven = [], []
-    for node, kind in ((0, scene.ends.start), (n_el, scene.ends.end)):
-        h, d = end_dofs(node, kind, scene.gripper.clamp, s, n_nodes, x)
+    holds = {"start": scene.ends.start_hold, "end": scene.ends.end_hold}
+    for node, kind, side in ((0, scene.ends.start, "start"), (n_el, scene.ends.end, "end")):
+        clamp = holds[side].clamp if kind == "body" else scene.gripper.clamp
+        h, d = end_dofs(node, kind, clamp, s, n_nodes, x)
         held += h
         driven += d
     prescribed = np.array(sorted(held + driven), dtype=np.int64)
@@ -469,6 +488,9 @@ def build_model(scene: Scene) -> Model:
     if not mass.factor():  # pragma: no cover - M is SPD by construction
         raise RuntimeError("mass matrix is singular")
     M_fp = M[free][:, prescribed].tocsr() if prescribed.size else sp.csr_matrix((free.size, 0))
+    carry = carried_coordinates(scene, q0 if q_init is None else q_init, s, n_nodes, x)
+    carried_dofs = [int(j) + k for j in carry[0] for k in range(3)]
+    M_fc = (M[free][:, carried_dofs].toarray() if carried_dofs else np.zeros((free.size, 0)))
 
     terms = build_terms(scene, n_el, l)
     aux_terms, start = [], 0
@@ -484,7 +506,33 @@ def build_model(scene: Scene) -> Model:
                  M=M, M_fp=M_fp, half=half, aux_terms=tuple(aux_terms),
                  M_fd=(M[free][:, driven].toarray() if driven else np.zeros((free.size, 0))),
                  fused=FusedTerms.build(n_el, n_dof, s, terms),
-                 aux_index=tuple(terms.index(term) for term, _ in aux_terms), q_init=q_init)
+                 aux_index=tuple(terms.index(term) for term, _ in aux_terms), q_init=q_init,
+                 carry=carry, M_fc=np.ascontiguousarray(M_fc))
+
+
+def carried_coordinates(scene: Scene, q_start, node_dof: int, n_nodes: int, extra_dof: int):
+    """The ``carry`` of :func:`~yarn_env.physics.kernels.carried_motion` for the ends of
+    ``scene`` held by bodies, from the initial configuration ``q_start``: a node's position
+    is a point, its gradients and extras are vectors (each in triplets)."""
+    bodies = {b.name: b for b in scene.bodies}
+    idx, kind, body = [], [], []
+    for side, hold in scene.ends.holds():
+        b = bodies[hold.body]
+        node = 0 if side == "start" else n_nodes - 1
+        held, _ = end_dofs(node, "body", hold.clamp, node_dof, n_nodes, extra_dof)
+        spins = b.shape in ("cylinder", "capsule")
+        centre = b.center if b.center is not None else (0.0, 0.0, 0.0)
+        axis = b.axis if spins else (0.0, 0.0, 1.0)
+        motion = [*centre, *axis, b.angular_velocity if spins else 0.0, *b.velocity]
+        for i, j in enumerate(held[::3]):
+            idx.append(j)
+            kind.append(1 if i == 0 else 0)
+            body.append(motion)
+    idx = np.array(idx, dtype=np.int64)
+    ref = np.ascontiguousarray(np.asarray(q_start)[idx[:, None] + np.arange(3)]
+                               if idx.size else np.zeros((0, 3)))
+    return (idx, np.array(kind, dtype=np.int64), ref,
+            np.ascontiguousarray(np.array(body, dtype=float).reshape(-1, 10)))
 
 
 def _transport(d, t0, t1):

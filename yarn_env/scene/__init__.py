@@ -279,17 +279,54 @@ class EffectsSpec:
 
 
 @dataclass(frozen=True)
+class BodyHold:
+    """An end held by a rigid body of ``[[bodies]]``: ``{ body = "NAME", clamp = true }``.
+
+    The end moves with the body (its translation ``velocity`` and, for a cylinder or a
+    capsule, its spin ``angular_velocity`` about its axis): its position, and with
+    ``clamp`` its tangent (and the rod's director), are carried as the body carries the
+    point it is fixed to at t = 0.
+    """
+
+    body: str
+    clamp: bool = True
+
+    @classmethod
+    def parse(cls, side: str, t) -> "BodyHold":
+        s = f"ends.{side}"
+        _check_keys(s, t, ("body", "clamp"))
+        body = t.get("body")
+        if not isinstance(body, str) or not body.strip():
+            raise SceneError(f"{s}.body", body if "body" in t else "<missing>",
+                             "the name of a body of [[bodies]]")
+        return cls(body, _bool(s, t, "clamp", True))
+
+
+@dataclass(frozen=True)
 class EndsSpec:
-    """End conditions: each of :data:`END_KINDS`."""
+    """End conditions: ``start`` and ``end`` each ``"free"``, ``"pinned"``, ``"clamped"``,
+    ``"gripper"``, or a table ``{ body = "NAME", clamp = true }``: the end held by that body
+    of ``[[bodies]]``, moving with it (its position, and with ``clamp`` its tangent; kind
+    ``"body"``, the table in ``start_hold`` / ``end_hold``, :class:`BodyHold`)."""
 
     start: str
     end: str
+    start_hold: BodyHold | None = None
+    end_hold: BodyHold | None = None
 
     @classmethod
     def parse(cls, t):
         _check_keys("ends", t, ("start", "end"))
-        spec = cls(_choice("ends", t, "start", END_KINDS, default="free"),
-                   _choice("ends", t, "end", END_KINDS, default="free"))
+        kinds, holds = {}, {}
+        for side in ("start", "end"):
+            if isinstance(t.get(side), Mapping):
+                kinds[side], holds[side] = "body", BodyHold.parse(side, t[side])
+            else:
+                if side in t and not isinstance(t[side], str):
+                    raise SceneError(f"ends.{side}", t[side], f"one of {list(END_KINDS)}, or "
+                                     "{ body = \"NAME\", clamp = true }")
+                kinds[side] = _choice("ends", t, side, END_KINDS, default="free")
+        spec = cls(kinds["start"], kinds["end"], holds.get("start"), holds.get("end"))
         if spec.start == "gripper" and spec.end == "gripper":
             raise SceneError("ends.start", "gripper", "at most one gripper end")
         return spec
@@ -302,6 +339,11 @@ class EndsSpec:
         if self.end == "gripper":
             return "end"
         return None
+
+    def holds(self):
+        """``(side, BodyHold)`` of each end held by a body."""
+        return tuple((side, h) for side, h in (("start", self.start_hold), ("end", self.end_hold))
+                     if h is not None)
 
 
 @dataclass(frozen=True)
@@ -556,6 +598,19 @@ def _check_contact(scene: Scene) -> None:
                          "the contact law is too stiff for an explicit integrator")
 
 
+def _check_holds(scene: Scene) -> None:
+    """An end held by a body names a body of ``[[bodies]]`` and is stepped by the implicit
+    integrator (the one that carries prescribed motion with an acceleration)."""
+    names = {b.name: b for b in scene.bodies}
+    for side, hold in scene.ends.holds():
+        if hold.body not in names:
+            raise SceneError(f"ends.{side}.body", hold.body,
+                             f"one of the bodies of [[bodies]]: {sorted(names) or 'none'}")
+        if scene.solver.integrator != "generalized-alpha":
+            raise SceneError("solver.integrator", scene.solver.integrator,
+                             f"'generalized-alpha' with an end held by a body (ends.{side})")
+
+
 def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None = None) -> Scene:
     """Validate a scene given as nested dicts (e.g. from :func:`tomllib.load`)."""
     if not isinstance(data, Mapping):
@@ -606,6 +661,7 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
     )
     _check_bending(scene)
     _check_contact(scene)
+    _check_holds(scene)
     if not scene.initial.at_rest and (scene.ends.start != "free" or scene.ends.end != "free"):
         raise SceneError("initial", data.get("initial"),
                          "a rigid initial velocity for a yarn with both ends free "

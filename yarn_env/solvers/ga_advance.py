@@ -118,6 +118,7 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     (backward Euler while the step grows after a jump and is below ``start_euler dt``);
     returns the Newton corrections (0: failed)."""
     free, prescribed, drive, free_index, M_fd = sysm[0], sysm[1], sysm[2], sysm[3], sysm[6]
+    carry, M_fc, carry_acc = sysm[7], sysm[8], sysm[9]
     work, qn, vn, x, alg_new, inertia, stats = wk[0], wk[2], wk[3], wk[4], wk[5], wk[6], wk[7]
     q, v, acc, alg, acc_prev, drive_acc, drive_target, v_drive = st
     am, af, g, b = cfg[C_AM], cfg[C_AF], cfg[C_GAMMA], cfg[C_BETA]
@@ -126,7 +127,7 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
     copy_into(qn, q)
     copy_into(vn, v)
     ramping = prescribed_motion(q, v, prescribed, drive, drive_acc, drive_target, t, h,
-                                clk[K_DRIVE_UNTIL], qn, vn)
+                                clk[K_DRIVE_UNTIL], qn, vn, carry, carry_acc)
     inertia[:] = 0.0
     if ramping:
         for r in range(M_fd.shape[0]):
@@ -134,6 +135,12 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
             for i in range(drive.shape[0]):
                 s += M_fd[r, i] * drive_acc[i]
             inertia[r] = s
+    # the ends held by bodies accelerate with them (a spinning bobbin's centripetal part)
+    for r in range(M_fc.shape[0]):
+        s = 0.0
+        for i in range(M_fc.shape[1]):
+            s += M_fc[r, i] * carry_acc[i]
+        inertia[r] += s
     euler = cnt[N_RAMP] == 1 and h < cfg[C_START_BE] * cfg[C_DT]
     if euler:
         # backward Euler: q1 = q0 + h v1, v1 = v0 + h x, from the coasting start x = 0

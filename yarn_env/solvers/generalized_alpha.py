@@ -218,7 +218,8 @@ class GeneralizedAlpha(Integrator):
             self._band = band
             n, fused = band.n, model.fused
             self._sysm = (model.free, model.prescribed, model.drive, band.free_index,
-                          model.mass.ab, model.mass.nonzeros(), np.ascontiguousarray(model.M_fd))
+                          model.mass.ab, model.mass.nonzeros(), np.ascontiguousarray(model.M_fd),
+                          model.carry, model.M_fc, np.zeros(3 * model.carry[0].size))
             factors = Factors(model.free_index, model.n_nodes, model.block_offsets)
             self._lin = (band.ab, band.kl, band.ku, factors.arrays, fused._ke_all, fused._ke)
             self._wk = (np.zeros((6, n)), np.empty(model.n_dof), np.empty(model.n_dof),

@@ -145,10 +145,12 @@ class RK45(Integrator):
         until = float(state.drive_until)
         inertia_p = model.M_fd @ a_d if ramp else None
         q0, v0 = state.q.copy(), state.v.copy()
+        carry_acc = np.zeros(3 * model.carry[0].size)   # no end is held by a body here
 
         def prescribed(tau, q, v):
             """The prescribed coordinates ``tau`` [s] into the advance (the gripper-ramp rule)."""
-            prescribed_motion(q0, v0, p, model.drive, a_d, target, t0, tau, until, q, v)
+            prescribed_motion(q0, v0, p, model.drive, a_d, target, t0, tau, until, q, v,
+                              model.carry, carry_acc)
 
         def rhs(t, y):
             q[f] = y[:nf]

@@ -37,6 +37,8 @@ def support_text(scene: Scene) -> str:
         return "no support: both ends are free, nothing holds the yarn against its loads"
     if "clamped" in held or ("gripper" in held and scene.gripper.clamp):
         return ""
+    if any(hold.clamp for _, hold in scene.ends.holds()):
+        return ""
     return (f"the yarn has no clamped support: with ends {kinds[0]}/{kinds[1]} it can turn "
             "rigidly about a held point or axis, which no static stiffness resists; clamp an end "
             "(ends.start or ends.end = \"clamped\")")
