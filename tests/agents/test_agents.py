@@ -71,9 +71,9 @@ def test_table3_agent_through_the_shared_loop():
 
 
 def test_planner_improves_on_its_start():
-    """Seed 2 of piecing_random: Table 3 touches the eye; the planner finds a better schedule."""
+    """Seed 0 of piecing_random: Table 3 misses the eye by 27 mm; the planner comes closer."""
     env = make_env("scenes/piecing_random.toml")
-    env.reset(seed=2)
+    env.reset(seed=0)
     from yarn_env.policies.schedules import SCHEDULES
     from yarn_env.policies.planning import Scorer
     start = Scorer(env.unwrapped.scene).score(SCHEDULES["table3"])

@@ -22,7 +22,7 @@ def test_a_scene_holds_its_task_sections_as_frozen_specs():
     assert scene.hook.position == (0.2845, 0.0171, 0.0870)     # scenes/piecing_random.toml
     assert isinstance(scene.env, EnvSettings) and scene.env.control_dt == 0.01
     assert isinstance(scene.env.reward, RewardWeights)
-    assert isinstance(scene.task, TaskSettings) and scene.task.success == "threaded"
+    assert isinstance(scene.task, TaskSettings) and scene.task.success == "rested"
     assert [r.path for r in scene.random] == ["hook.position", "yarn.E_L", "yarn.linear_density",
                                               "yarn.diameter", "yarn.start"]
     assert all(isinstance(r, Range) for r in scene.random)
@@ -40,7 +40,7 @@ def test_a_scene_without_the_sections_gets_the_defaults():
 @pytest.mark.parametrize("override, field", [
     ("env.control_dt=-0.01", "env.control_dt"),
     ("env.reward.success=-1.0", "env.reward.success"),
-    ('task.success="rested"', "task.success"),
+    ('task.success="glued"', "task.success"),
     ("task.settle_time=99.0", "task.settle_time"),
     ('hook.type="donut"', "hook.type"),
     ("hook.gap=-0.004", "hook.gap"),
@@ -50,6 +50,12 @@ def test_a_wrong_task_value_is_an_error_when_the_scene_is_loaded(override, field
     """Whichever command loads the scene: the error names the field."""
     with pytest.raises(SceneError, match=field.replace(".", r"\.")):
         load_scene("piecing_random", [override])
+
+
+def test_the_paper_rule_needs_contact():
+    """``"rested"`` judges a yarn that slides on the hook: without contact it is refused."""
+    with pytest.raises(SceneError, match=r"task\.success"):
+        load_scene("paper_piecing", ['task.success="rested"'])
 
 
 def test_the_task_rule_follows_contact():
