@@ -30,6 +30,7 @@ nav:
   - Environment and agents:
       - The environment: environment.md
       - Agents: agents.md
+      - Winding onto the bobbin: winding.md
   - Measurements:
       - Accuracy: accuracy.md
       - Speed: speed.md

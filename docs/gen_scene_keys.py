@@ -43,6 +43,7 @@ from yarn_env.bodies import hook_spec as hook_mod  # noqa: E402
 from yarn_env.bodies import spec as bodies_mod  # noqa: E402
 from yarn_env.scene.bundled import bundled_scenes, resolve_scene  # noqa: E402
 from yarn_env.errors import SceneError  # noqa: E402
+from yarn_env.scene.task_spec import WindingSpec  # noqa: E402
 from yarn_env.physics.effects import EFFECTS  # noqa: E402
 from yarn_env.piecing import randomize as random_mod  # noqa: E402
 
@@ -445,6 +446,8 @@ def sections(base_dir: Path) -> list[tuple[str, Section]]:
         ("env.reward", Section("[env.reward]", reward,
                                _via_scene_error("env.reward", reward.from_table))),
         ("task", Section("[task]", _spec_class(scene_mod.Scene, "task"), _task_parse)),
+        ("winding", Section("[winding]", WindingSpec, _via_scene_error("winding",
+                                                                    WindingSpec.from_table))),
     ]
     return out
 

@@ -121,8 +121,8 @@ def test_no_import_cycles():
 
 
 def test_physics_never_imports_the_scene_module_or_the_task():
-    """Physics reads a scene's frozen specs; it imports neither ``yarn_env.scene`` nor the
-    task (``yarn_env.piecing``), directly or through other modules."""
+    """Physics reads a scene's frozen specs; it imports neither ``yarn_env.scene`` nor a
+    task (``yarn_env.piecing``, ``yarn_env.winding``), directly or through other modules."""
     graph = import_graph()
     physics = [m for m in graph if m.startswith("yarn_env.physics")]
     assert physics
@@ -137,7 +137,8 @@ def test_physics_never_imports_the_scene_module_or_the_task():
         return seen
 
     bad = {m: sorted(w for w in reach(m) if w == "yarn_env.scene" or w.startswith(("yarn_env.scene.",
-                                                                                    "yarn_env.piecing")))
+                                                                                    "yarn_env.piecing",
+                                                                                    "yarn_env.winding")))
            for m in physics}
     assert not {m: w for m, w in bad.items() if w}
 
@@ -159,8 +160,10 @@ LAYERS = (
     ("solvers", ("yarn_env.solvers",)),
     # simulate, validity, the kernel warm-up, the compile clock, the advance pool
     ("runtime", ("yarn_env.runtime",)),
-    # the piecing task: task, contact with the hook, env, vector env, randomization, frames, render
-    ("piecing", ("yarn_env.piecing",)),
+    # the tasks: piecing (task, contact with the hook, env, vector env, randomization, frames,
+    # render) and winding (its measure, env and frames; it draws its scenes with piecing's
+    # randomization)
+    ("piecing", ("yarn_env.piecing", "yarn_env.winding")),
     # everything with predict(): schedules, schedule actions, residual base, abort gate, the NumPy
     # policy, episodes, rollouts, planning
     ("policies", ("yarn_env.policies",)),

@@ -26,10 +26,13 @@ import math
 import tomllib
 
 __all__ = ["DEFAULT_CONTROL_DT", "DEFAULT_MAX_EPISODE_TIME", "DEFAULT_SCENE_NAME", "ENV_ID",
+           "WINDING_ENV_ID",
            "default_max_episode_steps", "episode_steps", "register_envs"]
 
 #: id of the piecing environment
 ENV_ID = "yarn_env/YarnPiecing-v0"
+#: id of the winding environment (:mod:`yarn_env.winding.env`)
+WINDING_ENV_ID = "yarn_env/YarnWinding-v0"
 #: the bundled scene an environment made without ``scene=`` plays (Case 2, Table 3)
 DEFAULT_SCENE_NAME = "paper_piecing"
 #: ``[env] control_dt`` [s] of a scene that does not set it
@@ -60,12 +63,16 @@ def default_max_episode_steps() -> int:
 
 
 def register_envs() -> None:
-    """Register ``yarn_env/YarnPiecing-v0`` with Gymnasium (idempotent)."""
+    """Register ``yarn_env/YarnPiecing-v0`` and ``yarn_env/YarnWinding-v0`` with Gymnasium
+    (idempotent). The winding environment truncates at its scene's ``[env]
+    max_episode_time`` itself (1.2 s, 120 control steps for the bundled ``winding``)."""
     from gymnasium.envs.registration import register, registry
 
-    if ENV_ID in registry:
-        return
-    register(id=ENV_ID, entry_point="yarn_env.piecing.env:YarnPiecingEnv",
-             vector_entry_point="yarn_env.piecing.vector_env:YarnPiecingVectorEnv",
-             max_episode_steps=default_max_episode_steps(),
-             disable_env_checker=False, order_enforce=True)
+    if ENV_ID not in registry:
+        register(id=ENV_ID, entry_point="yarn_env.piecing.env:YarnPiecingEnv",
+                 vector_entry_point="yarn_env.piecing.vector_env:YarnPiecingVectorEnv",
+                 max_episode_steps=default_max_episode_steps(),
+                 disable_env_checker=False, order_enforce=True)
+    if WINDING_ENV_ID not in registry:
+        register(id=WINDING_ENV_ID, entry_point="yarn_env.winding.env:WindingEnv",
+                 disable_env_checker=False, order_enforce=True)

@@ -84,7 +84,7 @@ def test_late_scene_is_the_piecing_scene_with_the_late_schedule():
 
 @pytest.mark.parametrize("args, message", [
     (["--agent", "nosuch"],
-     "unknown agent 'nosuch': expected one of ['table3', 'table3_late', 'table3_pullback', 'scene', 'trained']"),
+     "unknown agent 'nosuch': expected one of ['table3', 'table3_late', 'table3_pullback', 'scene', 'scripted', 'trained']"),
     (["--agent", "table3", "--set", "gripper.v_max=2"], "exceeds v_max = 2 m/s"),
     (["--agent", "table3", "--set", "env.control_dt=0.03"],
      "is not a whole number of control steps of 0.03 s"),

@@ -303,24 +303,26 @@ class Model:
         end = self.n_centre - s
         return np.vstack([pts, q[end:end + 3]])
 
-    def material_map(self, s) -> np.ndarray:
+    def material_map(self, s, slope: bool = False) -> np.ndarray:
         """Weights ``W (len(s), n_centre // 3)`` of the material points at the arc lengths
         ``s`` [m] of the unstretched yarn (0 the start end, ``L`` the far end): their
         positions are ``W @ q[:n_centre].reshape(-1, 3)`` (and their velocities the same map
         of ``v``), with the element's own shape functions; a point at a node takes the node's
-        position exactly."""
+        position exactly. With ``slope``: the map of the centre line's derivative ``r_x``
+        [-] there (at a node, the first element's that holds it)."""
         s = np.asarray(s, dtype=float).reshape(-1)
         length = self.n_el * self.l
         if s.size and not (np.all(np.isfinite(s)) and s.min() >= 0.0 and s.max() <= length * (1 + 1e-12)):
             raise ValueError(f"arc lengths {s!r}: expected values in [0, {length:g}] m")
         e = np.minimum(np.floor(s / self.l + 1e-9).astype(np.int64), self.n_el - 1)
         x = np.clip(s - e * self.l, 0.0, self.l)
-        S = self.element.centre_shape(x, self.l)            # (K, n_shape)
+        S = (self.element.centre_slope(x, self.l) if slope
+             else self.element.centre_shape(x, self.l))  # (K, n_shape)
         b = self.node_dof // 3
         W = np.zeros((s.size, self.n_centre // 3))
         for k in range(s.size):
             node = round(s[k] / self.l)
-            if abs(s[k] / self.l - node) < 1e-9:      # a node: its position, exactly
+            if not slope and abs(s[k] / self.l - node) < 1e-9:   # a node: its position, exactly
                 W[k, node * b] = 1.0
             else:
                 W[k, e[k] * b: e[k] * b + S.shape[1]] = S[k]

@@ -21,6 +21,7 @@ from ..runtime import warmup
 from ..scene.bundled import scenes_dir
 from ..envs_registration import DEFAULT_SCENE_NAME, ENV_ID, episode_steps
 from ..errors import SceneError, SimulationError, ValidityError
+from ..runtime.actions import clip_velocity_action
 from ..runtime.simulate import ContactLog
 from .env_settings import EnvSettings, load_hook  # noqa: F401  (EnvSettings: re-exported)
 from ..solvers import make_integrator
@@ -444,18 +445,7 @@ class YarnPiecingEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         if self._done:
             raise RuntimeError("the episode has ended (terminated or truncated): call reset()")
-        raw = np.asarray(action)
-        if raw.dtype.kind == "c" or raw.dtype == object:
-            raise ValueError(f"action {raw.tolist()!r} of dtype {raw.dtype}: expected 3 real numbers "
-                             "in [-1, 1] (the gripper velocity / v_max)")
-        a = np.asarray(raw, dtype=np.float64)
-        if a.shape != (3,):
-            raise ValueError(f"action of shape {a.shape}: expected (3,), the gripper velocity / v_max")
-        x, y, z = a.tolist()
-        if x != x or y != y or z != z:
-            raise ValueError(f"action {a.tolist()} contains NaN: expected numbers in [-1, 1] "
-                             "(the gripper velocity / v_max)")
-        return np.array((min(max(x, -1.0), 1.0), min(max(y, -1.0), 1.0), min(max(z, -1.0), 1.0)))
+        return clip_velocity_action(action)
 
     def _apply_action(self, a: np.ndarray) -> float:
         """Set the gripper velocity ``v_max * a`` [m/s] (over ``ramp``); returns the

@@ -13,8 +13,8 @@ __all__ = ["make_agent", "shipped_rollout"]
 
 def make_agent(name: str, env):
     """The agent ``name`` for ``env``: a named schedule of
-    :data:`yarn_env.policies.schedules.SCHEDULES`, or ``"scene"`` for the scene file's own
-    ``[gripper] schedule``.
+    :data:`yarn_env.policies.schedules.SCHEDULES`, or ``"scene"`` (also ``"scripted"``, the
+    scene's scripted baseline) for the scene file's own ``[gripper] schedule``.
 
     Raises :class:`~yarn_env.errors.YarnEnvError` for an unknown name or a
     schedule the environment cannot play (faster than ``v_max``, phases that are
@@ -22,14 +22,14 @@ def make_agent(name: str, env):
     from .schedules import ScheduleAgent, get_agent
 
     try:
-        if name == "scene":
+        if name in ("scene", "scripted"):   # the scene's own schedule: its scripted baseline
             phases = [(ph.velocity, ph.duration) for ph in env.scene.gripper.schedule]
             return ScheduleAgent(phases, env.control_dt, env.v_max)
         return get_agent(name, env.control_dt, env.v_max)
     except KeyError as exc:  # an unknown name: every name replay takes, and the hint
         from .schedules import SCHEDULES
         message = str(exc.args[0]).replace(str(sorted(SCHEDULES)),
-                                           str([*sorted(SCHEDULES), "scene", "trained"]))
+                                           str([*sorted(SCHEDULES), "scene", "scripted", "trained"]))
         raise YarnEnvError(f"--agent {name}: {message}") from None
     except ValueError as exc:  # a schedule the scene cannot play
         message = exc.args[0] if exc.args else str(exc)

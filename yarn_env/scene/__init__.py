@@ -34,7 +34,7 @@ from ..physics.elements import ELEMENTS
 # importing the terms registers the built-in effects; their specs and choices stay public here
 from ..physics.terms import (BENDING_RATES, DRAG_MODELS, VISCOSITY_MODELS,  # noqa: F401
                             DragSpec, GravitySpec, ViscositySpec)
-from .task_spec import EnvSettings, TaskSettings, parse_ranges
+from .task_spec import EnvSettings, TaskSettings, WindingSpec, parse_ranges
 from ..scene_fields import _check_keys, _float, _finite_float, _int, _bool, _choice, _vec3, _unit
 
 END_KINDS = ("free", "pinned", "clamped", "gripper")
@@ -45,9 +45,10 @@ DEFAULT_FORMULATION = "tied"
 DEFAULT_ELEMENT = "cable"
 INTEGRATORS = ("generalized-alpha", "rk45")
 SECTIONS = ("name", "description", "yarn", "model", "effects", "ends", "gripper",
-            "solver", "run", "static", "initial", "hook", "bodies", "env", "task", "random")
+            "solver", "run", "static", "initial", "hook", "bodies", "env", "task", "random",
+            "winding")
 #: sections kept as raw tables for other modules (checked here only to be tables)
-RAW_SECTIONS = ("hook", "env", "task", "random")
+RAW_SECTIONS = ("hook", "env", "task", "random", "winding")
 
 
 #: relative tolerance of ``[yarn] path``'s length against ``yarn.length``
@@ -120,6 +121,10 @@ class YarnSpec:
         (``[yarn] path``, exclusive with ``start``/``direction``): the yarn starts at rest
         laid along it at arc length, its natural state still straight; the polyline's
         length equals ``length`` to :data:`PATH_LENGTH_TOL`.
+    breaking_force : float [N] or None
+        The tension at which the yarn breaks (a task's limit: winding fails above it);
+        None: not given. Cotton ring yarns hold 15-20 cN/tex: 52 N for the paper's Case 2
+        yarn (324.2 tex) and 98 N for its Case 1 yarn (614.2 tex) at 16 cN/tex.
     """
 
     length: float
@@ -134,9 +139,10 @@ class YarnSpec:
     start: tuple[float, float, float]
     direction: tuple[float, float, float]
     path: tuple[tuple[float, float, float], ...] | None = None
+    breaking_force: float | None = None
 
     KEYS = ("length", "diameter", "linear_density", "E_L", "E_T", "nu_LT", "nu_TT",
-            "G_LT", "G_TT", "start", "direction", "path")
+            "G_LT", "G_TT", "start", "direction", "path", "breaking_force")
 
     @classmethod
     def parse(cls, t: Mapping[str, Any]) -> "YarnSpec":
@@ -167,8 +173,10 @@ class YarnSpec:
         else:
             start = _vec3(s, t, "start", default=(0.0, 0.0, 0.0), unit="m", bound=100.0)
             direction = _unit(s, _vec3(s, t, "direction", default=(1.0, 0.0, 0.0)), "direction")
+        breaking = (_float(s, t, "breaking_force", lo=0.0, hi=1e6, lo_open=True, unit="N")
+                    if "breaking_force" in t else None)
         spec = cls(length, diameter, lam, E_L, E_T, nu_LT, nu_TT, G_LT, G_TT, start, direction,
-                   path)
+                   path, breaking)
         if not spec.material().is_positive_definite():
             raise SceneError("yarn.nu_LT", nu_LT,
                              "Poisson ratios that give a positive definite compliance "
@@ -556,6 +564,9 @@ class Scene:
     task: TaskSettings = field(default_factory=TaskSettings)
     #: the ranges of ``[random]`` (:class:`~yarn_env.scene.task_spec.Range`), empty without
     random: tuple = ()
+    #: ``[winding]`` (:class:`~yarn_env.scene.task_spec.WindingSpec`): the winding task, None
+    #: without
+    winding: WindingSpec | None = None
     raw: Mapping[str, Any] = field(default_factory=dict, compare=False, repr=False)
 
     @property
@@ -611,6 +622,27 @@ def _check_holds(scene: Scene) -> None:
                              f"'generalized-alpha' with an end held by a body (ends.{side})")
 
 
+def _check_winding(scene: Scene) -> None:
+    """The winding task's bobbin is a cylinder of ``[[bodies]]`` that holds an end, and
+    the other end is the gripper's; the yarn's breaking force is given."""
+    w = scene.winding
+    if w is None:
+        return
+    bodies = {b.name: b for b in scene.bodies}
+    if w.bobbin not in bodies or bodies[w.bobbin].shape != "cylinder":
+        raise SceneError("winding.bobbin", w.bobbin, "the name of a cylinder of [[bodies]]: "
+                         f"{sorted(b for b in bodies if bodies[b].shape == 'cylinder') or 'none'}")
+    if w.bobbin not in [hold.body for _, hold in scene.ends.holds()]:
+        raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
+                         f'an end held by the bobbin, {{ body = "{w.bobbin}" }}, for [winding]')
+    if scene.ends.gripper_end is None:
+        raise SceneError("ends", f"{scene.ends.start}/{scene.ends.end}",
+                         "the other end of kind 'gripper' for [winding]")
+    if scene.yarn.breaking_force is None:
+        raise SceneError("yarn.breaking_force", "<missing>",
+                         "the yarn's breaking force [N] for [winding] (its tension limit)")
+
+
 def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None = None) -> Scene:
     """Validate a scene given as nested dicts (e.g. from :func:`tomllib.load`)."""
     if not isinstance(data, Mapping):
@@ -657,11 +689,13 @@ def parse_scene(data: Mapping[str, Any], name: str = "scene", source: str | None
         env=EnvSettings.from_table(data.get("env")),
         task=TaskSettings.from_table(data.get("task"), contact=contact),
         random=parse_ranges(data.get("random")),
+        winding=None if "winding" not in data else WindingSpec.from_table(data["winding"]),
         raw=data,
     )
     _check_bending(scene)
     _check_contact(scene)
     _check_holds(scene)
+    _check_winding(scene)
     if not scene.initial.at_rest and (scene.ends.start != "free" or scene.ends.end != "free"):
         raise SceneError("initial", data.get("initial"),
                          "a rigid initial velocity for a yarn with both ends free "

@@ -16,9 +16,9 @@ import numpy as np
 
 from ..envs_registration import DEFAULT_CONTROL_DT, DEFAULT_MAX_EPISODE_TIME
 from ..errors import SceneError, unknown_key_error
-from ..scene_fields import _check_keys
+from ..scene_fields import _check_keys, _float
 
-__all__ = ["ALLOWED_SECTIONS", "EnvSettings", "Range", "RewardWeights", "SETTLE_TIME",
+__all__ = ["ALLOWED_SECTIONS", "EnvSettings", "Range", "RewardWeights", "SETTLE_TIME", "WindingSpec",
            "SUCCESS_RULES", "TaskSettings", "parse_ranges"]
 
 #: the success rules of ``[task] success``
@@ -205,6 +205,49 @@ class Range:
     def draw(self, rng: np.random.Generator):
         value = np.asarray(rng.uniform(self.low, self.high))
         return float(value) if value.ndim == 0 else [float(x) for x in value]
+
+
+@dataclass(frozen=True)
+class WindingSpec:
+    """The scene's ``[winding]`` table: the yarn wound onto a spinning bobbin
+    (:mod:`yarn_env.winding`).
+
+    Attributes
+    ----------
+    bobbin : str
+        The cylinder of ``[[bodies]]`` that spins and holds one end of the yarn.
+    turns : float > 0
+        Turns the bobbin must take up for success (default 1.5).
+    min_advance : float [m] or None
+        The least axial advance of the wound yarn per turn, so that the turns do not cross
+        (default None: the yarn's diameter).
+    lay_tolerance : float [-]
+        A centre-line point counts as wound while its distance to the bobbin's axis is
+        within ``R + r (1 + lay_tolerance)`` (default 2: a yarn diameter off the surface;
+        where the clamped end meets the bobbin the first element stands up to 0.3 mm off
+        it, so half a radius would end the wound run there).
+    """
+
+    bobbin: str = "bobbin"
+    turns: float = 1.5
+    min_advance: float | None = None
+    lay_tolerance: float = 2.0
+
+    KEYS = ("bobbin", "turns", "min_advance", "lay_tolerance")
+
+    @classmethod
+    def from_table(cls, table: Mapping[str, Any]) -> "WindingSpec":
+        s = "winding"
+        if not isinstance(table, Mapping):
+            raise SceneError(s, table, 'a table, e.g. [winding] bobbin = "bobbin"')
+        _check_keys(s, table, cls.KEYS)
+        bobbin = table.get("bobbin", "bobbin")
+        if not isinstance(bobbin, str) or not bobbin:
+            raise SceneError("winding.bobbin", bobbin, "the name of a cylinder of [[bodies]]")
+        advance = (_float(s, table, "min_advance", lo=0.0, hi=0.1, lo_open=True, unit="m")
+                   if table.get("min_advance") is not None else None)
+        return cls(bobbin, _float(s, table, "turns", default=1.5, lo=0.0, hi=1000.0, lo_open=True),
+                   advance, _float(s, table, "lay_tolerance", default=2.0, lo=0.0, hi=10.0))
 
 
 def parse_ranges(table: Mapping[str, Any] | None) -> tuple[Range, ...]:

@@ -6,6 +6,7 @@ Sub-commands::
     yarn-env static   SCENE [--set ...] [--json]
     yarn-env plot     SCENE [--set ...] [--out PNG] [--force]
     yarn-env replay   SCENE --agent NAME [--set ...] [--json] [--gif FILE [--gif-slowdown X]]
+                      (a scene with [winding]: the winding environment, --agent scripted)
     yarn-env plan     SCENE [--start NAME] [--iterations N] [--population N] [--seed S]
                       [--robust [--draws K]] [--check-draws N] [--json] [--out PNG|GIF]
     yarn-env bench    accuracy|speed|effects [--quick] [--out DIR]
@@ -476,10 +477,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite --out if it exists")
     p.set_defaults(func=cmd_plot)
 
-    p = sub.add_parser("replay", help="run a scripted agent in the piecing environment")
+    p = sub.add_parser("replay", help="run a scripted agent in the scene's environment "
+                       "(piecing, or winding for a scene with [winding])")
     _add_scene_args(p)
-    p.add_argument("--agent", required=True, help="table3, table3_late, scene (the scene file's own schedule), or trained (the "
-                   "policy shipped with the package)")
+    p.add_argument("--agent", required=True, help="table3, table3_late, scene or scripted (the scene "
+                   "file's own schedule), or trained (the policy shipped with the package)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--gif", help="write a GIF of the rollout (needs the viz extra)")
     p.add_argument("--gif-slowdown", type=float, default=1.0, metavar="X",

@@ -1,4 +1,5 @@
-"""Replay a scripted agent in the piecing environment (``yarn-env replay``).
+"""Replay a scripted agent in the scene's environment (``yarn-env replay``): the piecing
+environment, or the winding environment for a scene with ``[winding]``.
 
 Example::
 
@@ -18,7 +19,7 @@ from ..policies.rollout import (_Sent, _episode, _policy_agent, _shipped,  # noq
 
 log = logging.getLogger(__name__)
 
-__all__ = ["replay", "make_agent", "record_motion"]
+__all__ = ["replay", "replay_winding", "make_agent", "record_motion"]
 
 
 def record_motion(env, agent, path, caption: str, reached=None, gif_slowdown: float = 1.0):
@@ -92,7 +93,10 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
         ``wall_time_s`` (of the first run).
     """
     from ..piecing.env import YarnPiecingEnv
+    from ..scene import load_scene
 
+    if load_scene(scene_path, overrides).winding is not None:
+        return replay_winding(scene_path, agent_name, overrides, gif, gif_slowdown)
     start = time.perf_counter()
     policy, kwargs = None, {}
     if agent_name == "trained":  # the shipped policy, in the environment it was trained in
@@ -123,5 +127,57 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
         "reason": info.get("reason", ""),
         "episode_return": float(total),
         "eye_radial_distance_m": None if radial is None else float(radial),
+        "wall_time_s": wall,
+    }
+
+
+def replay_winding(scene_path, agent_name: str, overrides=(), gif=None,
+                   gif_slowdown: float = 1.0) -> dict:
+    """One episode of ``agent_name`` (``"scripted"`` or ``"scene"``: the scene's own
+    ``[gripper] schedule``, or a named schedule) in the winding environment
+    (:mod:`yarn_env.winding.env`) of a scene with ``[winding]``; with ``gif`` a GIF of it (the
+    episode is run again for the frames: same seed, same motion).
+
+    Returns a JSON-serializable dict: ``success``, ``reason``, ``turns``, ``min_advance_m``
+    (None below one turn), ``peak_tension_N``, ``wound_length_m``, ``steps``, ``t_end_s``,
+    ``episode_return``, ``wall_time_s``.
+    """
+    from ..piecing.render import gif_timing, speed_label, write_gif
+    from ..winding.env import WindingEnv
+
+    start = time.perf_counter()
+    if agent_name == "trained":
+        raise YarnEnvError("--agent trained: the shipped policy pieces the yarn through the "
+                           "hook; for a [winding] scene use --agent scripted")
+    env = WindingEnv(scene=scene_path, overrides=tuple(overrides or ()),
+                     render_mode="rgb_array" if gif else None)
+    try:
+        stride = None
+        if gif:
+            try:
+                stride, delay_ms, slowdown = gif_timing(env.control_dt, gif_slowdown)
+            except ValueError as exc:
+                raise YarnEnvError(f"--gif-slowdown: {exc}") from None
+        agent = make_agent(agent_name, env)
+        info, total, steps, _ = _episode(env, agent)
+        wall = time.perf_counter() - start
+        if gif:
+            frames = []
+            _episode(env, agent, frames, stride)
+            write_gif(frames, gif, fps=1000.0 / delay_ms)
+            log.info("rollout GIF written to %s (%s in %s, %s)", gif, agent_name, env.scene.name,
+                     speed_label(slowdown))
+    finally:
+        env.close()
+    return {
+        "success": bool(info["is_success"]),
+        "reason": info.get("reason", ""),
+        "turns": float(info["turns"]),
+        "min_advance_m": info["min_advance"],
+        "peak_tension_N": float(info["peak_tension"]),
+        "wound_length_m": float(info["wound_length"]),
+        "steps": steps,
+        "t_end_s": float(info["t"]),
+        "episode_return": float(total),
         "wall_time_s": wall,
     }
