@@ -85,6 +85,9 @@ def curve_figure(steps, mean_return, success_rate, wall_time_s: float | None = N
     ax2.set_ylim(-0.05, 1.05)
     ax2.set_xlabel(xlabel)
     ax2.set_ylabel("success rate")
+    from matplotlib.ticker import EngFormatter
+    for ax in (ax1, ax2):     # 200k, 1M: six-digit step counts overlap at this width
+        ax.xaxis.set_major_formatter(EngFormatter(sep=""))
     title = "training curve" if wall_time_s is None else f"training curve ({wall_time_s / 60:.1f} min wall)"
     fig.suptitle(title)
     fig.tight_layout()
