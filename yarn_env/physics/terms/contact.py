@@ -66,7 +66,9 @@ MAX_ROWS = 4096
 
 class ContactData(NamedTuple):
     """The compiled part of :class:`ContactTerm` (see
-    :func:`~yarn_env.physics.contact_kernels.contact_force` for the fields)."""
+    :func:`~yarn_env.physics.contact_kernels.contact_force` for the fields up to ``buf``;
+    ``P0, B0`` the bodies' rows and spheres at time 0, ``moving`` whether a body translates,
+    ``clock (1,)`` the step the travel check takes the bodies' motion over [s])."""
 
     s: int
     S: np.ndarray
@@ -83,6 +85,10 @@ class ContactData(NamedTuple):
     B0: np.ndarray
     moving: bool
     clock: np.ndarray
+
+
+#: the fields of :class:`ContactData` the kernels of contact_kernels take (up to ``buf``)
+_KERNEL_FIELDS = ContactData._fields.index("buf") + 1
 
 
 @njit(**INLINE)
@@ -213,7 +219,7 @@ class ContactTerm(ForceTerm):
     def _args(self):
         """The kernels' arguments after the state: ``n_el``, then :meth:`fused_data`'s
         fields up to ``buf``."""
-        return (self.n_el,) + tuple(self.fused_data())[:11]
+        return (self.n_el,) + tuple(self.fused_data())[:_KERNEL_FIELDS]
 
     def at(self, t: float) -> None:
         """Place the moving bodies at time ``t`` [s] (for the Python evaluations below)."""
