@@ -221,12 +221,15 @@ def test_a_body_velocity_is_checked_when_the_scene_is_loaded():
 
 
 # -- an end held by a body (``[ends] start = { body = "NAME", clamp = true }``) -----------
-def held_scene(omega, velocity=(0.0, 0.0, 0.0), contact=True, n_el=16, dt=1e-3, t_end=0.5):
+def held_scene(omega, velocity=(0.0, 0.0, 0.0), contact=True, n_el=16, dt=1e-3, t_end=0.5,
+               element="cable"):
     """The capstan test's yarn, 0.15 m, hanging along -y (gravity) from the surface of a
     bobbin of radius 30 mm (axis +z) that holds its start end (clamped, tangent -y) and
-    spins at ``omega`` [rad/s] and translates at ``velocity`` [m/s]."""
+    spins at ``omega`` [rad/s] and translates at ``velocity`` [m/s]; the rod (its director
+    carried too) with continuum viscosity, the cable with the axial reading."""
     r = capstan.r
-    eff = {"gravity": {"g": [0.0, -capstan.G, 0.0]}, "viscosity": {"eta": 1e7, "model": "axial"}}
+    eff = {"gravity": {"g": [0.0, -capstan.G, 0.0]},
+           "viscosity": {"eta": 1e7, "model": "axial" if element == "cable" else "continuum"}}
     if contact:
         eff["contact"] = {"friction": 0.5, "points": 32}
     times = [round(0.1 * k, 10) for k in range(int(round(t_end / 0.1)) + 1)]
@@ -234,7 +237,7 @@ def held_scene(omega, velocity=(0.0, 0.0, 0.0), contact=True, n_el=16, dt=1e-3, 
         "yarn": {"length": capstan.L_HANG, "diameter": 2 * r, "linear_density": capstan.RHO,
                  "E_L": capstan.E_L, "start": [R_BOBBIN + r, 0.0, 0.0],
                  "direction": [0.0, -1.0, 0.0]},
-        "model": {"element": "cable", "elements": n_el},
+        "model": {"element": element, "elements": n_el},
         "effects": eff,
         "bodies": [{"name": "bobbin", "shape": "cylinder", "radius": R_BOBBIN, "length": 0.05,
                     "center": [0.0, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
@@ -250,13 +253,14 @@ def _carried_start(omega, velocity, t):
     return np.array([x0 * math.cos(omega * t), x0 * math.sin(omega * t), 0.0]) + np.asarray(velocity) * t
 
 
-@pytest.mark.parametrize("omega", [2.0, 4.0])
-def test_a_bobbin_holding_the_end_winds_the_yarn_at_its_surface_speed(omega):
+@pytest.mark.parametrize("omega, element", [(2.0, "cable"), (4.0, "cable"), (2.0, "rod")])
+def test_a_bobbin_holding_the_end_winds_the_yarn_at_its_surface_speed(omega, element):
     """The bobbin turns the held end about its axis and winds the hanging yarn onto its
     surface: the free end rises at ``omega (R + r)`` within 1 % (measured -0.065 % at 2
     rad/s and -0.010 % at 4, 16 elements, dt 1e-3 s; -0.010 % at 2 rad/s with 32 elements
-    and dt 5e-4 s), and the held end is where the bobbin carried it."""
-    P = simulate(held_scene(omega)).snapshots
+    and dt 5e-4 s; the rod, its director carried: -0.030 %), and the held end is where the
+    bobbin carried it."""
+    P = simulate(held_scene(omega, element=element)).snapshots
     rise = (P[-1][-1, 1] - P[-3][-1, 1]) / 0.2
     assert rise == pytest.approx(omega * (R_BOBBIN + capstan.r), rel=0.01)
     np.testing.assert_allclose(P[-1][0], _carried_start(omega, (0, 0, 0), 0.5), atol=1e-12)
