@@ -136,7 +136,7 @@ def _attempt(h, cfg, clk, cnt, sysm, lin, wk, st, data):
                 s += M_fd[r, i] * drive_acc[i]
             inertia[r] = s
     # the ends held by bodies accelerate with them (a spinning bobbin's centripetal part)
-    for r in range(M_fc.shape[0]):
+    for r in range(M_fc.shape[0] if M_fc.shape[1] else 0):
         s = 0.0
         for i in range(M_fc.shape[1]):
             s += M_fc[r, i] * carry_acc[i]

@@ -54,6 +54,16 @@ def record_motion(env, agent, path, caption: str, reached=None, gif_slowdown: fl
     return path
 
 
+def _gif_timing(env, gif_slowdown: float) -> tuple:
+    """:func:`~yarn_env.piecing.render.gif_timing` of ``env``'s control step, a GIF the format
+    cannot hold a :class:`~yarn_env.errors.YarnEnvError` naming ``--gif-slowdown``."""
+    from ..piecing.render import gif_timing
+    try:
+        return gif_timing(env.control_dt, gif_slowdown)
+    except ValueError as exc:
+        raise YarnEnvError(f"--gif-slowdown: {exc}") from None
+
+
 def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: float = 1.0) -> dict:
     """Run one episode of ``agent_name`` in the scene's environment.
 
@@ -95,8 +105,9 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
     from ..piecing.env import YarnPiecingEnv
     from ..scene import load_scene
 
-    if load_scene(scene_path, overrides).winding is not None:
-        return replay_winding(scene_path, agent_name, overrides, gif, gif_slowdown)
+    scene = load_scene(scene_path, overrides)
+    if scene.winding is not None:   # the scene as loaded, its overrides applied
+        return replay_winding(scene, agent_name, (), gif, gif_slowdown)
     start = time.perf_counter()
     policy, kwargs = None, {}
     if agent_name == "trained":  # the shipped policy, in the environment it was trained in
@@ -105,11 +116,7 @@ def replay(scene_path, agent_name: str, overrides=(), gif=None, gif_slowdown: fl
                          render_mode="rgb_array" if gif else None, **kwargs)
     try:
         if gif:   # a GIF the format cannot hold fails here, before the episode runs
-            from ..piecing.render import gif_timing
-            try:
-                gif_timing(env.control_dt, gif_slowdown)
-            except ValueError as exc:
-                raise YarnEnvError(f"--gif-slowdown: {exc}") from None
+            _gif_timing(env, gif_slowdown)
         agent = make_agent(agent_name, env) if policy is None else _policy_agent(policy, env)
         info, total, steps, reached = _episode(env, agent)
         wall = time.perf_counter() - start
@@ -135,14 +142,15 @@ def replay_winding(scene_path, agent_name: str, overrides=(), gif=None,
                    gif_slowdown: float = 1.0) -> dict:
     """One episode of ``agent_name`` (``"scripted"`` or ``"scene"``: the scene's own
     ``[gripper] schedule``, or a named schedule) in the winding environment
-    (:mod:`yarn_env.winding.env`) of a scene with ``[winding]``; with ``gif`` a GIF of it (the
-    episode is run again for the frames: same seed, same motion).
+    (:mod:`yarn_env.winding.env`) of a scene with ``[winding]`` (``scene_path``: a file, a
+    bundled scene's name or a loaded :class:`~yarn_env.scene.Scene`); with ``gif`` a GIF of it
+    (the episode is run again for the frames: same seed, same motion).
 
     Returns a JSON-serializable dict: ``success``, ``reason``, ``turns``, ``min_advance_m``
     (None below one turn), ``peak_tension_N``, ``wound_length_m``, ``steps``, ``t_end_s``,
     ``episode_return``, ``wall_time_s``.
     """
-    from ..piecing.render import gif_timing, speed_label, write_gif
+    from ..piecing.render import speed_label, write_gif
     from ..winding.env import WindingEnv
 
     start = time.perf_counter()
@@ -154,10 +162,7 @@ def replay_winding(scene_path, agent_name: str, overrides=(), gif=None,
     try:
         stride = None
         if gif:
-            try:
-                stride, delay_ms, slowdown = gif_timing(env.control_dt, gif_slowdown)
-            except ValueError as exc:
-                raise YarnEnvError(f"--gif-slowdown: {exc}") from None
+            stride, delay_ms, slowdown = _gif_timing(env, gif_slowdown)
         agent = make_agent(agent_name, env)
         info, total, steps, _ = _episode(env, agent)
         wall = time.perf_counter() - start

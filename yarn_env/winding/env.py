@@ -134,7 +134,8 @@ class WindingEnv(gym.Env):
         self._steps = 0
         self._wound = self.measure(self.state.q, 0.0)
         self._peak = self._wound.tension
-        return self._observation(), self._info(self._wound)
+        force = self._gripper_force()
+        return self._observation(force), self._info(self._wound, force)
 
     def step(self, action):
         if self.state is None:
@@ -152,9 +153,10 @@ class WindingEnv(gym.Env):
             failure = f"blow_up: {exc}"
         if failure is not None:
             self._done = True
-            info = self._info(self._wound)
+            force = self._gripper_force()
+            info = self._info(self._wound, force)
             info["reason"] = failure
-            return self._observation(), 0.0, False, True, info
+            return self._observation(force), 0.0, False, True, info
         before = self._wound
         now = self.measure(self.state.q, self.state.t)
         self._wound = now
@@ -168,10 +170,11 @@ class WindingEnv(gym.Env):
         if truncated:
             reason = "time_limit"
         self._done = terminated or truncated
-        info = self._info(now, success)
+        force = self._gripper_force()
+        info = self._info(now, force, success)
         if reason is not None:
             info["reason"] = reason
-        return self._observation(), float(reward), terminated, truncated, info
+        return self._observation(force), float(reward), terminated, truncated, info
 
     def _advance(self, t_target: float) -> None:
         """The physics to ``t_target`` [s], the peak tension over every sub-step."""
@@ -199,12 +202,12 @@ class WindingEnv(gym.Env):
         return None
 
     # ------------------------------------------------------------------
-    def _observation(self) -> np.ndarray:
+    def _observation(self, force) -> np.ndarray:
+        """The observation at the current state; ``force (3,)`` [N] the gripper's on the yarn."""
         n = self.n_points
         obs = np.empty(self._obs_low.shape, dtype=np.float32)
         c = self.model.n_centre
         obs[:3 * n].reshape(n, 3)[...] = self._points_map @ self.state.q[:c].reshape(-1, 3)
-        force = self._gripper_force()
         obs[3 * n] = min(float(np.linalg.norm(force)) / self.breaking_force, TENSION_OBS_MAX)
         obs[3 * n + 1] = self.state.t / self.max_episode_time
         return np.minimum(np.maximum(obs, self._obs_low, out=obs), self._obs_high, out=obs)
@@ -213,12 +216,12 @@ class WindingEnv(gym.Env):
         return (np.zeros(3) if self.state.acc is None
                 else gripper_force(self.model, self.state))
 
-    def _info(self, w: WindingState, success: bool = False) -> dict:
+    def _info(self, w: WindingState, force, success: bool = False) -> dict:
         return {"t": float(self.state.t), "is_success": bool(success), "turns": w.turns,
                 "wound_length": w.wound_length,
                 "min_advance": None if math.isinf(w.min_advance) else w.min_advance,
                 "tension": w.tension, "peak_tension": float(self._peak),
-                "gripper_force": [float(x) for x in self._gripper_force()]}
+                "gripper_force": [float(x) for x in force]}
 
     @property
     def yarn_points(self) -> np.ndarray:
