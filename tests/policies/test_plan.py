@@ -162,6 +162,8 @@ def test_robust_plan_reports_the_draws_and_the_replay_of_draw_0(capsys, tmp_path
     (["--robust"], "--robust: the scene paper_piecing has no [random] ranges"),
     (["--batch", "0"], "--batch 0: expected an integer >= 1"),
     (["--out", "plan.txt"], "--out plan.txt: expected a file name ending in .png"),
+    (["--method", "adam"], "--method 'adam': expected 'auto' or 'cem' or 'gradient'"),
+    (["--gradient-steps", "-1"], "--gradient-steps -1: expected an integer >= 0"),
 ])
 def test_bad_arguments_name_the_flag(capsys, argv, message):
     rc, _, err = run_cli(capsys, "plan", "paper_piecing", *argv)
@@ -259,3 +261,74 @@ def test_batch_beyond_the_episodes_played_at_once_is_capped(capsys, monkeypatch)
     err = capsys.readouterr().err
     assert rc in (0, 1) and sizes == [3, 4]
     assert "--batch 1000 is more than the 4 episodes played at once" in err
+
+
+def test_gradient_plan_pieces_a_moved_cell_that_table3_misses(capsys, tmp_path):
+    """The eye of piecing_contact moved 1 cm along +x (the cell of docs/agents.md, "A moved
+    cell under contact", that CEM's default and larger budgets leave unpieced): Table 3
+    misses, ``--method gradient`` pieces it by the paper's rule, and its printed block
+    replays to the same result."""
+    eye = "hook.position=[0.2945, 0.0171, 0.0870]"
+    argv = ["plan", "piecing_contact", "--set", eye, "--method", "gradient", "--json"]
+    rc, out, _ = run_cli(capsys, *argv)
+    plan = json.loads(out)
+    assert rc == 0 and plan["success"] and plan["method"] == "gradient"
+    assert plan["baseline"]["success"] is False
+    assert 2 <= plan["evaluations"] <= 13
+    path = tmp_path / "pasted.toml"
+    text = (ROOT / "scenes" / "piecing_contact.toml").read_text()
+    path.write_text(paste(text, plan["toml"]))
+    _, out, _ = run_cli(capsys, "replay", str(path), "--agent", "scene", "--set", eye, "--json")
+    replayed = json.loads(out)
+    assert replayed["success"] and replayed["min_clearance_m"] == plan["min_clearance_m"]
+
+
+def test_gradient_plan_is_for_one_scene(capsys):
+    rc, _, err = run_cli(capsys, "plan", "piecing_random", "--method", "gradient", "--robust")
+    assert rc == 2 and "--method gradient plans for the scene at its written values" in err
+
+
+def test_an_episode_whose_physics_failed_keeps_its_closest_approach():
+    """A failed step's info has no eye distance (None): the running closest approach stays."""
+    from yarn_env.policies.episodes import _Episode
+    ep = _Episode(SCHEDULES["table3"], None, 0.01, 5.0)
+    ep.observe({"eye_distance": 0.02})
+    ep.observe({"eye_distance": None})
+    assert ep.closest == 0.02
+
+
+def test_an_interrupted_gradient_search_keeps_the_best_so_far(monkeypatch):
+    """Ctrl-C in the gradient search's second simulation: Interrupted, with the start's score."""
+    from yarn_env.interrupt import Interrupted
+    import yarn_env.policies.gradient as gradient
+    from yarn_env.policies.planning import gradient_search
+    scene = load_scene("paper_piecing")
+    calls = []
+    real = gradient.schedule_gradient
+
+    def flaky(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+
+    monkeypatch.setattr(gradient, "schedule_gradient", flaky)
+    space = SearchSpace(tuple(SCHEDULES["table3"]), 0.01, 5.0)
+    with pytest.raises(Interrupted) as exc:
+        gradient_search(lambda x: -1.0, space, scene, CEMSettings())
+    res = exc.value.partial
+    assert res.evaluations == 1 and res.score == -1.0
+    assert np.array_equal(res.x, space.initial())
+
+
+def test_under_the_rested_rule_the_score_counts_the_arm_clearance():
+    """Under "rested" the yarn slides into the eye on its wire (eye clearance 0): the score's
+    clearance is the support arm's, so schedules that piece are ranked by how far they
+    stay from it; under "threaded" every part counts."""
+    o = Outcome(None, True, None, {"eye": 0.0, "arm": 0.002}, 0.0, may_touch=("eye",))
+    assert o.clearance == 0.002 and o.score == pytest.approx(12.0)
+    assert Outcome(None, True, None, {"eye": 0.0, "arm": 0.002}, 0.0).score == 10.0
+    from yarn_env.piecing.env import YarnPiecingEnv
+    from yarn_env.policies.episodes import may_touch
+    assert may_touch(YarnPiecingEnv(load_scene("piecing_contact"))) == ("eye",)
+    assert may_touch(YarnPiecingEnv(load_scene("paper_piecing"))) == ()

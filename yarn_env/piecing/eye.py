@@ -19,7 +19,7 @@ from yarn_env.physics.kernels import OUTER
 from yarn_env.piecing.contact_parts import ContactInputError, _is_number, _polyline
 from yarn_env.bodies.hook import Hook
 
-__all__ = ["EyeCrossing", "crosses_eye", "eye_crossing", "point_polyline_distance"]
+__all__ = ["EyeCrossing", "crosses_eye", "eye_crossing", "eye_margin", "point_polyline_distance"]
 
 
 @dataclass(frozen=True)
@@ -154,3 +154,14 @@ def _polyline_distance(c, pts):
         if r < best:
             best = r
     return math.sqrt(best)
+
+
+def eye_margin(hook: Hook, points: object, yarn_radius: float = 0.0) -> float:
+    """A smooth margin of "the yarn lies inside the eye" [m]: the eye's clear radius less
+    ``yarn_radius`` less the distance of the eye's centre from the yarn polyline
+    ``points (n, 3)`` [m]; positive where the yarn's centre line passes the eye's centre
+    closer than the rim leaves room for. Differentiable in ``points`` wherever the nearest
+    point of the polyline stays on one segment (the objective of
+    :mod:`yarn_env.policies.gradient`)."""
+    return float(hook.eye.inner_radius - yarn_radius
+                 - point_polyline_distance(hook.eye.centre, points))

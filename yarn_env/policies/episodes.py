@@ -25,18 +25,21 @@ class Outcome:
     """One episode of a schedule: the draw's ``seed`` (None: the scene as given),
     ``success``, the touched part (``contact``, None), the least clearance per part over
     the episode ``min_clearance`` [m], and the ``closest`` approach of the yarn to the
-    eye centre [m]."""
+    eye centre [m]. ``may_touch``: the parts the task lets the yarn touch (the eye's wire
+    under the ``"rested"`` rule, where the yarn slides into the eye on it)."""
 
     seed: int | None
     success: bool
     contact: str | None
     min_clearance: Mapping[str, float]
     closest: float
+    may_touch: tuple[str, ...] = ()
 
     @property
     def clearance(self) -> float:
-        """The least clearance to any part [m] (0 without a hook part)."""
-        return min(self.min_clearance.values(), default=0.0)
+        """The least clearance [m] to a part the yarn must not touch (0 without one)."""
+        return min((c for part, c in self.min_clearance.items() if part not in self.may_touch),
+                   default=0.0)
 
     @property
     def score(self) -> float:
@@ -54,26 +57,40 @@ class Outcome:
 class _Episode:
     """The schedule's agent and the running closest approach of one episode."""
 
-    def __init__(self, phases: Sequence[Phase], seed: int | None, control_dt: float, v_max: float):
+    def __init__(self, phases: Sequence[Phase], seed: int | None, control_dt: float, v_max: float,
+                 may_touch: tuple[str, ...] = ()):
         self.agent = ScheduleAgent(phases, control_dt, v_max)
         self.seed = seed
         self.closest = math.inf
+        self.may_touch = may_touch
 
     def observe(self, info: dict) -> None:
-        self.closest = min(self.closest, float(info.get("eye_distance", math.inf)))
+        """Track the closest approach; a step whose physics failed has no eye distance
+        (``info["eye_distance"]`` None)."""
+        d = info.get("eye_distance")
+        if d is not None:
+            self.closest = min(self.closest, float(d))
 
     def outcome(self, info: dict) -> Outcome:
         """The outcome, ``info`` the last step's."""
         contact = info.get("contact")
         return Outcome(self.seed, bool(info.get("is_success")),
                        None if contact is None else contact["part"],
-                       {k: float(v) for k, v in (info.get("min_clearance") or {}).items()}, self.closest)
+                       {k: float(v) for k, v in (info.get("min_clearance") or {}).items()}, self.closest,
+                       self.may_touch)
+
+
+def may_touch(env) -> tuple[str, ...]:
+    """The hook parts the task of ``env`` (a piecing env) lets the yarn touch: the eye's wire
+    under ``"rested"``."""
+    task = getattr(env, "task", None)
+    return ("eye",) if getattr(task, "success_rule", None) == "rested" else ()
 
 
 def play(env, phases: Sequence[Phase], seed: int | None = None) -> Outcome:
     """One episode of ``phases`` in ``env`` from ``env.reset(seed=seed)``."""
     base = env.unwrapped
-    episode = _Episode(phases, seed, base.control_dt, base.v_max)
+    episode = _Episode(phases, seed, base.control_dt, base.v_max, may_touch(base))
     obs, info = env.reset(seed=seed)
     done = False
     while not done:
@@ -97,7 +114,7 @@ def play_batch(venv, jobs: Sequence[tuple[Sequence[Phase], int | None]]) -> list
 
     def start(i: int) -> None:
         j, (phases, seed) = queue.pop()
-        running[i] = (j, _Episode(phases, seed, first.control_dt, first.v_max))
+        running[i] = (j, _Episode(phases, seed, first.control_dt, first.v_max, may_touch(first)))
         o, _ = venv.reset_each([i], [seed])
         obs[i] = o[0]
 

@@ -9,7 +9,8 @@ policy's rollout through :func:`phases_from_actions`) and varies, in every phase
 value (:class:`SearchSpace`). Each candidate is scored by simulating it
 (:class:`Scorer`), on one scene::
 
-    hooked:      10 + 1000 * min clearance [m]
+    hooked:      10 + 1000 * min clearance [m] (to the parts the yarn must not touch:
+                 under the "rested" rule the support arm, the eye's wire being where it slides in)
     not hooked:  -100 * closest approach of the yarn to the eye centre [m] - 2 * touched
 
 or, robust, over ``K`` seeded draws from the scene's ``[random]`` ranges::
@@ -45,7 +46,8 @@ from .schedules import SCHEDULES, Phase, ScheduleAgent, phases_from_actions
 from ..scene import Scene
 
 __all__ = ["BASELINE", "CEMResult", "CEMSettings", "DRAW_SEED_OFFSET", "MAX_DRAWS", "Outcome",
-           "PlanResult", "PlanSettingError", "ROBUST_WEIGHT", "Scorer", "SearchSpace", "cem",
+           "METHODS", "PlanResult", "PlanSettingError", "ROBUST_WEIGHT", "Scorer", "SearchSpace",
+           "cem", "gradient_search", "pick_method",
            "phases_from_actions", "plan_report", "plan_schedule", "play", "schedule_toml",
            "start_phases"]
 
@@ -58,6 +60,9 @@ MAX_DRAWS = 100
 DRAW_SEED_OFFSET = 100_000
 #: the schedule every plan is compared with
 BASELINE = "table3"
+#: the searches of :func:`plan_schedule` (``yarn-env plan --method``; ``"auto"``:
+#: :func:`pick_method`)
+METHODS = ("auto", "cem", "gradient")
 
 
 class PlanSettingError(UsageError):
@@ -98,6 +103,9 @@ class CEMSettings:
     velocity_decimals : int in [0, 9] or None
         Round the velocities [m/s] to this many decimals before simulating, so that the
         printed schedule is the simulated one (None: no rounding).
+    gradient_steps : int >= 0
+        Steps of the gradient search (``method = "gradient"``, :func:`gradient_search`),
+        whose steps are at most ``sigma_v`` long.
     """
 
     population: int = 12
@@ -109,9 +117,11 @@ class CEMSettings:
     good_clearance: float = 1e-3
     max_phase_steps: int = 30
     velocity_decimals: int | None = None
+    gradient_steps: int = 12
 
     def __post_init__(self):
-        for name, lo in (("population", 1), ("elites", 1), ("iterations", 0), ("max_phase_steps", 1)):
+        for name, lo in (("population", 1), ("elites", 1), ("iterations", 0), ("max_phase_steps", 1),
+                         ("gradient_steps", 0)):
             v = getattr(self, name)
             if not _is_int(v) or v < lo:
                 raise PlanSettingError(name, v, f"an integer >= {lo}")
@@ -239,6 +249,116 @@ def cem(score: Callable[[np.ndarray], float], x0: np.ndarray, sigma0: np.ndarray
                     best, best_x = float(scores[k]), cand[k].copy()
                 done = CEMResult(best_x, best, evaluations, tuple(history))
             raise Interrupted(f"interrupted after {evaluations} candidates", partial=done) from None
+    return CEMResult(best_x, best, evaluations, tuple(history))
+
+
+def pick_method(method: str, scene: Scene, robust: bool = False, cem_settings: bool = False) -> str:
+    """The search that ``method`` names; ``"auto"`` is ``"gradient"`` for one scene whose run
+    can be differentiated (generalized-alpha, a gripper whose velocity jumps, no internal
+    variables, no end held by a body) and ``"cem"`` with ``robust``, where the user set
+    one of CEM's settings (``cem_settings``) or the run cannot be differentiated."""
+    if method not in METHODS:
+        raise PlanSettingError("method", method, " or ".join(repr(m) for m in METHODS))
+    if method != "auto":
+        return method
+    if robust or cem_settings or scene.gripper.ramp != 0.0:
+        return "cem"
+    from ..physics.model import build_model
+    from ..solvers import make_integrator
+    from ..solvers.sensitivity import check_supported
+    try:
+        check_supported(build_model(scene), make_integrator(scene.solver))
+    except UsageError:
+        return "cem"
+    return "gradient"
+
+
+def gradient_search(score: Callable[[np.ndarray], float], space: SearchSpace, scene: Scene,
+                    settings: CEMSettings, target: float = math.inf,
+                    progress: bool = False) -> CEMResult:
+    """Maximize ``score(x)`` by steps along the gradient of the eye margin.
+
+    Each step simulates the schedule of ``x`` once with its tangents
+    (:func:`~yarn_env.policies.gradient.schedule_gradient`: the margin ``m`` [m] of the
+    yarn in the eye at the end of the schedule and its gradient ``g`` in the phases'
+    ``v_y, v_z``), scores it by playing it (``score``, the environment's judgement), and
+    moves the velocities by the Gauss-Newton step that would bring the yarn's centre line
+    through the eye's centre, ``(m_max - m) g / |g|^2`` (``m_max`` the eye's clear radius
+    less the yarn's radius), at most ``settings.sigma_v`` [m/s] long. The margin and its
+    gradient are those of the scene without ``effects.contact`` (the yarn's free flight to
+    the eye): through contact the tangents are right but the margin is rugged (a strike on
+    the wire multiplies them by 100 within 7 ms), and steps along them stall
+    (docs/agents.md, "Gradients through the implicit step"); the score, and so the plan,
+    is the scene's own, contact included. A step that lowers
+    the margin is halved and tried again (at most 4 times). Stops after
+    ``settings.gradient_steps`` steps, at a local maximum of the margin (no halving of the
+    step raises it, or the step is below the velocities' rounding) or once the best score is
+    ``>= target``. The best schedule is the best scored, and among those scored alike (under
+    contact every schedule that pieces touches the eye's wire: its least clearance is 0)
+    the one with the larger margin: the yarn's free flight nearest the eye's centre. The
+    phases' durations keep their start values.
+
+    A ``KeyboardInterrupt`` becomes :class:`~yarn_env.interrupt.Interrupted` with the best
+    :class:`CEMResult` scored by then (None before the start was scored)."""
+    from tqdm import tqdm
+    from ..piecing.env_settings import load_hook
+    from .gradient import schedule_gradient
+
+    hook = load_hook(scene)
+    m_max = hook.eye.inner_radius - scene.yarn.diameter / 2
+    if "contact" in (scene.raw.get("effects") or {}):   # the gradient's model: contact-free
+        from ..scene import parse_scene
+        data = dict(scene.raw)
+        data["effects"] = {k: v for k, v in data["effects"].items() if k != "contact"}
+        data["task"] = {k: v for k, v in (data.get("task") or {}).items()
+                        if k not in ("success", "settle_time")}
+        scene = parse_scene(data, name=scene.name, source=scene.source)
+    x = space.initial()
+    free = np.array([i for i in range(x.size) if i % 3 != 2])     # v_y, v_z of every phase
+    best_x, best, evaluations, history = x.copy(), -math.inf, 0, []
+    with tqdm(total=settings.gradient_steps + 1, desc="plan (gradient)", unit="step",
+              leave=False, disable=None if progress else True) as bar:
+        try:
+            here = schedule_gradient(scene, space.phases(x), hold=0.0)
+            best = float(score(x))
+            best_margin = here.margin
+            evaluations, history = 1, [best]
+            resolution = 0.0 if space.velocity_decimals is None else 10.0 ** -space.velocity_decimals
+            bar.update(1)
+            for _ in range(settings.gradient_steps):
+                if best >= target:
+                    break
+                g = here.grad
+                norm2 = float(g @ g)
+                if not norm2 > 0.0:
+                    break
+                step = (m_max - here.margin) * g / norm2
+                length = float(np.linalg.norm(step))
+                if length <= resolution:     # at the eye's centre, to the velocities' rounding
+                    break
+                if length > settings.sigma_v:
+                    step *= settings.sigma_v / length
+                for _half in range(5):
+                    trial = x.copy()
+                    trial[free] += step
+                    nxt = schedule_gradient(scene, space.phases(trial), hold=0.0)
+                    if nxt.margin > here.margin:
+                        break
+                    step *= 0.5
+                else:           # no step along the gradient raises the margin: a local maximum
+                    break
+                x, here = trial, nxt
+                s = float(score(x))
+                evaluations += 1
+                if (s, here.margin) > (best, best_margin):
+                    best, best_margin, best_x = s, here.margin, x.copy()
+                history.append(best)
+                bar.update(1)
+                bar.set_postfix(best=f"{best:.4g}", margin=f"{1e3 * here.margin:.2f} mm")
+        except KeyboardInterrupt:
+            done = CEMResult(best_x, best, evaluations, tuple(history)) if evaluations else None
+            raise Interrupted(f"interrupted after {evaluations} gradient steps",
+                              partial=done) from None
     return CEMResult(best_x, best, evaluations, tuple(history))
 
 
@@ -397,6 +517,7 @@ class PlanResult:
     wall_time_s: float
     gripper_table: Mapping = field(default_factory=dict, repr=False)
     partial: str = ""
+    method: str = "cem"
 
     @property
     def success_rate(self) -> float | None:
@@ -423,7 +544,8 @@ def useful_batch(settings, robust: bool, draws: int, check_draws: int) -> dict:
 
 def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
                   settings: CEMSettings = CEMSettings(), robust: bool = False, draws: int = 8,
-                  check_draws: int = 20, progress: bool = False, batch: int = 1) -> PlanResult:
+                  check_draws: int = 20, progress: bool = False, batch: int = 1,
+                  method: str = "cem") -> PlanResult:
     """Search a schedule that hooks the yarn of ``scene``.
 
     Parameters
@@ -448,6 +570,9 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
         Envs that play a population's schedules at once (:class:`Scorer`), each scorer's
         capped at the episodes it plays at once (:func:`useful_batch`); the plan does not
         depend on it.
+    method : ``"cem"`` (:func:`cem`, the default), ``"gradient"`` (:func:`gradient_search`:
+        steps along the gradient of the eye margin through the implicit step; one scene,
+        not ``robust``) or ``"auto"`` (:func:`pick_method`; ``yarn-env plan``'s default)
 
     A ``KeyboardInterrupt`` (Ctrl-C) raises :class:`~yarn_env.interrupt.Interrupted`
     whose ``partial`` is the :class:`PlanResult` of the best schedule scored by then
@@ -460,6 +585,10 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
     if robust and (not _is_int(draws) or not 1 <= draws <= MAX_DRAWS):
         raise PlanSettingError("draws", draws, f"an integer in [1, {MAX_DRAWS}]")
     randomized = bool(scene.random)
+    method = pick_method(method, scene, robust)
+    if method == "gradient" and robust:
+        raise UsageError("--method gradient plans for the scene at its written values: "
+                         "use --method cem with --robust")
     if robust and not randomized:
         raise UsageError(f"--robust: the scene {scene.name} has no [random] ranges to draw from "
                          "(scenes/piecing_random.toml has some)")
@@ -482,9 +611,17 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
                          min(batch, caps["search"])) if robust else nominal)
         try:
             try:
-                res = cem(lambda x: search.score(space.phases(x)), space.initial(),
-                          space.sigma(settings), settings, search.target(settings.good_clearance),
-                          progress, score_many=lambda xs: search.score_many([space.phases(x) for x in xs]))
+                if method == "gradient":
+                    from ..piecing.randomize import nominal_scene
+                    written = nominal_scene(scene) if "random" in scene.raw else scene
+                    res = gradient_search(lambda x: search.score(space.phases(x)), space, written,
+                                          settings, search.target(settings.good_clearance),
+                                          progress)
+                else:
+                    res = cem(lambda x: search.score(space.phases(x)), space.initial(),
+                              space.sigma(settings), settings,
+                              search.target(settings.good_clearance), progress,
+                              score_many=lambda xs: search.score_many([space.phases(x) for x in xs]))
             except Interrupted as exc:
                 if exc.partial is None:
                     raise Interrupted("interrupted before the first schedule was scored") from None
@@ -514,7 +651,7 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
     result = PlanResult(scene.name, name, first, phases, robust, res.score, res.evaluations,
                         res.history, outcome, search_draws, check, baseline, baseline_check,
                         settings, time.perf_counter() - t0, dict(scene.raw.get("gripper") or {}),
-                        stopped)
+                        stopped, method)
     if stopped:
         raise Interrupted(stopped, partial=result)
     return result
@@ -582,6 +719,7 @@ def plan_report(res: PlanResult) -> dict:
         "scene": res.scene,
         "start": res.start,
         "robust": res.robust,
+        "method": res.method,
         "schedule": [{"velocity": list(v), "duration": d} for v, d in res.phases],
         **played(res.outcome),
         "score": res.score,

@@ -285,7 +285,8 @@ def cmd_replay(args) -> int:
 #: ``yarn-env plan`` flags of the planner's settings (PlanSettingError.field -> flag)
 _PLAN_FLAGS = {"population": "--population", "elites": "--elites", "iterations": "--iterations",
                "seed": "--seed", "good_clearance": "--stop-clearance", "draws": "--draws",
-               "check_draws": "--check-draws", "batch": "--batch"}
+               "check_draws": "--check-draws", "batch": "--batch", "method": "--method",
+               "gradient_steps": "--gradient-steps"}
 
 
 def cmd_plan(args) -> int:
@@ -297,20 +298,27 @@ def cmd_plan(args) -> int:
         raise YarnEnvError(f"--out {out}: expected a file name ending in .png (the last frame) "
                            "or .gif (the whole motion)")
     try:
-        settings = CEMSettings(population=args.population, elites=(min(3, args.population) if args.elites is None
+        cem_given = any(getattr(args, k) is not None
+                        for k in ("population", "elites", "iterations", "seed"))
+        population = 12 if args.population is None else args.population
+        settings = CEMSettings(population=population, elites=(min(3, population) if args.elites is None
                                        else args.elites),
-                               iterations=args.iterations, seed=args.seed,
-                               good_clearance=args.stop_clearance, velocity_decimals=3)
+                               iterations=5 if args.iterations is None else args.iterations,
+                               seed=0 if args.seed is None else args.seed,
+                               good_clearance=args.stop_clearance, velocity_decimals=3,
+                               gradient_steps=args.gradient_steps)
         scene = load_scene(args.scene, args.overrides)
-        from ..policies.planning import useful_batch
+        from ..policies.planning import pick_method, useful_batch
+        method = pick_method(args.method, scene, args.robust, cem_given)
         most = max(useful_batch(settings, args.robust, args.draws, args.check_draws).values())
         if isinstance(args.batch, int) and args.batch > most:
             print(f"yarn-env plan: --batch {args.batch} is more than the {most} episodes played "
-                  f"at once (population {args.population}"
+                  f"at once (population {population}"
                   + (f" x {args.draws} draws" if args.robust else "")
                   + f", {args.check_draws} check draws): {most} envs are used", file=sys.stderr)
         res = plan_schedule(scene, args.start, settings, robust=args.robust, draws=args.draws,
-                            check_draws=args.check_draws, progress=not args.json, batch=args.batch)
+                            check_draws=args.check_draws, progress=not args.json, batch=args.batch,
+                            method=method)
     except PlanSettingError as exc:
         flag = _PLAN_FLAGS.get(exc.field, exc.field)
         raise YarnEnvError(f"{flag} {exc.value!r}: expected {exc.allowed}") from None
@@ -380,9 +388,10 @@ def _print_plan(res, out) -> None:
     how = (f"robust over {len(res.search_draws)} draws (seeds {DRAW_SEED_OFFSET}..."
            f"{DRAW_SEED_OFFSET + len(res.search_draws) - 1})" if res.robust else "the scene as written")
     partial = f" (partial: {res.partial})" if res.partial else ""
-    print(f"# plan for {res.scene}{partial}: {how}; CEM {s.population} x {s.iterations} (elites "
-          f"{s.elites}, seed {s.seed}) from {res.start}: {res.evaluations} schedules simulated, "
-          f"{res.wall_time_s:.1f} s")
+    search = (f"gradient, at most {s.gradient_steps} steps" if res.method == "gradient" else
+              f"CEM {s.population} x {s.iterations} (elites {s.elites}, seed {s.seed})")
+    print(f"# plan for {res.scene}{partial}: {how}; {search} from {res.start}: "
+          f"{res.evaluations} schedules simulated, {res.wall_time_s:.1f} s")
     for name, o in (("plan", res.outcome), (BASELINE, res.baseline)):
         if o is None:
             print(f"# {name:7s} on the scene as written: not played (interrupted)")
@@ -489,20 +498,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="overwrite --gif if it exists")
     p.set_defaults(func=cmd_replay)
 
-    p = sub.add_parser("plan", help="search a gripper schedule that hooks the yarn (CEM); print it "
-                       "as a [gripper] table")
+    p = sub.add_parser("plan", help="search a gripper schedule that hooks the yarn (gradient or "
+                       "CEM); print it as a [gripper] table")
     _add_scene_args(p)
     p.add_argument("--start", default="table3",
                    help="the schedule the search starts from: table3 (default), table3_late, scene "
                    "(the scene file's own [gripper] schedule), or trained (the shipped agent's rollout "
                    "on the scene)")
-    p.add_argument("--iterations", type=int, default=5, help="CEM iterations at most (default 5; 0: "
+    p.add_argument("--iterations", type=int, default=None, help="CEM iterations at most (default 5; 0: "
                    "the start schedule)")
-    p.add_argument("--population", type=int, default=12, help="candidate schedules per iteration (default 12)")
+    p.add_argument("--population", type=int, default=None,
+                   help="CEM's candidate schedules per iteration (default 12)")
     p.add_argument("--elites", type=int, default=None,
                    help="best candidates that set the next iteration's distribution (default 3, or "
                    "--population where that is smaller)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the search's random numbers (default 0)")
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of CEM's random numbers (default 0)")
     p.add_argument("--stop-clearance", type=float, default=1e-3, metavar="M",
                    help="stop once a schedule hooks with this least clearance [m] (robust: every "
                    "search draw, mean clearance; default 0.001)")
@@ -517,6 +528,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch", type=int, default=1, metavar="N",
                    help="play N candidate episodes at once in a vector env, its threads advancing "
                    "them side by side (default 1; the plan does not depend on it)")
+    p.add_argument("--method", default="auto", metavar="NAME",
+                   help="the search: 'gradient' (steps along the eye margin's gradient through "
+                        "the implicit step), 'cem' (the cross-entropy method) or 'auto' (default: "
+                        "gradient for the scene as written, CEM with --robust, with a CEM setting "
+                        "given, or where the run cannot be differentiated)")
+    p.add_argument("--gradient-steps", type=int, default=12, metavar="N",
+                   help="steps of --method gradient at most (default 12)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", help="picture of the plan's motion on the scene as written: .png (the "
                    "last frame with the gripper's path) or .gif (the whole motion)")
