@@ -2,7 +2,7 @@
 
 Usage::
 
-    python benchmarks/plan_methods.py [--methods cem gradient] [--extra-cem ...]
+    python benchmarks/plan_methods.py [--methods cem gradient] [--refine]
 
 Ten variants of ``scenes/piecing_contact.toml`` (the cell of docs/agents.md, "A moved cell
 under contact"): the eye moved by 1 cm along +-x, +-y, +-z and two diagonals, and the yarn
@@ -51,17 +51,21 @@ def plan(method: str, overrides: list[str], extra: list[str]) -> dict:
         j = json.loads(r.stdout.strip().splitlines()[-1])
     except (IndexError, json.JSONDecodeError):
         return {"success": None, "evaluations": None, "wall": wall, "error": r.stderr[-300:]}
+    refined = j.get("refined")
     return {"success": j["success"], "contact": j["contact"], "evaluations": j["evaluations"],
-            "wall": wall}
+            "wall": wall, "refined": None if refined is None else refined["success"]}
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--methods", nargs="+", default=["cem", "gradient"])
+    ap.add_argument("--refine", action="store_true",
+                    help="plan with --refine (every schedule scored at two resolutions too)")
     args = ap.parse_args(argv)
+    extra = ["--refine"] if args.refine else []
     rows = {}
     for name, over in variants().items():
-        rows[name] = {m: plan(m, over, []) for m in args.methods}
+        rows[name] = {m: plan(m, over, extra) for m in args.methods}
         print(name, {m: (r["success"], r["evaluations"], round(r["wall"], 1))
                      for m, r in rows[name].items()}, file=sys.stderr, flush=True)
     head = " | ".join(f"{m}: pieced / schedules / wall [s]" for m in args.methods)
@@ -74,7 +78,9 @@ def main(argv=None) -> int:
     for m in args.methods:
         won = sum(bool(r[m]["success"]) for r in rows.values())
         wall = sum(r[m]["wall"] for r in rows.values())
-        print(f"{m}: {won} of {len(rows)} pieced, {wall:.0f} s in all")
+        both = sum(bool(r[m]["success"] and r[m]["refined"]) for r in rows.values())
+        print(f"{m}: {won} of {len(rows)} pieced, {wall:.0f} s in all"
+              + (f"; {both} pieced at both resolutions" if args.refine else ""))
     return 0
 
 

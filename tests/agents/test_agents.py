@@ -85,6 +85,23 @@ def test_planner_improves_on_its_start():
     assert batched.plan(env) == phases and batched.best_score == planner.best_score
 
 
+def test_gradient_planner_agent_plans_the_drawn_scene():
+    """``--agent planner_gradient``: the gradient search on the drawn scene of seed 0, where
+    Table 3 misses; its plan scores above Table 3's, and a wrong method is refused."""
+    env = make_env("scenes/piecing_random.toml")
+    env.reset(seed=0)
+    from yarn_env.policies.schedules import SCHEDULES
+    from yarn_env.policies.planning import Scorer
+    start = Scorer(env.unwrapped.scene).score(SCHEDULES["table3"])
+    planner = load_agent("planner_gradient", env=env)
+    assert planner.method == "gradient"
+    planner = PlannerAgent(PlannerSettings(gradient_steps=3), method="gradient")
+    planner.plan(env)
+    assert planner.best_score > start and 2 <= planner.evaluations <= 4
+    with pytest.raises(ValueError, match="method"):
+        PlannerAgent(method="adam")
+
+
 # --------------------------------------------------------------------------
 # residual RL on a schedule
 # --------------------------------------------------------------------------

@@ -332,3 +332,18 @@ def test_under_the_rested_rule_the_score_counts_the_arm_clearance():
     from yarn_env.policies.episodes import may_touch
     assert may_touch(YarnPiecingEnv(load_scene("piecing_contact"))) == ("eye",)
     assert may_touch(YarnPiecingEnv(load_scene("paper_piecing"))) == ()
+
+
+def test_refine_scores_the_plan_at_twice_the_elements_and_half_the_step(capsys):
+    """``--refine``: the start (Table 3, which hooks paper_piecing at 8 and at 16 elements)
+    is played on the refined scene too, and the JSON says how it did there."""
+    from yarn_env.policies.planning import refined_scene
+    fine = refined_scene(load_scene("paper_piecing"))
+    assert fine.model.elements == 16 and fine.solver.dt == 1e-3
+    rc, out, _ = run_cli(capsys, "plan", "paper_piecing", "--method", "cem", "--iterations", "0",
+                         "--refine", "--json")
+    plan = json.loads(out)
+    assert rc == 0 and plan["success"] and plan["refined"]["success"]
+    assert plan["refined"]["min_clearance_m"]["eye"] > 1e-3
+    rc, _, err = run_cli(capsys, "plan", "piecing_random", "--refine", "--robust")
+    assert rc == 2 and "--refine scores the scene as written at two resolutions" in err

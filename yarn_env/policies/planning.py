@@ -47,7 +47,7 @@ from ..scene import Scene
 
 __all__ = ["BASELINE", "CEMResult", "CEMSettings", "DRAW_SEED_OFFSET", "MAX_DRAWS", "Outcome",
            "METHODS", "PlanResult", "PlanSettingError", "ROBUST_WEIGHT", "Scorer", "SearchSpace",
-           "cem", "gradient_search", "pick_method",
+           "cem", "gradient_search", "pick_method", "refined_scene",
            "phases_from_actions", "plan_report", "plan_schedule", "play", "schedule_toml",
            "start_phases"]
 
@@ -250,6 +250,17 @@ def cem(score: Callable[[np.ndarray], float], x0: np.ndarray, sigma0: np.ndarray
                 done = CEMResult(best_x, best, evaluations, tuple(history))
             raise Interrupted(f"interrupted after {evaluations} candidates", partial=done) from None
     return CEMResult(best_x, best, evaluations, tuple(history))
+
+
+def refined_scene(scene: Scene) -> Scene:
+    """``scene`` (at its written values) with twice the elements and half the step: the
+    resolution at which ``yarn-env plan --refine`` checks every schedule too."""
+    from ..piecing.randomize import nominal_scene
+    from ..scene import apply_overrides, parse_scene
+    base = nominal_scene(scene) if "random" in scene.raw else scene
+    data = apply_overrides(dict(base.raw), [f"model.elements={2 * base.model.elements}",
+                                            f"solver.dt={base.solver.dt / 2!r}"])
+    return parse_scene(data, name=base.name, source=base.source)
 
 
 def pick_method(method: str, scene: Scene, robust: bool = False, cem_settings: bool = False) -> str:
@@ -518,6 +529,7 @@ class PlanResult:
     gripper_table: Mapping = field(default_factory=dict, repr=False)
     partial: str = ""
     method: str = "cem"
+    refined: Outcome | None = None
 
     @property
     def success_rate(self) -> float | None:
@@ -545,7 +557,7 @@ def useful_batch(settings, robust: bool, draws: int, check_draws: int) -> dict:
 def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
                   settings: CEMSettings = CEMSettings(), robust: bool = False, draws: int = 8,
                   check_draws: int = 20, progress: bool = False, batch: int = 1,
-                  method: str = "cem") -> PlanResult:
+                  method: str = "cem", refine: bool = False) -> PlanResult:
     """Search a schedule that hooks the yarn of ``scene``.
 
     Parameters
@@ -573,6 +585,10 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
     method : ``"cem"`` (:func:`cem`, the default), ``"gradient"`` (:func:`gradient_search`:
         steps along the gradient of the eye margin through the implicit step; one scene,
         not ``robust``) or ``"auto"`` (:func:`pick_method`; ``yarn-env plan``'s default)
+    refine : bool
+        Score every schedule also on :func:`refined_scene` (twice the elements, half the
+        step) and keep the lower score: a plan must piece at both resolutions (not with
+        ``robust``). ``PlanResult.refined`` is the plan's outcome there.
 
     A ``KeyboardInterrupt`` (Ctrl-C) raises :class:`~yarn_env.interrupt.Interrupted`
     whose ``partial`` is the :class:`PlanResult` of the best schedule scored by then
@@ -589,6 +605,9 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
     if method == "gradient" and robust:
         raise UsageError("--method gradient plans for the scene at its written values: "
                          "use --method cem with --robust")
+    if refine and robust:
+        raise UsageError("--refine scores the scene as written at two resolutions: not with "
+                         "--robust")
     if robust and not randomized:
         raise UsageError(f"--robust: the scene {scene.name} has no [random] ranges to draw from "
                          "(scenes/piecing_random.toml has some)")
@@ -609,19 +628,26 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
                             settings.velocity_decimals)
         search = (Scorer(scene, [DRAW_SEED_OFFSET + i for i in range(draws)],
                          min(batch, caps["search"])) if robust else nominal)
+        fine = Scorer(refined_scene(scene), batch=min(batch, caps["nominal"])) if refine else None
+
+        def score_many(xs):
+            schedules = [space.phases(x) for x in xs]
+            scores = search.score_many(schedules)
+            return scores if fine is None else np.minimum(scores, fine.score_many(schedules))
+
         try:
             try:
                 if method == "gradient":
                     from ..piecing.randomize import nominal_scene
                     written = nominal_scene(scene) if "random" in scene.raw else scene
-                    res = gradient_search(lambda x: search.score(space.phases(x)), space, written,
+                    res = gradient_search(lambda x: float(score_many([x])[0]), space, written,
                                           settings, search.target(settings.good_clearance),
                                           progress)
                 else:
-                    res = cem(lambda x: search.score(space.phases(x)), space.initial(),
+                    res = cem(lambda x: float(score_many([x])[0]), space.initial(),
                               space.sigma(settings), settings,
                               search.target(settings.good_clearance), progress,
-                              score_many=lambda xs: search.score_many([space.phases(x) for x in xs]))
+                              score_many=score_many)
             except Interrupted as exc:
                 if exc.partial is None:
                     raise Interrupted("interrupted before the first schedule was scored") from None
@@ -635,9 +661,15 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
                 search.close()
         outcome, stopped = _played(nominal, phases, stopped, res)
         baseline, stopped = _played(nominal, SCHEDULES[BASELINE], stopped, res)
+        refined = None
+        if fine is not None:
+            refined, stopped = _played(fine, phases, stopped, res)
+            refined = refined[0] if refined else None
         outcome, baseline = (o[0] if o else None for o in (outcome, baseline))
     finally:
         nominal.close()
+        if fine is not None:
+            fine.close()
     check = baseline_check = ()
     if randomized and check_draws and not stopped:
         checker = Scorer(scene, range(check_draws), min(batch, caps["check"]))
@@ -651,7 +683,7 @@ def plan_schedule(scene: Scene, start: str | Sequence[Phase] = "table3",
     result = PlanResult(scene.name, name, first, phases, robust, res.score, res.evaluations,
                         res.history, outcome, search_draws, check, baseline, baseline_check,
                         settings, time.perf_counter() - t0, dict(scene.raw.get("gripper") or {}),
-                        stopped, method)
+                        stopped, method, refined)
     if stopped:
         raise Interrupted(stopped, partial=result)
     return result
@@ -720,6 +752,7 @@ def plan_report(res: PlanResult) -> dict:
         "start": res.start,
         "robust": res.robust,
         "method": res.method,
+        "refined": None if res.refined is None else played(res.refined),
         "schedule": [{"velocity": list(v), "duration": d} for v, d in res.phases],
         **played(res.outcome),
         "score": res.score,

@@ -318,7 +318,7 @@ def cmd_plan(args) -> int:
                   + f", {args.check_draws} check draws): {most} envs are used", file=sys.stderr)
         res = plan_schedule(scene, args.start, settings, robust=args.robust, draws=args.draws,
                             check_draws=args.check_draws, progress=not args.json, batch=args.batch,
-                            method=method)
+                            method=method, refine=args.refine)
     except PlanSettingError as exc:
         flag = _PLAN_FLAGS.get(exc.field, exc.field)
         raise YarnEnvError(f"{flag} {exc.value!r}: expected {exc.allowed}") from None
@@ -398,6 +398,11 @@ def _print_plan(res, out) -> None:
             continue
         what = "hooked" if o.success else ("touched " + o.contact if o.contact else "missed")
         print(f"# {name:7s} on the scene as written: {what}; min clearance {_mm(o.min_clearance)}")
+    if res.refined is not None:
+        o = res.refined
+        what = "hooked" if o.success else ("touched " + o.contact if o.contact else "missed")
+        print(f"# plan    at twice the elements and half the step: {what}; min clearance "
+              f"{_mm(o.min_clearance)}")
     if res.robust:
         print(f"# plan on the search draws: {sum(o.success for o in res.search_draws)} "
               f"of {len(res.search_draws)} hooked")
@@ -535,6 +540,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "given, or where the run cannot be differentiated)")
     p.add_argument("--gradient-steps", type=int, default=12, metavar="N",
                    help="steps of --method gradient at most (default 12)")
+    p.add_argument("--refine", action="store_true",
+                   help="score every schedule also at twice the elements and half the step, and "
+                   "keep the lower score: the plan must piece at both resolutions")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", help="picture of the plan's motion on the scene as written: .png (the "
                    "last frame with the gripper's path) or .gif (the whole motion)")

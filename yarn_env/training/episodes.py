@@ -103,7 +103,7 @@ def agent_folder(name):
 
 
 def load_agent(name: str, scene: str | None = None, env=None, batch: int = 1):
-    """``table3`` / ``table3_late`` (schedules), ``planner``, ``trained`` (the shipped
+    """``table3`` / ``table3_late`` (schedules), ``planner`` / ``planner_gradient``, ``trained`` (the shipped
     policy), a training folder or an exported one (``policy.npz``, :mod:`agents.export`).
     The planner plays ``batch`` candidate schedules at once (:class:`yarn_env.training.planner.PlannerAgent`).
 
@@ -117,9 +117,10 @@ def load_agent(name: str, scene: str | None = None, env=None, batch: int = 1):
         dt = base.control_dt if base is not None else 0.01
         vmax = base.v_max if base is not None else 5.0
         return get_agent(name, dt, vmax)
-    if name == "planner":
+    from .planner import PLANNERS
+    if name in PLANNERS:
         from .planner import PlannerAgent
-        return PlannerAgent(batch=batch)
+        return PlannerAgent(batch=batch, method=PLANNERS[name])
     if name == "trained" or (Path(name) / "policy.npz").is_file():
         from yarn_env.policies.policy import load_policy
         agent = load_policy(name)  # a YarnEnvError where none is shipped

@@ -1,6 +1,6 @@
 """One evaluation loop for every agent (anything with ``predict``).
 
-    yarn-env evaluate --agent table3|planner|trained|DIR --scene SCENE --episodes N [--json]
+    yarn-env evaluate --agent table3|planner|planner_gradient|trained|DIR --scene SCENE --episodes N [--json]
         [--set SECTION.KEY=VALUE ...] [--workers W [--ray-address ADDR]]
     (or python -m agents.evaluate, the same options)
 
@@ -47,7 +47,8 @@ def add_arguments(ap: argparse.ArgumentParser) -> argparse.ArgumentParser:
     (one definition for both commands); returns ``ap``."""
     from yarn_env.parallel import add_worker_args
     ap.add_argument("--agent", required=True,
-                    help="table3, table3_late (schedules), planner (CEM), trained (the policy "
+                    help="table3, table3_late (schedules), planner (CEM per episode), "
+                    "planner_gradient (the gradient search per episode), trained (the policy "
                     "shipped with yarn_env), or a folder written by yarn-env train (model.zip) or "
                     "agents.export (policy.npz)")
     ap.add_argument("--scene", default=None, help="scene file or bundled scene name (default: a "

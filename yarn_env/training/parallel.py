@@ -46,7 +46,8 @@ class AgentSpec:
 
         def fix(p):
             return str(Path(p).resolve()) if p is not None and Path(p).exists() else p
-        named = self.agent in SCHEDULES or self.agent == "planner"
+        from .planner import PLANNERS
+        named = self.agent in SCHEDULES or self.agent in PLANNERS
         return AgentSpec(self.agent if named else fix(self.agent), fix(self.scene), self.planner,
                          tuple(self.overrides))
 
@@ -56,9 +57,10 @@ def build(spec: AgentSpec):
     """``(env, agent)`` for ``spec``; built once per worker process."""
     from .episodes import load_agent, make_env
     env = make_env(spec.scene, agent=spec.agent, more_overrides=spec.overrides)
-    if spec.agent == "planner" and spec.planner is not None:
+    from .planner import PLANNERS
+    if spec.agent in PLANNERS and spec.planner is not None:
         from .planner import PlannerAgent
-        agent = PlannerAgent(spec.planner)
+        agent = PlannerAgent(spec.planner, method=PLANNERS[spec.agent])
     else:
         agent = load_agent(spec.agent, spec.scene, env)
     return env, agent
