@@ -83,8 +83,8 @@ def schedule_gradient(scene, phases: Sequence[Phase], dims=None, hold: float | N
     dims : (phase, component) pairs to differentiate by (default :func:`default_dims`)
     hold : float [s], the gripper at rest after the schedule (default the task's
         ``settle_time`` for ``success = "rested"``, else 0), whole control steps
-    objective : callable ``q (n_dof,) -> float`` in place of the eye margin, with the
-        model as ``objective.model`` after the call (for tests and other tasks)
+    objective : callable ``q (n_dof,) -> float`` in place of the eye margin (its gradient
+        in ``q`` taken by central differences)
     """
     import time
     t0 = time.perf_counter()

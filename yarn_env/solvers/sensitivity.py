@@ -41,8 +41,6 @@ __all__ = ["TangentRun", "check_supported", "force_jacobians", "node_colours"]
 
 #: central-difference steps of the coordinates and of the velocities (m or -, m/s)
 FD_Q, FD_V = 1e-7, 1e-6
-#: a recorded step must satisfy its equations to this fraction of the forces' scale
-RESIDUAL_RTOL = 1e-5
 
 
 def check_supported(model, integrator) -> None:
@@ -132,7 +130,6 @@ class TangentRun:
         self.dv_drive = np.zeros((model.drive.size, self.P))
         self._M_ff = model.M.toarray()[np.ix_(model.free, model.free)]
         self.steps = 0
-        self.worst_residual = 0.0
         self._prev = None
 
     def start(self, state) -> None:
@@ -150,9 +147,11 @@ class TangentRun:
         self.dv_drive[...] = dv_drive
         self.dv[self.model.drive] = dv_drive
 
-    def _kind(self, s0, s1, h):
-        """``(cq, cv, q_base, v_base, dbase)``: the step's linear form, the free parts."""
-        ig, f = self.integrator, self.model.free
+    def _kind(self, s1, h):
+        """``(euler, cq, cv)``: whether the step of size ``h`` that ended in ``s1`` was a
+        backward Euler step of the start (it sets ``alg = acc``), and its coefficients of
+        ``x`` in ``q`` and ``v``."""
+        ig = self.integrator
         am, af, g, b = ig.alpha_m, ig.alpha_f, ig.gamma, ig.beta
         euler = np.array_equal(s1.alg, s1.acc) and h < ig.start_euler * ig.dt * (1 + 1e-12)
         if euler:          # backward Euler: q1 = q0 + h v0 + h^2 x, v1 = v0 + h x
@@ -164,7 +163,7 @@ class TangentRun:
         s0, s1 = self._prev, state
         model, ig, f = self.model, self.integrator, self.model.free
         h = s1.t - s0.t
-        euler, cq, cv = self._kind(s0, s1, h)
+        euler, cq, cv = self._kind(s1, h)
         am, af, g, b = ig.alpha_m, ig.alpha_f, ig.gamma, ig.beta
         if euler:
             dq_base = self.dq[f] + h * self.dv[f]
@@ -191,8 +190,7 @@ class TangentRun:
         self.dq[d] += h * self.dv_drive
         self.dv[d] = self.dv_drive
         Kq, Kv = force_jacobians(model, s1.q, s1.v, s1.t, self.colours)
-        M = self._M_ff
-        J = M - cq * Kq[:, f] - cv * Kv[:, f]
+        J = self._M_ff - cq * Kq[:, f] - cv * Kv[:, f]
         pres = model.prescribed
         rhs = (Kq[:, f] @ dq_base + Kv[:, f] @ dv_base
                + Kq[:, pres] @ self.dq[pres] + Kv[:, pres] @ self.dv[pres])
